@@ -1,0 +1,169 @@
+"""The PD+ control laws of section 2.3: linear, eq. (5)/(27), and nonlinear, eq. (6), (28)-(29).
+
+Both laws are built once, symbolically, with the gains, alpha and beta as per-joint symbols
+(`kp1`, `kv1`, `alpha1`, ...), so the generated code takes them as run-time arguments and the
+proof stage reasons about every positive value at once. The spec's numbers travel alongside.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import sympy as sp
+
+from .dynamics import Dynamics
+from .gain_shapes import GAIN_SHAPES, GainShape
+from .spec import TIME, GainSpec
+
+
+def _vector(prefix: str, n: int, **assumptions) -> tuple[sp.Symbol, ...]:
+    return tuple(sp.Symbol(f"{prefix}{i + 1}", real=True, **assumptions) for i in range(n))
+
+
+@dataclass(frozen=True)
+class ControlSymbols:
+    """Run-time inputs of the laws besides q, dq: desired motion and per-joint gains."""
+
+    q_d: tuple[sp.Symbol, ...]
+    dq_d: tuple[sp.Symbol, ...]
+    ddq_d: tuple[sp.Symbol, ...]
+    kp: tuple[sp.Symbol, ...]
+    kv: tuple[sp.Symbol, ...]
+    alpha: tuple[sp.Symbol, ...]
+    beta: tuple[sp.Symbol, ...]
+
+    @classmethod
+    def for_ndof(cls, n: int) -> ControlSymbols:
+        return cls(
+            q_d=_vector("q_d", n),
+            dq_d=_vector("dq_d", n),
+            ddq_d=_vector("ddq_d", n),
+            kp=_vector("kp", n, positive=True),
+            kv=_vector("kv", n, positive=True),
+            alpha=_vector("alpha", n, positive=True),
+            beta=_vector("beta", n, positive=True),
+        )
+
+
+@dataclass(frozen=True)
+class ControlLaw:
+    """tau = -Kp(e) e - Kv(.) de + M(q) ddq_d + C(q, dq) dq_d + G(q)."""
+
+    name: str  # "linear" | "nonlinear"
+    equation: str  # where the paper states it
+    kp_shape: GainShape
+    kv_shape: GainShape
+    kv_argument: str  # "de" (eq. 29) or "e" (eq. 28)
+    kp_matrix: sp.Matrix  # diagonal, function of e
+    kv_matrix: sp.Matrix  # diagonal, function of de or e
+    feedback: sp.Matrix  # -Kp(e) e - Kv(.) de
+    feedforward: sp.Matrix  # M ddq_d + C dq_d + G
+    torque: sp.Matrix
+    gains: GainSpec | None  # the spec's values, if it gives them
+    arguments: tuple[str, ...]  # run-time inputs, in the order of the generated functions
+
+
+@dataclass(frozen=True)
+class DesiredTrajectory:
+    """q_d(t) from the spec and its exact first and second derivatives."""
+
+    q_d: sp.Matrix
+    dq_d: sp.Matrix
+    ddq_d: sp.Matrix
+
+
+@dataclass(frozen=True)
+class ControlLaws:
+    """The control stage's result: both laws over one set of symbols."""
+
+    dynamics: Dynamics
+    symbols: ControlSymbols
+    error: sp.Matrix  # e = q - q_d
+    error_rate: sp.Matrix  # de = dq - dq_d
+    linear: ControlLaw
+    nonlinear: ControlLaw
+    trajectory: DesiredTrajectory | None
+
+    @property
+    def laws(self) -> tuple[ControlLaw, ...]:
+        return (self.linear, self.nonlinear)
+
+
+def gain_matrix(shape: GainShape, argument: sp.Matrix, gains, parameters) -> sp.Matrix:
+    """diag(k_i(x_i)) with k_i = gain_i * shape(x_i, parameter_i), as eq. (7) and (29)."""
+    n = len(gains)
+    return sp.diag(*[shape.gain(argument[i], gains[i], parameters[i]) for i in range(n)])
+
+
+def build_control_law(
+    dyn: Dynamics,
+    sym: ControlSymbols,
+    name: str,
+    kp_shape: GainShape,
+    kv_shape: GainShape,
+    kv_argument: str,
+    gains: GainSpec | None,
+) -> ControlLaw:
+    q, dq = sp.Matrix(dyn.q), sp.Matrix(dyn.dq)
+    e = q - sp.Matrix(sym.q_d)
+    de = dq - sp.Matrix(sym.dq_d)
+    kp = gain_matrix(kp_shape, e, sym.kp, sym.alpha)
+    kv = gain_matrix(kv_shape, de if kv_argument == "de" else e, sym.kv, sym.beta)
+    feedback = -kp * e - kv * de
+    feedforward = (dyn.mass_matrix * sp.Matrix(sym.ddq_d) + dyn.coriolis_matrix * sp.Matrix(sym.dq_d)
+                   + dyn.gravity_vector)
+    feedforward = feedforward.applyfunc(sp.expand)
+    arguments = ["q", "dq", "q_d", "dq_d", "ddq_d", "kp", "kv"]
+    if name == "nonlinear":
+        arguments += ["alpha", "beta"]
+    equation = "eq. (5), (27)" if name == "linear" else "eq. (6), (28)-(29)"
+    return ControlLaw(
+        name=name,
+        equation=equation,
+        kp_shape=kp_shape,
+        kv_shape=kv_shape,
+        kv_argument=kv_argument,
+        kp_matrix=kp,
+        kv_matrix=kv,
+        feedback=feedback,
+        feedforward=feedforward,
+        torque=feedback + feedforward,
+        gains=gains,
+        arguments=tuple(arguments),
+    )
+
+
+def desired_trajectory(dyn: Dynamics) -> DesiredTrajectory | None:
+    spec = dyn.spec
+    if spec.trajectory is None:
+        return None
+    values = {} if dyn.symbolic else spec.numeric_parameters
+    q_d = sp.Matrix([expr.xreplace(values) for expr in spec.trajectory])
+    dq_d = q_d.diff(TIME)
+    return DesiredTrajectory(q_d=q_d, dq_d=dq_d, ddq_d=dq_d.diff(TIME))
+
+
+def build_control_laws(dyn: Dynamics) -> ControlLaws:
+    """Both PD+ laws for the derived robot; the nonlinear law's shapes come from the spec."""
+    n = dyn.ndof
+    sym = ControlSymbols.for_ndof(n)
+    nonlinear_gains = dyn.spec.controllers.get("nonlinear")
+    shapes = (
+        (nonlinear_gains.kp_shape, nonlinear_gains.kv_shape, nonlinear_gains.kv_argument)
+        if nonlinear_gains
+        else ("inverse_abs", "inverse_abs", "de")
+    )
+    linear = build_control_law(dyn, sym, "linear", GAIN_SHAPES["constant"], GAIN_SHAPES["constant"],
+                               "de", dyn.spec.controllers.get("linear"))
+    nonlinear = build_control_law(dyn, sym, "nonlinear", GAIN_SHAPES[shapes[0]],
+                                  GAIN_SHAPES[shapes[1]], shapes[2], nonlinear_gains)
+    q, dq = sp.Matrix(dyn.q), sp.Matrix(dyn.dq)
+    return ControlLaws(
+        dynamics=dyn,
+        symbols=sym,
+        error=q - sp.Matrix(sym.q_d),
+        error_rate=dq - sp.Matrix(sym.dq_d),
+        linear=linear,
+        nonlinear=nonlinear,
+        trajectory=desired_trajectory(dyn),
+    )

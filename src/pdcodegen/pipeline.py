@@ -1,0 +1,57 @@
+"""The whole tool in one function: load spec -> derive -> control laws -> prove -> emit -> write."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+from .control_laws import ControlLaws, build_control_laws
+from .dynamics import derive
+from .output import write_directory_atomically
+from .spec import load_spec
+from .versions import tool_versions
+
+
+@dataclass(frozen=True)
+class DeriveResult:
+    laws: ControlLaws
+    report: object  # proofs.ProofReport
+    directory: Path
+    files: dict[str, str]
+
+
+def derive_controller(spec_path: str | Path, outdir: str | Path = "generated",
+                      precision: str = "double", log=print) -> DeriveResult:
+    """Run every stage for one spec and write OUTDIR/<name>/ in one atomic move."""
+    from .emit import emit_code  # imported here: the emit stage pulls in CasADi
+    from .proofs import prove
+
+    spec = load_spec(spec_path)
+    log(f"derive: {spec.name}: {spec.ndof} joints, {spec.kinematics} kinematics")
+    dynamics = derive(spec)
+    laws = build_control_laws(dynamics)
+    report = prove(laws, log=log)
+    files: dict[str, str] = {}
+    files.update(report.files())
+    files.update(emit_code(laws, precision=precision))
+    files["manifest.json"] = manifest(spec, files, precision)
+    directory = Path(outdir) / spec.name
+    write_directory_atomically(directory, files)
+    log(f"derive: wrote {directory}/ ({', '.join(sorted(files))})")
+    return DeriveResult(laws=laws, report=report, directory=directory, files=files)
+
+
+def manifest(spec, files: dict[str, str], precision: str) -> str:
+    """What was generated, from what, by what: deterministic (no time stamps, no paths)."""
+    import hashlib
+
+    body = {
+        "generator": "pdcodegen",
+        "spec": {"file": Path(spec.path).name, "name": spec.name, "sha256": spec.sha256},
+        "ndof": spec.ndof,
+        "precision": precision,
+        "tool_versions": tool_versions(),
+        "files": {name: hashlib.sha256(text.encode()).hexdigest() for name, text in sorted(files.items())},
+    }
+    return json.dumps(body, indent=2, sort_keys=True) + "\n"

@@ -1,0 +1,504 @@
+"""Load and validate a robot spec (YAML) into plain, exact SymPy data.
+
+Every number is kept exact (a YAML ``0.12`` becomes ``3/25``) so that the proof stage works with
+exact identities; angles may carry a unit (``30 deg``, ``0.5 rad``) and are radians otherwise.
+A field may also name a parameter from the ``parameters`` section (or be an expression of them),
+which keeps the same derivation usable in numeric and in symbolic-parameter form.
+The format is documented in ``docs/spec-format.md``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import sympy as sp
+import yaml
+from sympy.parsing.sympy_parser import parse_expr, standard_transformations
+
+from .errors import SpecError
+from .gain_shapes import GAIN_SHAPES
+
+KINEMATICS = ("planar", "dh")
+JOINT_TYPES = ("revolute", "prismatic")
+KV_ARGUMENTS = ("de", "e")  # eq. (29) uses de; eq. (28) prints B_v(e)
+
+TIME = sp.Symbol("t", real=True)
+
+_NAME_RE = re.compile(r"^[a-z][a-z0-9_]*$")
+_PARAM_RE = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
+_UNIT_RE = re.compile(r"^(?P<value>.+?)\s*(?P<unit>deg|rad)$")
+_RESERVED = {"t", "pi", "E", "I", "S", "N", "O", "Q"}
+_FUNCTIONS = {
+    "sin": sp.sin,
+    "cos": sp.cos,
+    "tan": sp.tan,
+    "exp": sp.exp,
+    "sqrt": sp.sqrt,
+    "pi": sp.pi,
+    "Abs": sp.Abs,
+    "tanh": sp.tanh,
+    "atan": sp.atan,
+}
+
+
+@dataclass(frozen=True)
+class LinkSpec:
+    """One joint and the link it moves, base to tip. Planar or DH fields, never both."""
+
+    name: str
+    joint: str  # revolute | prismatic
+    mass: sp.Expr
+    # planar: link frame = previous frame . Tx(previous length) . Rz(offset) . (Rz(q) | Tx(q))
+    length: sp.Expr | None = None
+    offset: sp.Expr | None = None
+    com_distance: sp.Expr | None = None
+    com_angle: sp.Expr | None = None
+    inertia_zz: sp.Expr | None = None
+    # standard DH: T = Rz(theta + q?) . Tz(d + q?) . Tx(a) . Rx(alpha)
+    a: sp.Expr | None = None
+    alpha: sp.Expr | None = None
+    d: sp.Expr | None = None
+    theta: sp.Expr | None = None
+    com: tuple[sp.Expr, sp.Expr, sp.Expr] | None = None
+    inertia: sp.Matrix | None = None  # centroidal, in the link frame
+
+
+@dataclass(frozen=True)
+class GainSpec:
+    """Per-joint gains of one control law; shapes name entries of `GAIN_SHAPES`."""
+
+    kp: tuple[sp.Expr, ...]
+    kv: tuple[sp.Expr, ...]
+    kp_shape: str = "constant"
+    kv_shape: str = "constant"
+    alpha: tuple[sp.Expr, ...] | None = None
+    beta: tuple[sp.Expr, ...] | None = None
+    kv_argument: str = "de"
+
+
+@dataclass(frozen=True)
+class ReferenceSpec:
+    """A printed reference model to compare the derivation with (matrices of expressions)."""
+
+    source: str
+    tolerance: sp.Expr
+    mass_matrix: sp.Matrix | None
+    coriolis_matrix: sp.Matrix | None
+    gravity_vector: sp.Matrix | None
+    symbolic: bool  # True when it is written in the spec's parameter symbols (e.g. eq. 22-24)
+
+
+@dataclass(frozen=True)
+class SimulationSpec:
+    t_final: sp.Expr
+    q0: tuple[sp.Expr, ...]
+    dq0: tuple[sp.Expr, ...]
+    rate_hz: sp.Expr
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """A validated robot spec: the one input object of the derivation stage."""
+
+    path: str
+    source_text: str
+    name: str
+    description: str
+    kinematics: str
+    gravity: tuple[sp.Expr, sp.Expr, sp.Expr]
+    parameters: dict[sp.Symbol, sp.Expr | None]
+    links: tuple[LinkSpec, ...]
+    controllers: dict[str, GainSpec] = field(default_factory=dict)
+    trajectory: tuple[sp.Expr, ...] | None = None  # q_d(t), one per joint
+    simulation: SimulationSpec | None = None
+    torque_limits: tuple[sp.Expr, ...] | None = None
+    references: tuple[ReferenceSpec, ...] = ()
+
+    @property
+    def ndof(self) -> int:
+        return len(self.links)
+
+    @property
+    def sha256(self) -> str:
+        return hashlib.sha256(self.source_text.encode()).hexdigest()
+
+    @property
+    def numeric_parameters(self) -> dict[sp.Symbol, sp.Expr]:
+        return {s: v for s, v in self.parameters.items() if v is not None}
+
+    @property
+    def free_parameters(self) -> tuple[sp.Symbol, ...]:
+        return tuple(s for s, v in self.parameters.items() if v is None)
+
+
+class _Reader:
+    """Walks the YAML tree, keeping the dotted field path for error messages."""
+
+    def __init__(self, path: str, symbols: dict[str, sp.Symbol]):
+        self.path = path
+        self.symbols = symbols
+
+    def fail(self, where: str, problem: str) -> SpecError:
+        return SpecError(self.path, where, problem)
+
+    def mapping(self, node: Any, where: str, required: set[str], optional: set[str]) -> dict:
+        if not isinstance(node, dict):
+            raise self.fail(where or "(top level)", f"expected a mapping, got {_kind(node)}")
+        for key in node:
+            if not isinstance(key, str):
+                raise self.fail(where, f"keys must be strings, got {key!r}")
+        unknown = sorted(set(node) - required - optional)
+        if unknown:
+            allowed = ", ".join(sorted(required | optional))
+            raise self.fail(_join(where, unknown[0]), f"unknown key (allowed here: {allowed})")
+        missing = sorted(required - set(node))
+        if missing:
+            raise self.fail(_join(where, missing[0]), "missing required field")
+        return node
+
+    def choice(self, node: Any, where: str, options: tuple[str, ...]) -> str:
+        if not isinstance(node, str) or node not in options:
+            raise self.fail(where, f"expected one of {', '.join(options)}, got {node!r}")
+        return node
+
+    def text(self, node: Any, where: str) -> str:
+        if not isinstance(node, str):
+            raise self.fail(where, f"expected a string, got {_kind(node)}")
+        return node
+
+    def scalar(
+        self,
+        node: Any,
+        where: str,
+        *,
+        angle: bool = False,
+        allow_time: bool = False,
+        nonnegative: bool = False,
+        positive: bool = False,
+        allow_q: tuple[sp.Symbol, ...] = (),
+    ) -> sp.Expr:
+        """A number, a parameter name or an expression of parameters; angles may carry units."""
+        if isinstance(node, bool) or node is None:
+            raise self.fail(where, f"expected a number or expression, got {_kind(node)}")
+        if isinstance(node, int):
+            value: sp.Expr = sp.Integer(node)
+        elif isinstance(node, float):
+            if node != node or node in (float("inf"), float("-inf")):
+                raise self.fail(where, "expected a finite number")
+            value = sp.Rational(repr(node))
+        elif isinstance(node, str):
+            value = self._parse_text(node.strip(), where, angle, allow_time, allow_q)
+        else:
+            raise self.fail(where, f"expected a number or expression, got {_kind(node)}")
+        if value.has(sp.nan, sp.zoo, sp.oo, -sp.oo):
+            raise self.fail(where, f"expected a finite value, got {node!r}")
+        if value.is_number:
+            if not value.is_real:
+                raise self.fail(where, f"expected a real value, got {node!r}")
+            if positive and not value > 0:
+                raise self.fail(where, f"expected a positive value, got {node!r}")
+            if nonnegative and value < 0:
+                raise self.fail(where, f"expected a non-negative value, got {node!r}")
+        return value
+
+    def _parse_text(
+        self,
+        text: str,
+        where: str,
+        angle: bool,
+        allow_time: bool,
+        allow_q: tuple[sp.Symbol, ...],
+    ) -> sp.Expr:
+        scale: sp.Expr = sp.Integer(1)
+        unit = _UNIT_RE.match(text)
+        if unit and (unit["value"] and not unit["value"].endswith(("*", "+", "-", "/", "("))):
+            if not angle:
+                raise self.fail(where, f"a unit ({unit['unit']}) is only allowed on angles")
+            text = unit["value"]
+            scale = sp.pi / 180 if unit["unit"] == "deg" else sp.Integer(1)
+        local = dict(_FUNCTIONS)
+        local.update(self.symbols)
+        if allow_time:
+            local["t"] = TIME
+        for s in allow_q:
+            local[s.name] = s
+        try:
+            value = parse_expr(text, local_dict=local, global_dict={"Integer": sp.Integer,
+                               "Float": sp.Float, "Rational": sp.Rational, "Symbol": sp.Symbol},
+                               transformations=standard_transformations, evaluate=True)
+        except Exception as exc:  # noqa: BLE001 - any parse failure is the user's input
+            what = "an angle (number, expression, or '<value> deg|rad')" if angle else (
+                "a number or expression")
+            raise self.fail(where, f"expected {what}, could not parse {text!r} ({exc.__class__.__name__})") from None
+        if not isinstance(value, sp.Expr):
+            raise self.fail(where, f"expected a number or expression, got {text!r}")
+        value = sp.nsimplify(value, rational=True) if value.has(sp.Float) else value
+        allowed = set(self.symbols.values()) | set(allow_q) | ({TIME} if allow_time else set())
+        unknown = sorted(str(s) for s in value.free_symbols - allowed)
+        if unknown:
+            raise self.fail(where, f"unknown name {unknown[0]!r} (not in 'parameters')")
+        return value * scale
+
+    def vector(self, node: Any, where: str, length: int | None, **kw) -> tuple[sp.Expr, ...]:
+        if not isinstance(node, list):
+            raise self.fail(where, f"expected a list, got {_kind(node)}")
+        if length is not None and len(node) != length:
+            raise self.fail(where, f"expected {length} entries, got {len(node)}")
+        return tuple(self.scalar(v, f"{where}[{i}]", **kw) for i, v in enumerate(node))
+
+    def matrix(self, node: Any, where: str, rows: int, cols: int, **kw) -> sp.Matrix:
+        if not isinstance(node, list) or len(node) != rows:
+            raise self.fail(where, f"expected a list of {rows} rows")
+        return sp.Matrix([self.vector(r, f"{where}[{i}]", cols, **kw) for i, r in enumerate(node)])
+
+
+def _kind(node: Any) -> str:
+    if node is None:
+        return "nothing (null)"
+    return {dict: "a mapping", list: "a list", str: "a string", bool: "a boolean",
+            int: "an integer", float: "a number"}.get(type(node), type(node).__name__)
+
+
+def _join(where: str, key: Any) -> str:
+    return f"{where}.{key}" if where else str(key)
+
+
+def load_spec(path: str | Path) -> RobotSpec:
+    """Read and validate a spec file; raises `SpecError` naming the file and the field."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise SpecError(str(path), "", f"cannot read file ({exc.strerror})") from None
+    return parse_spec(text, str(path))
+
+
+def parse_spec(text: str, path: str = "<spec>") -> RobotSpec:
+    try:
+        tree = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise SpecError(path, where, f"YAML syntax error: {problem}") from None
+
+    top_required = {"name", "kinematics", "gravity", "links"}
+    top_optional = {"description", "parameters", "controller", "trajectory", "simulation",
+                    "torque_limits", "reference", "references"}
+    bootstrap = _Reader(path, {})
+    bootstrap.mapping(tree, "", top_required, top_optional)
+
+    name = bootstrap.text(tree["name"], "name")
+    if not _NAME_RE.match(name):
+        raise bootstrap.fail("name", f"expected a lower-case C identifier ([a-z][a-z0-9_]*), got {name!r}")
+    description = bootstrap.text(tree.get("description", ""), "description")
+    kinematics = bootstrap.choice(tree["kinematics"], "kinematics", KINEMATICS)
+
+    parameters, symbols = _read_parameters(tree.get("parameters", {}) or {}, path)
+    r = _Reader(path, symbols)
+
+    gravity = r.vector(tree["gravity"], "gravity", 3)
+    if not isinstance(tree["links"], list) or not tree["links"]:
+        raise r.fail("links", "expected a non-empty list of links, base to tip")
+    links = tuple(_read_link(r, node, f"links[{i}]", kinematics, i)
+                  for i, node in enumerate(tree["links"]))
+    names = [link.name for link in links]
+    if len(set(names)) != len(names):
+        raise r.fail("links", f"link names must be unique, got {names}")
+    n = len(links)
+
+    controllers = _read_controller(r, tree.get("controller"), n) if "controller" in tree else {}
+    trajectory = None
+    if "trajectory" in tree:
+        traj = r.mapping(tree["trajectory"], "trajectory", {"q_d"}, set())
+        trajectory = r.vector(traj["q_d"], "trajectory.q_d", n, allow_time=True)
+    simulation = _read_simulation(r, tree["simulation"], n) if "simulation" in tree else None
+    torque_limits = None
+    if "torque_limits" in tree:
+        torque_limits = r.vector(tree["torque_limits"], "torque_limits", n, positive=True)
+    references = _read_references(r, tree, n)
+
+    return RobotSpec(
+        path=path,
+        source_text=text,
+        name=name,
+        description=description,
+        kinematics=kinematics,
+        gravity=gravity,  # type: ignore[arg-type]
+        parameters=parameters,
+        links=links,
+        controllers=controllers,
+        trajectory=trajectory,
+        simulation=simulation,
+        torque_limits=torque_limits,
+        references=references,
+    )
+
+
+def _read_parameters(node: Any, path: str) -> tuple[dict[sp.Symbol, sp.Expr | None], dict[str, sp.Symbol]]:
+    r = _Reader(path, {})
+    if not isinstance(node, dict):
+        raise r.fail("parameters", f"expected a mapping of name: value, got {_kind(node)}")
+    symbols: dict[str, sp.Symbol] = {}
+    values: dict[sp.Symbol, sp.Expr | None] = {}
+    for key, raw in node.items():
+        where = f"parameters.{key}"
+        if not isinstance(key, str) or not _PARAM_RE.match(key) or key in _RESERVED or key in _FUNCTIONS:
+            raise r.fail(where, "expected a parameter name (letters, digits, _; not a reserved name)")
+        symbols[key] = sp.Symbol(key, real=True)
+    for key, raw in node.items():
+        sym = symbols[key]
+        if raw is None:
+            values[sym] = None  # stays symbolic: derivation works, code generation asks for a value
+            continue
+        # a parameter's value may itself carry an angle unit; it may not refer to other parameters
+        values[sym] = _Reader(path, {}).scalar(raw, f"parameters.{key}", angle=True)
+    return values, symbols
+
+
+def _read_link(r: _Reader, node: Any, where: str, kinematics: str, index: int) -> LinkSpec:
+    common_required = {"joint", "mass", "com", "inertia"}
+    if kinematics == "planar":
+        node = r.mapping(node, where, common_required | {"length"}, {"name", "offset"})
+    else:
+        node = r.mapping(node, where, common_required | {"a", "alpha", "d"}, {"name", "theta"})
+    name = r.text(node.get("name", f"link{index + 1}"), f"{where}.name")
+    if not _PARAM_RE.match(name):
+        raise r.fail(f"{where}.name", f"expected an identifier, got {name!r}")
+    joint = r.choice(node["joint"], f"{where}.joint", JOINT_TYPES)
+    mass = r.scalar(node["mass"], f"{where}.mass", nonnegative=True)
+
+    if kinematics == "planar":
+        com = r.mapping(node["com"], f"{where}.com", {"distance"}, {"angle"})
+        inertia_zz = r.scalar(node["inertia"], f"{where}.inertia", nonnegative=True)
+        return LinkSpec(
+            name=name, joint=joint, mass=mass,
+            length=r.scalar(node["length"], f"{where}.length"),
+            offset=r.scalar(node.get("offset", 0), f"{where}.offset", angle=True),
+            com_distance=r.scalar(com["distance"], f"{where}.com.distance"),
+            com_angle=r.scalar(com.get("angle", 0), f"{where}.com.angle", angle=True),
+            inertia_zz=inertia_zz,
+        )
+
+    com3 = r.vector(node["com"], f"{where}.com", 3)
+    inertia = _read_inertia_tensor(r, node["inertia"], f"{where}.inertia")
+    return LinkSpec(
+        name=name, joint=joint, mass=mass,
+        a=r.scalar(node["a"], f"{where}.a"),
+        alpha=r.scalar(node["alpha"], f"{where}.alpha", angle=True),
+        d=r.scalar(node["d"], f"{where}.d"),
+        theta=r.scalar(node.get("theta", 0), f"{where}.theta", angle=True),
+        com=com3,  # type: ignore[arg-type]
+        inertia=inertia,
+    )
+
+
+def _read_inertia_tensor(r: _Reader, node: Any, where: str) -> sp.Matrix:
+    """A centroidal inertia tensor: a 3x3 list or {xx, yy, zz, xy, xz, yz}; symmetric and PSD."""
+    if isinstance(node, dict):
+        node = r.mapping(node, where, {"xx", "yy", "zz"}, {"xy", "xz", "yz"})
+        get = {k: r.scalar(node.get(k, 0), f"{where}.{k}") for k in ("xx", "yy", "zz", "xy", "xz", "yz")}
+        tensor = sp.Matrix([[get["xx"], get["xy"], get["xz"]],
+                            [get["xy"], get["yy"], get["yz"]],
+                            [get["xz"], get["yz"], get["zz"]]])
+    else:
+        tensor = r.matrix(node, where, 3, 3)
+        for i in range(3):
+            for j in range(i + 1, 3):
+                if sp.simplify(tensor[i, j] - tensor[j, i]) != 0:
+                    raise r.fail(f"{where}[{i}][{j}]",
+                                 f"inertia tensor must be symmetric: [{i}][{j}] = {tensor[i, j]} but "
+                                 f"[{j}][{i}] = {tensor[j, i]}")
+    if all(v.is_number for v in tensor):
+        # Sylvester's criterion for semi-definiteness needs all principal minors, not leading ones
+        for rows in ((0,), (1,), (2,), (0, 1), (0, 2), (1, 2), (0, 1, 2)):
+            minor = tensor.extract(list(rows), list(rows)).det()
+            if minor < 0:
+                raise r.fail(where, "inertia tensor must be positive semi-definite "
+                             f"(principal minor over axes {rows} is {sp.N(minor, 6)})")
+    return tensor
+
+
+def _read_gains(r: _Reader, node: Any, where: str, n: int, nonlinear: bool) -> GainSpec:
+    if nonlinear:
+        node = r.mapping(node, where, {"kp", "kv", "alpha", "beta"},
+                         {"kp_shape", "kv_shape", "kv_argument"})
+    else:
+        node = r.mapping(node, where, {"kp", "kv"}, set())
+    kp = r.vector(node["kp"], f"{where}.kp", n, positive=True)
+    kv = r.vector(node["kv"], f"{where}.kv", n, positive=True)
+    if not nonlinear:
+        return GainSpec(kp=kp, kv=kv)
+    shapes = tuple(sorted(GAIN_SHAPES))
+    return GainSpec(
+        kp=kp,
+        kv=kv,
+        kp_shape=r.choice(node.get("kp_shape", "inverse_abs"), f"{where}.kp_shape", shapes),
+        kv_shape=r.choice(node.get("kv_shape", "inverse_abs"), f"{where}.kv_shape", shapes),
+        alpha=r.vector(node["alpha"], f"{where}.alpha", n, positive=True),
+        beta=r.vector(node["beta"], f"{where}.beta", n, positive=True),
+        kv_argument=r.choice(node.get("kv_argument", "de"), f"{where}.kv_argument", KV_ARGUMENTS),
+    )
+
+
+def _read_controller(r: _Reader, node: Any, n: int) -> dict[str, GainSpec]:
+    node = r.mapping(node, "controller", set(), {"linear", "nonlinear"})
+    out: dict[str, GainSpec] = {}
+    if "linear" in node:
+        out["linear"] = _read_gains(r, node["linear"], "controller.linear", n, nonlinear=False)
+    if "nonlinear" in node:
+        out["nonlinear"] = _read_gains(r, node["nonlinear"], "controller.nonlinear", n, nonlinear=True)
+    return out
+
+
+def _read_simulation(r: _Reader, node: Any, n: int) -> SimulationSpec:
+    node = r.mapping(node, "simulation", {"t_final"}, {"q0", "dq0", "rate_hz"})
+    zeros = [0] * n
+    return SimulationSpec(
+        t_final=r.scalar(node["t_final"], "simulation.t_final", positive=True),
+        q0=r.vector(node.get("q0", zeros), "simulation.q0", n, angle=True),
+        dq0=r.vector(node.get("dq0", zeros), "simulation.dq0", n),
+        rate_hz=r.scalar(node.get("rate_hz", 1000), "simulation.rate_hz", positive=True),
+    )
+
+
+def _read_references(r: _Reader, tree: dict, n: int) -> tuple[ReferenceSpec, ...]:
+    if "reference" in tree and "references" in tree:
+        raise r.fail("references", "give either 'reference' or 'references', not both")
+    if "reference" in tree:
+        nodes = [("reference", tree["reference"])]
+    elif "references" in tree:
+        if not isinstance(tree["references"], list):
+            raise r.fail("references", f"expected a list, got {_kind(tree['references'])}")
+        nodes = [(f"references[{i}]", v) for i, v in enumerate(tree["references"])]
+    else:
+        return ()
+    q = tuple(sp.Symbol(f"q{i + 1}", real=True) for i in range(n))
+    dq = tuple(sp.Symbol(f"dq{i + 1}", real=True) for i in range(n))
+    out = []
+    for where, node in nodes:
+        node = r.mapping(node, where, {"source"},
+                         {"tolerance", "mass_matrix", "coriolis_matrix", "gravity_vector", "symbolic"})
+        symbolic = node.get("symbolic", False)
+        if not isinstance(symbolic, bool):
+            raise r.fail(f"{where}.symbolic", f"expected true or false, got {_kind(symbolic)}")
+        mats: dict[str, sp.Matrix | None] = {}
+        for key, is_vector, variables in (("mass_matrix", False, q), ("coriolis_matrix", False, q + dq),
+                                          ("gravity_vector", True, q)):
+            if key not in node:
+                mats[key] = None
+            elif is_vector:
+                mats[key] = sp.Matrix(r.vector(node[key], f"{where}.{key}", n, allow_q=variables))
+            else:
+                mats[key] = r.matrix(node[key], f"{where}.{key}", n, n, allow_q=variables)
+        out.append(ReferenceSpec(
+            source=r.text(node["source"], f"{where}.source"),
+            tolerance=r.scalar(node.get("tolerance", 0), f"{where}.tolerance", nonnegative=True),
+            symbolic=symbolic,
+            **mats,
+        ))
+    return tuple(out)

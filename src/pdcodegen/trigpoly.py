@@ -1,0 +1,112 @@
+"""Exact trigonometric polynomials in s_i = sin(q_i), c_i = cos(q_i) for revolute joints.
+
+Every expression the derivation produces is a polynomial in these (and in prismatic q_i). Reduced
+modulo s_i^2 + c_i^2 - 1 (no power of s_i above one) the representation is unique, so an identity
+holds exactly when the normal form of its difference is zero: that is the proof stage's workhorse.
+It also keeps expressions compact and lets generated code compute each sin/cos once.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import sympy as sp
+
+
+def joint_coordinates(n: int) -> tuple[tuple[sp.Symbol, ...], tuple[sp.Symbol, ...]]:
+    """The joint positions q1..qn and velocities dq1..dqn shared by every stage."""
+    q = tuple(sp.Symbol(f"q{i + 1}", real=True) for i in range(n))
+    dq = tuple(sp.Symbol(f"dq{i + 1}", real=True) for i in range(n))
+    return q, dq
+
+
+@dataclass(frozen=True)
+class TrigVariables:
+    """Joint coordinates and, for each revolute joint, the symbols standing for sin and cos."""
+
+    q: tuple[sp.Symbol, ...]
+    dq: tuple[sp.Symbol, ...]
+    revolute: tuple[bool, ...]
+
+    @classmethod
+    def for_joints(cls, joint_types: tuple[str, ...]) -> TrigVariables:
+        q, dq = joint_coordinates(len(joint_types))
+        return cls(q=q, dq=dq, revolute=tuple(j == "revolute" for j in joint_types))
+
+    @property
+    def n(self) -> int:
+        return len(self.q)
+
+    def s(self, i: int) -> sp.Symbol:
+        return sp.Symbol(f"s{i + 1}", real=True)
+
+    def c(self, i: int) -> sp.Symbol:
+        return sp.Symbol(f"c{i + 1}", real=True)
+
+    @property
+    def trig_pairs(self) -> tuple[tuple[int, sp.Symbol, sp.Symbol], ...]:
+        return tuple((i, self.s(i), self.c(i)) for i in range(self.n) if self.revolute[i])
+
+    def to_q(self, expr):
+        """Replace s_i, c_i by sin(q_i), cos(q_i): the form users and other libraries read."""
+        mapping = {}
+        for i, s, c in self.trig_pairs:
+            mapping[s] = sp.sin(self.q[i])
+            mapping[c] = sp.cos(self.q[i])
+        return expr.xreplace(mapping)
+
+    def from_q(self, expr):
+        """Rewrite an expression in sin/cos of q into the polynomial form (sums of angles expanded)."""
+        expr = sp.sympify(expr)
+        revolute_q = {self.q[i] for i, _, _ in self.trig_pairs}
+        if not expr.free_symbols & revolute_q:
+            return expr
+        expr = sp.expand_trig(expr)
+        mapping = {}
+        for i, s, c in self.trig_pairs:
+            mapping[sp.sin(self.q[i])] = s
+            mapping[sp.cos(self.q[i])] = c
+        expr = expr.xreplace(mapping)
+        leftover = expr.free_symbols & revolute_q
+        if leftover:
+            raise ValueError(f"cannot write {expr} as a polynomial in sin/cos of {sorted(map(str, leftover))}")
+        return expr
+
+    def normal_form(self, expr):
+        """The unique reduced form: expanded, with every s_i of degree at most one."""
+        if isinstance(expr, sp.MatrixBase):
+            return expr.applyfunc(self.normal_form)
+        expr = sp.expand(expr)
+        for _, s, c in self.trig_pairs:
+            if not expr.has(s):
+                continue
+            expr = expr.replace(
+                lambda e, s=s: e.is_Pow and e.base == s and e.exp.is_Integer and e.exp >= 2,
+                lambda e, s=s, c=c: s ** (e.exp % 2) * (1 - c**2) ** (e.exp // 2),
+            )
+            expr = sp.expand(expr)
+        return expr
+
+    def diff(self, expr, i: int):
+        """d expr / d q_i, for an expression in polynomial form (chain rule through s_i, c_i)."""
+        if isinstance(expr, sp.MatrixBase):
+            return expr.applyfunc(lambda e: self.diff(e, i))
+        if not self.revolute[i]:
+            return sp.diff(expr, self.q[i])
+        s, c = self.s(i), self.c(i)
+        return sp.diff(expr, s) * c - sp.diff(expr, c) * s
+
+    def time_derivative(self, expr, extra: dict[sp.Symbol, sp.Expr] | None = None):
+        """d/dt along q' = dq: sum_i d expr/d q_i dq_i (+ d expr/d x * x' for each given x)."""
+        if isinstance(expr, sp.MatrixBase):
+            return expr.applyfunc(lambda e: self.time_derivative(e, extra))
+        total = sum((self.diff(expr, i) * self.dq[i] for i in range(self.n)), sp.Integer(0))
+        for x, rate in (extra or {}).items():
+            total += sp.diff(expr, x) * rate
+        return total
+
+    def is_zero(self, expr) -> bool:
+        """Exact identity test: the normal form is the zero polynomial."""
+        if isinstance(expr, sp.MatrixBase):
+            return all(self.is_zero(e) for e in expr)
+        return self.normal_form(expr) == 0
