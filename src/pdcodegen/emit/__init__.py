@@ -1,0 +1,1 @@
+"""Emit stage (placeholder until the code generator lands)."""
