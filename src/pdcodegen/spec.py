@@ -10,7 +10,10 @@ The format is documented in ``docs/spec-format.md``.
 from __future__ import annotations
 
 import hashlib
+import io
+import keyword
 import re
+import tokenize
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -30,8 +33,15 @@ TIME = sp.Symbol("t", real=True)
 
 _NAME_RE = re.compile(r"^[a-z][a-z0-9_]*$")
 _PARAM_RE = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
-_UNIT_RE = re.compile(r"^(?P<value>.+?)\s*(?P<unit>deg|rad)$")
+# a unit follows a space, a digit or ')': so a parameter named `grad` or `theta_deg` stays a name
+_UNIT_RE = re.compile(r"^(?P<value>.+?)(?:(?<=[0-9.)])\s*|\s+)(?P<unit>deg|rad)$")
 _RESERVED = {"t", "pi", "E", "I", "S", "N", "O", "Q"}
+# the derivation's own symbols (q_i, dq_i, s_i = sin q_i, c_i = cos q_i): a parameter with such a
+# name would be the same SymPy symbol and silently merge with them
+_COORDINATE_RE = re.compile(r"^(q|dq|s|c)[0-9]+$")
+# what an expression may contain; anything else (attribute access, indexing, strings, lambdas)
+# never belongs in a spec and must not reach `parse_expr`, which evaluates its input
+_OPERATORS = {"+", "-", "*", "/", "**", "(", ")", ","}
 _FUNCTIONS = {
     "sin": sp.sin,
     "cos": sp.cos,
@@ -138,9 +148,16 @@ class RobotSpec:
 class _Reader:
     """Walks the YAML tree, keeping the dotted field path for error messages."""
 
-    def __init__(self, path: str, symbols: dict[str, sp.Symbol]):
+    def __init__(
+        self,
+        path: str,
+        symbols: dict[str, sp.Symbol],
+        values: dict[sp.Symbol, sp.Expr] | None = None,
+    ):
         self.path = path
         self.symbols = symbols
+        # numeric parameter values: range checks (mass >= 0, gains > 0, ...) see through names
+        self.values = values or {}
 
     def fail(self, where: str, problem: str) -> SpecError:
         return SpecError(self.path, where, problem)
@@ -196,13 +213,17 @@ class _Reader:
             raise self.fail(where, f"expected a number or expression, got {_kind(node)}")
         if value.has(sp.nan, sp.zoo, sp.oo, -sp.oo):
             raise self.fail(where, f"expected a finite value, got {node!r}")
-        if value.is_number:
-            if not value.is_real:
-                raise self.fail(where, f"expected a real value, got {node!r}")
-            if positive and not value > 0:
-                raise self.fail(where, f"expected a positive value, got {node!r}")
-            if nonnegative and value < 0:
-                raise self.fail(where, f"expected a non-negative value, got {node!r}")
+        number = value.xreplace(self.values) if self.values else value
+        if number.is_number:
+            shown = repr(node) if number == value else f"{node!r} (= {number})"
+            if number.has(sp.nan, sp.zoo, sp.oo, -sp.oo):
+                raise self.fail(where, f"expected a finite value, got {shown}")
+            if not number.is_real:
+                raise self.fail(where, f"expected a real value, got {shown}")
+            if positive and not number > 0:
+                raise self.fail(where, f"expected a positive value, got {shown}")
+            if nonnegative and number < 0:
+                raise self.fail(where, f"expected a non-negative value, got {shown}")
         return value
 
     def _parse_text(
@@ -226,14 +247,29 @@ class _Reader:
             local["t"] = TIME
         for s in allow_q:
             local[s.name] = s
+        self._check_tokens(text, where, local)
         try:
-            value = parse_expr(text, local_dict=local, global_dict={"Integer": sp.Integer,
-                               "Float": sp.Float, "Rational": sp.Rational, "Symbol": sp.Symbol},
-                               transformations=standard_transformations, evaluate=True)
+            value = parse_expr(
+                text,
+                local_dict=local,
+                global_dict={
+                    "Integer": sp.Integer,
+                    "Float": sp.Float,
+                    "Rational": sp.Rational,
+                    "Symbol": sp.Symbol,
+                },
+                transformations=standard_transformations,
+                evaluate=True,
+            )
         except Exception as exc:  # noqa: BLE001 - any parse failure is the user's input
-            what = "an angle (number, expression, or '<value> deg|rad')" if angle else (
-                "a number or expression")
-            raise self.fail(where, f"expected {what}, could not parse {text!r} ({exc.__class__.__name__})") from None
+            what = (
+                "an angle (number, expression, or '<value> deg|rad')"
+                if angle
+                else ("a number or expression")
+            )
+            raise self.fail(
+                where, f"expected {what}, could not parse {text!r} ({exc.__class__.__name__})"
+            ) from None
         if not isinstance(value, sp.Expr):
             raise self.fail(where, f"expected a number or expression, got {text!r}")
         value = sp.nsimplify(value, rational=True) if value.has(sp.Float) else value
@@ -242,6 +278,29 @@ class _Reader:
         if unknown:
             raise self.fail(where, f"unknown name {unknown[0]!r} (not in 'parameters')")
         return value * scale
+
+    def _check_tokens(self, text: str, where: str, names: dict[str, Any]) -> None:
+        """Only numbers, known names and arithmetic: nothing else is handed to `parse_expr`."""
+        try:
+            tokens = list(tokenize.generate_tokens(io.StringIO(text).readline))
+        except (tokenize.TokenError, SyntaxError, IndentationError):
+            raise self.fail(
+                where, f"expected a number or expression, could not parse {text!r}"
+            ) from None
+        for tok in tokens:
+            if tok.type in (tokenize.NUMBER, tokenize.NEWLINE, tokenize.NL, tokenize.ENDMARKER):
+                continue
+            if tok.type == tokenize.NAME:
+                if tok.string not in names:
+                    raise self.fail(where, f"unknown name {tok.string!r} (not in 'parameters')")
+                continue
+            if tok.type == tokenize.OP and tok.string in _OPERATORS:
+                continue
+            raise self.fail(
+                where,
+                f"expected a number or expression of + - * / ** and parameters, "
+                f"got {tok.string!r} in {text!r}",
+            )
 
     def vector(self, node: Any, where: str, length: int | None, **kw) -> tuple[sp.Expr, ...]:
         if not isinstance(node, list):
@@ -256,11 +315,32 @@ class _Reader:
         return sp.Matrix([self.vector(r, f"{where}[{i}]", cols, **kw) for i, r in enumerate(node)])
 
 
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """PyYAML's safe loader, except that a key given twice in one mapping is an error."""
+
+    def construct_mapping(self, node, deep=False):
+        seen = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            if isinstance(key, str | int | float | bool) and key in seen:
+                raise yaml.constructor.ConstructorError(
+                    None, None, f"duplicate key {key!r}", key_node.start_mark
+                )
+            seen.add(key)
+        return super().construct_mapping(node, deep=deep)
+
+
 def _kind(node: Any) -> str:
     if node is None:
         return "nothing (null)"
-    return {dict: "a mapping", list: "a list", str: "a string", bool: "a boolean",
-            int: "an integer", float: "a number"}.get(type(node), type(node).__name__)
+    return {
+        dict: "a mapping",
+        list: "a list",
+        str: "a string",
+        bool: "a boolean",
+        int: "an integer",
+        float: "a number",
+    }.get(type(node), type(node).__name__)
 
 
 def _join(where: str, key: Any) -> str:
@@ -279,33 +359,49 @@ def load_spec(path: str | Path) -> RobotSpec:
 
 def parse_spec(text: str, path: str = "<spec>") -> RobotSpec:
     try:
-        tree = yaml.safe_load(text)
+        tree = yaml.load(text, Loader=_UniqueKeyLoader)  # safe: a SafeLoader subclass
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else ""
         problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise SpecError(path, where, f"YAML syntax error: {problem}") from None
+        kind = (
+            "YAML error"
+            if isinstance(exc, yaml.constructor.ConstructorError)
+            else "YAML syntax error"
+        )
+        raise SpecError(path, where, f"{kind}: {problem}") from None
 
     top_required = {"name", "kinematics", "gravity", "links"}
-    top_optional = {"description", "parameters", "controller", "trajectory", "simulation",
-                    "torque_limits", "reference", "references"}
+    top_optional = {
+        "description",
+        "parameters",
+        "controller",
+        "trajectory",
+        "simulation",
+        "torque_limits",
+        "reference",
+        "references",
+    }
     bootstrap = _Reader(path, {})
     bootstrap.mapping(tree, "", top_required, top_optional)
 
     name = bootstrap.text(tree["name"], "name")
     if not _NAME_RE.match(name):
-        raise bootstrap.fail("name", f"expected a lower-case C identifier ([a-z][a-z0-9_]*), got {name!r}")
+        raise bootstrap.fail(
+            "name", f"expected a lower-case C identifier ([a-z][a-z0-9_]*), got {name!r}"
+        )
     description = bootstrap.text(tree.get("description", ""), "description")
     kinematics = bootstrap.choice(tree["kinematics"], "kinematics", KINEMATICS)
 
     parameters, symbols = _read_parameters(tree.get("parameters", {}) or {}, path)
-    r = _Reader(path, symbols)
+    r = _Reader(path, symbols, {s: v for s, v in parameters.items() if v is not None})
 
     gravity = r.vector(tree["gravity"], "gravity", 3)
     if not isinstance(tree["links"], list) or not tree["links"]:
         raise r.fail("links", "expected a non-empty list of links, base to tip")
-    links = tuple(_read_link(r, node, f"links[{i}]", kinematics, i)
-                  for i, node in enumerate(tree["links"]))
+    links = tuple(
+        _read_link(r, node, f"links[{i}]", kinematics, i) for i, node in enumerate(tree["links"])
+    )
     names = [link.name for link in links]
     if len(set(names)) != len(names):
         raise r.fail("links", f"link names must be unique, got {names}")
@@ -339,16 +435,29 @@ def parse_spec(text: str, path: str = "<spec>") -> RobotSpec:
     )
 
 
-def _read_parameters(node: Any, path: str) -> tuple[dict[sp.Symbol, sp.Expr | None], dict[str, sp.Symbol]]:
+def _read_parameters(
+    node: Any, path: str
+) -> tuple[dict[sp.Symbol, sp.Expr | None], dict[str, sp.Symbol]]:
     r = _Reader(path, {})
     if not isinstance(node, dict):
         raise r.fail("parameters", f"expected a mapping of name: value, got {_kind(node)}")
     symbols: dict[str, sp.Symbol] = {}
     values: dict[sp.Symbol, sp.Expr | None] = {}
-    for key, raw in node.items():
+    for key in node:
         where = f"parameters.{key}"
-        if not isinstance(key, str) or not _PARAM_RE.match(key) or key in _RESERVED or key in _FUNCTIONS:
-            raise r.fail(where, "expected a parameter name (letters, digits, _; not a reserved name)")
+        if (
+            not isinstance(key, str)
+            or not _PARAM_RE.match(key)
+            or key in _RESERVED
+            or key in _FUNCTIONS
+            or keyword.iskeyword(key)
+            or _COORDINATE_RE.match(key)
+        ):
+            raise r.fail(
+                where,
+                "expected a parameter name (letters, digits, _; not a reserved name: "
+                "t, pi, E, I, S, N, O, Q, a function, a Python keyword, q1, dq1, s1, c1, ...)",
+            )
         symbols[key] = sp.Symbol(key, real=True)
     for key, raw in node.items():
         sym = symbols[key]
@@ -376,7 +485,9 @@ def _read_link(r: _Reader, node: Any, where: str, kinematics: str, index: int) -
         com = r.mapping(node["com"], f"{where}.com", {"distance"}, {"angle"})
         inertia_zz = r.scalar(node["inertia"], f"{where}.inertia", nonnegative=True)
         return LinkSpec(
-            name=name, joint=joint, mass=mass,
+            name=name,
+            joint=joint,
+            mass=mass,
             length=r.scalar(node["length"], f"{where}.length"),
             offset=r.scalar(node.get("offset", 0), f"{where}.offset", angle=True),
             com_distance=r.scalar(com["distance"], f"{where}.com.distance"),
@@ -387,7 +498,9 @@ def _read_link(r: _Reader, node: Any, where: str, kinematics: str, index: int) -
     com3 = r.vector(node["com"], f"{where}.com", 3)
     inertia = _read_inertia_tensor(r, node["inertia"], f"{where}.inertia")
     return LinkSpec(
-        name=name, joint=joint, mass=mass,
+        name=name,
+        joint=joint,
+        mass=mass,
         a=r.scalar(node["a"], f"{where}.a"),
         alpha=r.scalar(node["alpha"], f"{where}.alpha", angle=True),
         d=r.scalar(node["d"], f"{where}.d"),
@@ -401,32 +514,46 @@ def _read_inertia_tensor(r: _Reader, node: Any, where: str) -> sp.Matrix:
     """A centroidal inertia tensor: a 3x3 list or {xx, yy, zz, xy, xz, yz}; symmetric and PSD."""
     if isinstance(node, dict):
         node = r.mapping(node, where, {"xx", "yy", "zz"}, {"xy", "xz", "yz"})
-        get = {k: r.scalar(node.get(k, 0), f"{where}.{k}") for k in ("xx", "yy", "zz", "xy", "xz", "yz")}
-        tensor = sp.Matrix([[get["xx"], get["xy"], get["xz"]],
-                            [get["xy"], get["yy"], get["yz"]],
-                            [get["xz"], get["yz"], get["zz"]]])
+        get = {
+            k: r.scalar(node.get(k, 0), f"{where}.{k}")
+            for k in ("xx", "yy", "zz", "xy", "xz", "yz")
+        }
+        tensor = sp.Matrix(
+            [
+                [get["xx"], get["xy"], get["xz"]],
+                [get["xy"], get["yy"], get["yz"]],
+                [get["xz"], get["yz"], get["zz"]],
+            ]
+        )
     else:
         tensor = r.matrix(node, where, 3, 3)
         for i in range(3):
             for j in range(i + 1, 3):
                 if sp.simplify(tensor[i, j] - tensor[j, i]) != 0:
-                    raise r.fail(f"{where}[{i}][{j}]",
-                                 f"inertia tensor must be symmetric: [{i}][{j}] = {tensor[i, j]} but "
-                                 f"[{j}][{i}] = {tensor[j, i]}")
-    if all(v.is_number for v in tensor):
+                    raise r.fail(
+                        f"{where}[{i}][{j}]",
+                        f"inertia tensor must be symmetric: [{i}][{j}] = {tensor[i, j]} but "
+                        f"[{j}][{i}] = {tensor[j, i]}",
+                    )
+    tensor_values = tensor.xreplace(r.values) if r.values else tensor
+    if all(v.is_number for v in tensor_values):
         # Sylvester's criterion for semi-definiteness needs all principal minors, not leading ones
         for rows in ((0,), (1,), (2,), (0, 1), (0, 2), (1, 2), (0, 1, 2)):
-            minor = tensor.extract(list(rows), list(rows)).det()
+            minor = tensor_values.extract(list(rows), list(rows)).det()
             if minor < 0:
-                raise r.fail(where, "inertia tensor must be positive semi-definite "
-                             f"(principal minor over axes {rows} is {sp.N(minor, 6)})")
+                raise r.fail(
+                    where,
+                    "inertia tensor must be positive semi-definite "
+                    f"(principal minor over axes {rows} is {sp.N(minor, 6)})",
+                )
     return tensor
 
 
 def _read_gains(r: _Reader, node: Any, where: str, n: int, nonlinear: bool) -> GainSpec:
     if nonlinear:
-        node = r.mapping(node, where, {"kp", "kv", "alpha", "beta"},
-                         {"kp_shape", "kv_shape", "kv_argument"})
+        node = r.mapping(
+            node, where, {"kp", "kv", "alpha", "beta"}, {"kp_shape", "kv_shape", "kv_argument"}
+        )
     else:
         node = r.mapping(node, where, {"kp", "kv"}, set())
     kp = r.vector(node["kp"], f"{where}.kp", n, positive=True)
@@ -451,7 +578,9 @@ def _read_controller(r: _Reader, node: Any, n: int) -> dict[str, GainSpec]:
     if "linear" in node:
         out["linear"] = _read_gains(r, node["linear"], "controller.linear", n, nonlinear=False)
     if "nonlinear" in node:
-        out["nonlinear"] = _read_gains(r, node["nonlinear"], "controller.nonlinear", n, nonlinear=True)
+        out["nonlinear"] = _read_gains(
+            r, node["nonlinear"], "controller.nonlinear", n, nonlinear=True
+        )
     return out
 
 
@@ -481,24 +610,35 @@ def _read_references(r: _Reader, tree: dict, n: int) -> tuple[ReferenceSpec, ...
     dq = tuple(sp.Symbol(f"dq{i + 1}", real=True) for i in range(n))
     out = []
     for where, node in nodes:
-        node = r.mapping(node, where, {"source"},
-                         {"tolerance", "mass_matrix", "coriolis_matrix", "gravity_vector", "symbolic"})
+        node = r.mapping(
+            node,
+            where,
+            {"source"},
+            {"tolerance", "mass_matrix", "coriolis_matrix", "gravity_vector", "symbolic"},
+        )
         symbolic = node.get("symbolic", False)
         if not isinstance(symbolic, bool):
             raise r.fail(f"{where}.symbolic", f"expected true or false, got {_kind(symbolic)}")
         mats: dict[str, sp.Matrix | None] = {}
-        for key, is_vector, variables in (("mass_matrix", False, q), ("coriolis_matrix", False, q + dq),
-                                          ("gravity_vector", True, q)):
+        for key, is_vector, variables in (
+            ("mass_matrix", False, q),
+            ("coriolis_matrix", False, q + dq),
+            ("gravity_vector", True, q),
+        ):
             if key not in node:
                 mats[key] = None
             elif is_vector:
                 mats[key] = sp.Matrix(r.vector(node[key], f"{where}.{key}", n, allow_q=variables))
             else:
                 mats[key] = r.matrix(node[key], f"{where}.{key}", n, n, allow_q=variables)
-        out.append(ReferenceSpec(
-            source=r.text(node["source"], f"{where}.source"),
-            tolerance=r.scalar(node.get("tolerance", 0), f"{where}.tolerance", nonnegative=True),
-            symbolic=symbolic,
-            **mats,
-        ))
+        out.append(
+            ReferenceSpec(
+                source=r.text(node["source"], f"{where}.source"),
+                tolerance=r.scalar(
+                    node.get("tolerance", 0), f"{where}.tolerance", nonnegative=True
+                ),
+                symbolic=symbolic,
+                **mats,
+            )
+        )
     return tuple(out)
