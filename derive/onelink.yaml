@@ -24,6 +24,9 @@ simulation:
   q0: [0]
   dq0: [0]
   rate_hz: 1000
+  claims:
+    - {controller: linear, joint: 1, settling_time: 12, source: "paper section 4.1, Figure 2",
+       text: "the tracking error converges to zero after 12 seconds"}
 reference:
   source: "paper eq. (20)"
   symbolic: true

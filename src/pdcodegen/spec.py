@@ -103,11 +103,23 @@ class ReferenceSpec:
 
 
 @dataclass(frozen=True)
+class ClaimSpec:
+    """A printed claim about the closed loop, checked against simulation by `pdcodegen report`."""
+
+    controller: str
+    source: str
+    text: str
+    joint: int | None = None  # 1-based
+    settling_time: sp.Expr | None = None  # seconds, as stated ("about ...")
+
+
+@dataclass(frozen=True)
 class SimulationSpec:
     t_final: sp.Expr
     q0: tuple[sp.Expr, ...]
     dq0: tuple[sp.Expr, ...]
     rate_hz: sp.Expr
+    claims: tuple[ClaimSpec, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -585,13 +597,33 @@ def _read_controller(r: _Reader, node: Any, n: int) -> dict[str, GainSpec]:
 
 
 def _read_simulation(r: _Reader, node: Any, n: int) -> SimulationSpec:
-    node = r.mapping(node, "simulation", {"t_final"}, {"q0", "dq0", "rate_hz"})
+    node = r.mapping(node, "simulation", {"t_final"}, {"q0", "dq0", "rate_hz", "claims"})
     zeros = [0] * n
+    claims_node = node.get("claims", [])
+    if not isinstance(claims_node, list):
+        raise r.fail("simulation.claims", f"expected a list, got {_kind(claims_node)}")
+    claims = []
+    for i, c in enumerate(claims_node):
+        where = f"simulation.claims[{i}]"
+        c = r.mapping(c, where, {"controller", "source", "text"}, {"joint", "settling_time"})
+        joint = c.get("joint")
+        if joint is not None and (isinstance(joint, bool) or not isinstance(joint, int)
+                                  or not 1 <= joint <= n):
+            raise r.fail(f"{where}.joint", f"expected a joint number from 1 to {n}, got {joint!r}")
+        claims.append(ClaimSpec(
+            controller=r.choice(c["controller"], f"{where}.controller", ("linear", "nonlinear")),
+            source=r.text(c["source"], f"{where}.source"),
+            text=r.text(c["text"], f"{where}.text"),
+            joint=joint,
+            settling_time=(r.scalar(c["settling_time"], f"{where}.settling_time", positive=True)
+                           if "settling_time" in c else None),
+        ))
     return SimulationSpec(
         t_final=r.scalar(node["t_final"], "simulation.t_final", positive=True),
         q0=r.vector(node.get("q0", zeros), "simulation.q0", n, angle=True),
         dq0=r.vector(node.get("dq0", zeros), "simulation.dq0", n),
         rate_hz=r.scalar(node.get("rate_hz", 1000), "simulation.rate_hz", positive=True),
+        claims=tuple(claims),
     )
 
 
