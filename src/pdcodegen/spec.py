@@ -303,6 +303,12 @@ class _Reader:
             if tok.type in (tokenize.NUMBER, tokenize.NEWLINE, tokenize.NL, tokenize.ENDMARKER):
                 continue
             if tok.type == tokenize.NAME:
+                if tok.string in ("deg", "rad") and tok.string not in names:
+                    raise self.fail(
+                        where,
+                        f"misplaced unit {tok.string!r} in {text!r} "
+                        f"(expected '<number or expression> {tok.string}')",
+                    )
                 if tok.string not in names:
                     raise self.fail(where, f"unknown name {tok.string!r} (not in 'parameters')")
                 continue
@@ -607,17 +613,25 @@ def _read_simulation(r: _Reader, node: Any, n: int) -> SimulationSpec:
         where = f"simulation.claims[{i}]"
         c = r.mapping(c, where, {"controller", "source", "text"}, {"joint", "settling_time"})
         joint = c.get("joint")
-        if joint is not None and (isinstance(joint, bool) or not isinstance(joint, int)
-                                  or not 1 <= joint <= n):
+        if joint is not None and (
+            isinstance(joint, bool) or not isinstance(joint, int) or not 1 <= joint <= n
+        ):
             raise r.fail(f"{where}.joint", f"expected a joint number from 1 to {n}, got {joint!r}")
-        claims.append(ClaimSpec(
-            controller=r.choice(c["controller"], f"{where}.controller", ("linear", "nonlinear")),
-            source=r.text(c["source"], f"{where}.source"),
-            text=r.text(c["text"], f"{where}.text"),
-            joint=joint,
-            settling_time=(r.scalar(c["settling_time"], f"{where}.settling_time", positive=True)
-                           if "settling_time" in c else None),
-        ))
+        claims.append(
+            ClaimSpec(
+                controller=r.choice(
+                    c["controller"], f"{where}.controller", ("linear", "nonlinear")
+                ),
+                source=r.text(c["source"], f"{where}.source"),
+                text=r.text(c["text"], f"{where}.text"),
+                joint=joint,
+                settling_time=(
+                    r.scalar(c["settling_time"], f"{where}.settling_time", positive=True)
+                    if "settling_time" in c
+                    else None
+                ),
+            )
+        )
     return SimulationSpec(
         t_final=r.scalar(node["t_final"], "simulation.t_final", positive=True),
         q0=r.vector(node.get("q0", zeros), "simulation.q0", n, angle=True),

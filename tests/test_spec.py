@@ -1,0 +1,407 @@
+"""Spec loading: every class of bad spec gives one error naming the file and the field; good specs
+parse exactly (rational numbers, angle units, parameters, symbolic parameters, both joint types)."""
+
+from __future__ import annotations
+
+import copy
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import sympy as sp
+import yaml
+
+from pdcodegen.errors import SpecError
+from pdcodegen.spec import load_spec, parse_spec
+
+ROOT = Path(__file__).resolve().parents[1]
+
+PLANAR = {
+    "name": "bad_arm",
+    "kinematics": "planar",
+    "gravity": [0, "-g", 0],
+    "parameters": {"g": 9.8, "m2": 2, "delta": "30 deg"},
+    "links": [
+        {
+            "name": "upper",
+            "joint": "revolute",
+            "length": 1,
+            "mass": 1,
+            "com": {"distance": 0.5},
+            "inertia": 0.12,
+        },
+        {
+            "name": "fore",
+            "joint": "revolute",
+            "length": 0,
+            "mass": "m2",
+            "com": {"distance": 0.6, "angle": "-delta"},
+            "inertia": 0.25,
+        },
+    ],
+}
+
+DH = {
+    "name": "bad_arm",
+    "kinematics": "dh",
+    "gravity": [0, 0, -9.81],
+    "links": [
+        {
+            "joint": "revolute",
+            "a": 0,
+            "alpha": "90 deg",
+            "d": 0.5,
+            "mass": 3,
+            "com": [0, 0, 0.1],
+            "inertia": {"xx": 0.1, "yy": 0.1, "zz": 0.05},
+        },
+        {
+            "joint": "prismatic",
+            "a": 0.2,
+            "alpha": 0,
+            "d": 0,
+            "mass": 1,
+            "com": [0.1, 0, 0],
+            "inertia": [[0.01, 0, 0], [0, 0.02, 0], [0, 0, 0.02]],
+        },
+    ],
+}
+
+
+def _set(tree: dict, path: tuple, value) -> dict:
+    """A deep copy of `tree` with the entry at `path` replaced (or deleted when value is DELETE)."""
+    tree = copy.deepcopy(tree)
+    node = tree
+    for key in path[:-1]:
+        node = node[key]
+    if value is DELETE:
+        del node[path[-1]]
+    else:
+        node[path[-1]] = value
+    return tree
+
+
+DELETE = object()
+
+# (id, spec text, field the error must name, what the message must say was expected)
+BAD_SPECS = [
+    (
+        "missing-field",
+        _set(PLANAR, ("links", 1, "mass"), DELETE),
+        "links[1].mass",
+        "missing required field",
+    ),
+    (
+        "missing-top-level-field",
+        _set(PLANAR, ("gravity",), DELETE),
+        "gravity",
+        "missing required field",
+    ),
+    (
+        "missing-dh-field",
+        _set(DH, ("links", 0, "alpha"), DELETE),
+        "links[0].alpha",
+        "missing required field",
+    ),
+    (
+        "wrong-type-mass",
+        _set(PLANAR, ("links", 0, "mass"), [1]),
+        "links[0].mass",
+        "expected a number or expression, got a list",
+    ),
+    (
+        "wrong-type-gravity",
+        _set(PLANAR, ("gravity",), 9.8),
+        "gravity",
+        "expected a list, got a number",
+    ),
+    (
+        "wrong-length-gravity",
+        _set(PLANAR, ("gravity",), [0, -9.8]),
+        "gravity",
+        "expected 3 entries, got 2",
+    ),
+    (
+        "wrong-type-com",
+        _set(DH, ("links", 1, "com"), {"distance": 1}),
+        "links[1].com",
+        "expected a list, got a mapping",
+    ),
+    (
+        "wrong-type-link",
+        _set(PLANAR, ("links", 0), "upper"),
+        "links[0]",
+        "expected a mapping, got a string",
+    ),
+    ("wrong-type-name", _set(PLANAR, ("name",), 7), "name", "expected a string, got an integer"),
+    (
+        "negative-mass",
+        _set(PLANAR, ("links", 0, "mass"), -1),
+        "links[0].mass",
+        "expected a non-negative value, got -1",
+    ),
+    (
+        "negative-mass-via-parameter",
+        _set(PLANAR, ("parameters", "m2"), -2),
+        "links[1].mass",
+        "expected a non-negative value, got 'm2' (= -2)",
+    ),
+    (
+        "non-symmetric-inertia",
+        _set(DH, ("links", 1, "inertia"), [[1, 0.1, 0], [0, 1, 0], [0, 0, 1]]),
+        "links[1].inertia[0][1]",
+        "inertia tensor must be symmetric",
+    ),
+    (
+        "negative-planar-inertia",
+        _set(PLANAR, ("links", 0, "inertia"), -0.12),
+        "links[0].inertia",
+        "expected a non-negative value",
+    ),
+    (
+        "negative-principal-inertia",
+        _set(DH, ("links", 0, "inertia"), {"xx": 1, "yy": 1, "zz": -1}),
+        "links[0].inertia",
+        "must be positive semi-definite",
+    ),
+    # every diagonal entry and every 2x2 minor is positive, only the determinant is negative
+    # (1 - 3a^2 - 2a^3 with a = 0.9): the check must use all principal minors, not a shortcut
+    (
+        "indefinite-inertia",
+        _set(DH, ("links", 1, "inertia"), [[1, 0.9, 0.9], [0.9, 1, -0.9], [0.9, -0.9, 1]]),
+        "links[1].inertia",
+        "must be positive semi-definite",
+    ),
+    (
+        "unknown-key",
+        _set(PLANAR, ("links", 0, "colour"), "red"),
+        "links[0].colour",
+        "unknown key (allowed here:",
+    ),
+    ("unknown-top-level-key", _set(PLANAR, ("robot",), "x"), "robot", "unknown key"),
+    (
+        "dh-key-in-planar-spec",
+        _set(PLANAR, ("links", 1, "alpha"), 0),
+        "links[1].alpha",
+        "unknown key",
+    ),
+    (
+        "unknown-joint-type",
+        _set(PLANAR, ("links", 1, "joint"), "spherical"),
+        "links[1].joint",
+        "expected one of revolute, prismatic, got 'spherical'",
+    ),
+    (
+        "unknown-kinematics",
+        _set(PLANAR, ("kinematics",), "mdh"),
+        "kinematics",
+        "expected one of planar, dh, got 'mdh'",
+    ),
+    (
+        "malformed-angle-unit",
+        _set(DH, ("links", 0, "alpha"), "90 degs"),
+        "links[0].alpha",
+        "unknown name 'degs'",
+    ),
+    (
+        "malformed-angle-value",
+        _set(PLANAR, ("links", 1, "com", "angle"), "thirty deg"),
+        "links[1].com.angle",
+        "unknown name 'thirty'",
+    ),
+    (
+        "malformed-angle-syntax",
+        _set(DH, ("links", 1, "alpha"), "90 ** deg"),
+        "links[1].alpha",
+        "misplaced unit 'deg' in '90 ** deg'",
+    ),
+    (
+        "unit-on-a-length",
+        _set(PLANAR, ("links", 0, "length"), "1 deg"),
+        "links[0].length",
+        "a unit (deg) is only allowed on angles",
+    ),
+    (
+        "unknown-parameter-name",
+        _set(PLANAR, ("links", 0, "mass"), "m1"),
+        "links[0].mass",
+        "unknown name 'm1' (not in 'parameters')",
+    ),
+    (
+        "parameter-named-like-a-coordinate",
+        _set(PLANAR, ("parameters", "c1"), 1),
+        "parameters.c1",
+        "not a reserved name",
+    ),
+    (
+        "expression-with-attribute-access",
+        _set(PLANAR, ("links", 0, "mass"), "(1).real"),
+        "links[0].mass",
+        "got '.' in '(1).real'",
+    ),
+    (
+        "non-positive-gain-via-parameter",
+        _set(PLANAR, ("controller",), {"linear": {"kp": [1, "-m2"], "kv": [1, 1]}}),
+        "controller.linear.kp[1]",
+        "expected a positive value, got '-m2' (= -2)",
+    ),
+]
+
+
+def _write(tmp_path: Path, content) -> Path:
+    path = tmp_path / "bad.yaml"
+    path.write_text(
+        content if isinstance(content, str) else yaml.safe_dump(content, sort_keys=False)
+    )
+    return path
+
+
+@pytest.mark.parametrize(
+    ("tree", "field", "expected"), [c[1:] for c in BAD_SPECS], ids=[c[0] for c in BAD_SPECS]
+)
+def test_bad_spec_names_file_and_field(tmp_path, tree, field, expected):
+    path = _write(tmp_path, tree)
+    with pytest.raises(SpecError) as info:
+        load_spec(path)
+    message = str(info.value)
+    assert info.value.field == field
+    assert message.startswith(f"{path}: {field}: "), message
+    assert expected in message
+    assert "\n" not in message
+
+
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [
+        ("name: x\nlinks: [\n", "YAML syntax error"),
+        ("name: x\n  kinematics: planar\n", "YAML syntax error"),
+        ("name: x\nname: y\n", "YAML error: duplicate key 'name'"),
+        ("name: !!python/object:os.system x\n", "YAML error: could not determine a constructor"),
+    ],
+)
+def test_yaml_errors_name_file_and_position(tmp_path, text, expected):
+    path = _write(tmp_path, text)
+    with pytest.raises(SpecError) as info:
+        load_spec(path)
+    assert info.value.field.startswith("line ")
+    assert str(info.value).startswith(f"{path}: line ")
+    assert expected in str(info.value)
+
+
+def test_missing_file_is_a_spec_error(tmp_path):
+    with pytest.raises(SpecError, match="cannot read file"):
+        load_spec(tmp_path / "absent.yaml")
+
+
+def _run_cli(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "pdcodegen", *args],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+
+
+@pytest.mark.parametrize(
+    "content",
+    [
+        _set(PLANAR, ("links", 1, "mass"), -1),
+        "name: bad_arm\nlinks: [\n",
+    ],
+    ids=["negative-mass", "yaml-syntax"],
+)
+def test_cli_reports_bad_spec_on_one_line_and_keeps_output(tmp_path, content):
+    spec = _write(tmp_path, content)
+    earlier = tmp_path / "out" / "bad_arm"
+    earlier.mkdir(parents=True)
+    (earlier / "marker.txt").write_text("earlier output\n")
+    result = _run_cli("derive", str(spec), "-o", "out", cwd=tmp_path)
+    assert result.returncode == 2, result.stderr
+    assert "Traceback" not in result.stderr
+    assert result.stderr.count("\n") == 1 and result.stderr.endswith("\n"), result.stderr
+    assert str(spec) in result.stderr
+    assert result.stdout == ""
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["bad_arm"]
+    assert sorted(p.name for p in earlier.iterdir()) == ["marker.txt"]
+    assert (earlier / "marker.txt").read_text() == "earlier output\n"
+
+
+# ---- good specs ---------------------------------------------------------------------------------
+
+
+def test_numbers_are_exact_and_angles_carry_units():
+    spec = parse_spec(yaml.safe_dump(PLANAR), "good.yaml")
+    g, m2, delta = sp.symbols("g m2 delta", real=True)
+    assert spec.parameters == {g: sp.Rational(49, 5), m2: 2, delta: sp.pi / 6}
+    assert spec.links[0].inertia_zz == sp.Rational(3, 25)  # YAML 0.12, not a binary float
+    assert spec.links[1].com_angle == -delta  # a reference, resolved only when deriving
+    assert spec.links[1].mass == m2
+    assert spec.gravity == (0, -g, 0)
+    assert spec.links[0].offset == 0 and spec.links[0].com_angle == 0  # defaults
+
+
+@pytest.mark.parametrize(
+    ("text", "value"),
+    [
+        ("30 deg", sp.pi / 6),
+        ("30deg", sp.pi / 6),
+        ("-90 deg", -sp.pi / 2),
+        ("0.5 rad", sp.Rational(1, 2)),
+        ("pi/6", sp.pi / 6),
+        ("(90/3) deg", sp.pi / 6),
+        ("1.5e-1", sp.Rational(3, 20)),
+        ("0.1", sp.Rational(1, 10)),
+    ],
+)
+def test_angle_forms(text, value):
+    spec = parse_spec(yaml.safe_dump(_set(DH, ("links", 0, "alpha"), text)), "good.yaml")
+    assert spec.links[0].alpha == value
+
+
+def test_parameter_whose_name_ends_in_a_unit_is_a_name():
+    tree = _set(PLANAR, ("parameters", "grad"), 2)
+    tree = _set(tree, ("links", 0, "mass"), "grad")
+    spec = parse_spec(yaml.safe_dump(tree), "good.yaml")
+    assert spec.links[0].mass == sp.Symbol("grad", real=True)
+
+
+def test_null_parameter_stays_symbolic():
+    spec = parse_spec(yaml.safe_dump(_set(PLANAR, ("parameters", "m2"), None)), "good.yaml")
+    m2 = sp.Symbol("m2", real=True)
+    assert spec.parameters[m2] is None
+    assert spec.free_parameters == (m2,)
+    assert m2 not in spec.numeric_parameters
+
+
+def test_parameter_expressions():
+    tree = _set(PLANAR, ("links", 0, "length"), "2*m2 + 1/4")
+    spec = parse_spec(yaml.safe_dump(tree), "good.yaml")
+    assert spec.links[0].length == 2 * sp.Symbol("m2", real=True) + sp.Rational(1, 4)
+
+
+@pytest.mark.parametrize("tree", [PLANAR, DH], ids=["planar", "dh"])
+def test_prismatic_joint_in_both_kinematics(tree):
+    tree = _set(tree, ("links", 1, "joint"), "prismatic")
+    spec = parse_spec(yaml.safe_dump(tree), "good.yaml")
+    assert [link.joint for link in spec.links] == ["revolute", "prismatic"]
+
+
+def test_dh_inertia_forms_agree():
+    spec = parse_spec(yaml.safe_dump(DH), "good.yaml")
+    assert spec.links[0].inertia == sp.diag(
+        sp.Rational(1, 10), sp.Rational(1, 10), sp.Rational(1, 20)
+    )
+    assert spec.links[1].inertia == sp.diag(
+        sp.Rational(1, 100), sp.Rational(1, 50), sp.Rational(1, 50)
+    )
+    assert spec.links[0].name == "link1"  # default names
+    assert spec.links[0].theta == 0
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "derive").glob("*.yaml")), ids=lambda p: p.stem)
+def test_shipped_specs_load(path):
+    spec = load_spec(path)
+    assert spec.name == path.stem
+    assert spec.ndof == {"onelink": 1, "twolink": 2, "puma560": 6}[spec.name]
