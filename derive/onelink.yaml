@@ -25,7 +25,7 @@ simulation:
   dq0: [0]
   rate_hz: 1000
   claims:
-    - {controller: linear, joint: 1, settling_time: 12, source: "paper section 4.1, Figure 2",
+    - {kind: settling, controller: linear, joint: 1, settling_time: 12, source: "paper section 4.1, Figure 2",
        text: "the tracking error converges to zero after 12 seconds"}
 reference:
   source: "paper eq. (20)"

@@ -51,13 +51,13 @@ simulation:
   dq0: [0, 0]
   rate_hz: 1000
   claims:
-    - {controller: linear, joint: 1, settling_time: 10, source: "paper section 4.1, Figure 10",
+    - {kind: settling, controller: linear, joint: 1, settling_time: 10, source: "paper section 4.1, Figure 10",
        text: "the tracking position error of joint 1 converges to zero after about 10 seconds"}
-    - {controller: linear, joint: 2, settling_time: 15, source: "paper section 4.1, Figure 11",
+    - {kind: settling, controller: linear, joint: 2, settling_time: 15, source: "paper section 4.1, Figure 11",
        text: "the tracking position error of joint 2 converges to zero after about 15 seconds"}
-    - {controller: nonlinear, source: "paper section 4.2, Figures 16-17",
+    - {kind: convergence, controller: nonlinear, source: "paper section 4.2, Figures 16-17",
        text: "the errors converge to zero quickly"}
-    - {controller: nonlinear, source: "paper abstract",
+    - {kind: saturation, controller: nonlinear, source: "paper abstract",
        text: "controller gains which are nonlinear functions of system states can prevent actuator saturation"}
 references:
   - source: "paper eq. (26), numeric M, C, G as printed"

@@ -27,7 +27,8 @@ from .gain_shapes import GAIN_SHAPES
 
 KINEMATICS = ("planar", "dh")
 JOINT_TYPES = ("revolute", "prismatic")
-KV_ARGUMENTS = ("de", "e")  # eq. (29) uses de; eq. (28) prints B_v(e)
+KV_ARGUMENTS = ("de", "e")
+CLAIM_KINDS = ("settling", "convergence", "saturation")  # eq. (29) uses de; eq. (28) prints B_v(e)
 
 TIME = sp.Symbol("t", real=True)
 
@@ -109,6 +110,7 @@ class ClaimSpec:
     controller: str
     source: str
     text: str
+    kind: str  # settling (needs settling_time) | convergence | saturation
     joint: int | None = None  # 1-based
     settling_time: sp.Expr | None = None  # seconds, as stated ("about ...")
 
@@ -611,7 +613,10 @@ def _read_simulation(r: _Reader, node: Any, n: int) -> SimulationSpec:
     claims = []
     for i, c in enumerate(claims_node):
         where = f"simulation.claims[{i}]"
-        c = r.mapping(c, where, {"controller", "source", "text"}, {"joint", "settling_time"})
+        c = r.mapping(c, where, {"controller", "source", "text", "kind"}, {"joint", "settling_time"})
+        kind = r.choice(c["kind"], f"{where}.kind", CLAIM_KINDS)
+        if kind == "settling" and ("settling_time" not in c or "joint" not in c):
+            raise r.fail(where, "a settling claim needs 'joint' and 'settling_time'")
         joint = c.get("joint")
         if joint is not None and (
             isinstance(joint, bool) or not isinstance(joint, int) or not 1 <= joint <= n
@@ -624,6 +629,7 @@ def _read_simulation(r: _Reader, node: Any, n: int) -> SimulationSpec:
                 ),
                 source=r.text(c["source"], f"{where}.source"),
                 text=r.text(c["text"], f"{where}.text"),
+                kind=kind,
                 joint=joint,
                 settling_time=(
                     r.scalar(c["settling_time"], f"{where}.settling_time", positive=True)
