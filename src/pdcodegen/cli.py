@@ -1,4 +1,4 @@
-"""Command line: `pdcodegen derive|prove ...`; bad input is one line on stderr and exit status 2."""
+"""Command line: `pdcodegen derive|prove|simulate|report ...`; bad input is one line on stderr and exit status 2."""
 
 from __future__ import annotations
 
@@ -16,10 +16,14 @@ def _log(quiet: bool):
 def cmd_derive(args) -> int:
     from .pipeline import derive_controller
 
-    result = derive_controller(args.spec, args.output, precision=args.precision, log=_log(args.quiet))
+    result = derive_controller(
+        args.spec, args.output, precision=args.precision, log=_log(args.quiet)
+    )
     if result.report.refuted:
-        print(f"pdcodegen: {result.report.summary_line()}: see {result.directory}/proof.md",
-              file=sys.stderr)
+        print(
+            f"pdcodegen: {result.report.summary_line()}: see {result.directory}/proof.md",
+            file=sys.stderr,
+        )
         return 1
     return 0
 
@@ -40,6 +44,58 @@ def cmd_prove(args) -> int:
     return 1 if report.refuted else 0
 
 
+def cmd_simulate(args) -> int:
+    from .control_laws import build_control_laws
+    from .dynamics import derive
+    from .output import write_directory_atomically
+    from .plots import scenario_figures
+    from .simulate import metrics_json, simulate, trajectory_csv
+    from .spec import load_spec
+
+    log = _log(args.quiet)
+    spec = load_spec(args.spec)
+    paths = ("python", "c") if args.path == "both" else (args.path,)
+    result = simulate(build_control_laws(derive(spec)), args.controller, paths=paths, log=log)
+    every = max(1, round(result.rate_hz / args.sample_rate))
+    files: dict[str, str | bytes] = {"metrics.json": metrics_json(result.metrics)}
+    reference = result.runs.get("python") or result.runs["c"]
+    files["trajectory.csv"] = trajectory_csv(reference, result.joint_names, every)
+    if "c" in result.runs and reference.path != "c":
+        files["trajectory_c.csv"] = trajectory_csv(result.runs["c"], result.joint_names, every)
+    for figure, png in scenario_figures(result, tuple(link.joint for link in spec.links)).items():
+        files[f"{figure}.png"] = png
+    out = Path(args.output) if args.output else Path("out") / spec.name / args.controller
+    write_directory_atomically(out, files)
+    m = result.metrics
+    for j in m["joints"]:
+        log(
+            f"simulate: joint {j['joint']}: settles at {j['settling_time']:.3f} s, "
+            f"peak |e| {j['peak_error']:.4g}, peak |tau| {j['peak_torque']:.4g}"
+        )
+    log(
+        f"simulate: V(t) non-increasing: {m['lyapunov_nonincreasing']}"
+        + (
+            f"; python vs C max |dq| {m['python_c_max_difference']:.3g} rad"
+            if "python_c_max_difference" in m
+            else ""
+        )
+    )
+    log(f"simulate: wrote {out}/ ({', '.join(sorted(files))})")
+    return 0
+
+
+def cmd_report(args) -> int:
+    from .report import write_report
+
+    specs = args.specs or sorted(str(p) for p in Path("derive").glob("*.yaml"))
+    if not specs:
+        print("pdcodegen: error: no specs given and none in derive/", file=sys.stderr)
+        return 2
+    out = write_report(specs, args.output, log=_log(args.quiet))
+    _log(args.quiet)(f"report: wrote {out}/report.md")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="pdcodegen",
@@ -49,9 +105,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("derive", help="derive, prove and emit C + Python code for a robot spec")
     p.add_argument("spec", help="robot spec (YAML), e.g. derive/twolink.yaml")
-    p.add_argument("-o", "--output", default="generated", help="output folder (default: generated/)")
-    p.add_argument("--precision", choices=("double", "float"), default="double",
-                   help="floating-point type of the generated C (default: double)")
+    p.add_argument(
+        "-o", "--output", default="generated", help="output folder (default: generated/)"
+    )
+    p.add_argument(
+        "--precision",
+        choices=("double", "float"),
+        default="double",
+        help="floating-point type of the generated C (default: double)",
+    )
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
     p.set_defaults(func=cmd_derive)
 
@@ -60,6 +122,36 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", help="output folder (default: generated/<name>/proof/)")
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
     p.set_defaults(func=cmd_prove)
+
+    p = sub.add_parser("simulate", help="simulate the closed loop with the generated code")
+    p.add_argument("spec", help="robot spec (YAML)")
+    p.add_argument("--controller", required=True, choices=("linear", "nonlinear"))
+    p.add_argument("-o", "--output", help="output folder (default: out/<name>/<controller>/)")
+    p.add_argument(
+        "--path",
+        choices=("both", "python", "c"),
+        default="both",
+        help="generated Python under solve_ivp, compiled C at the spec's rate, or both",
+    )
+    p.add_argument(
+        "--sample-rate",
+        type=float,
+        default=100.0,
+        help="rows per second in trajectory.csv (default 100)",
+    )
+    p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("report", help="reproduction report: the paper's claims vs simulation")
+    p.add_argument("specs", nargs="*", help="robot specs (default: every spec in derive/)")
+    p.add_argument(
+        "-o",
+        "--output",
+        default="docs/reproduction",
+        help="output folder (default: docs/reproduction/)",
+    )
+    p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    p.set_defaults(func=cmd_report)
     return parser
 
 

@@ -110,8 +110,11 @@ def build_control_law(
     kp = gain_matrix(kp_shape, e, sym.kp, sym.alpha)
     kv = gain_matrix(kv_shape, de if kv_argument == "de" else e, sym.kv, sym.beta)
     feedback = -kp * e - kv * de
-    feedforward = (dyn.mass_matrix * sp.Matrix(sym.ddq_d) + dyn.coriolis_matrix * sp.Matrix(sym.dq_d)
-                   + dyn.gravity_vector)
+    feedforward = (
+        dyn.mass_matrix * sp.Matrix(sym.ddq_d)
+        + dyn.coriolis_matrix * sp.Matrix(sym.dq_d)
+        + dyn.gravity_vector
+    )
     feedforward = feedforward.applyfunc(sp.expand)
     arguments = ["q", "dq", "q_d", "dq_d", "ddq_d", "kp", "kv"]
     if name == "nonlinear":
@@ -153,10 +156,24 @@ def build_control_laws(dyn: Dynamics) -> ControlLaws:
         if nonlinear_gains
         else ("inverse_abs", "inverse_abs", "de")
     )
-    linear = build_control_law(dyn, sym, "linear", GAIN_SHAPES["constant"], GAIN_SHAPES["constant"],
-                               "de", dyn.spec.controllers.get("linear"))
-    nonlinear = build_control_law(dyn, sym, "nonlinear", GAIN_SHAPES[shapes[0]],
-                                  GAIN_SHAPES[shapes[1]], shapes[2], nonlinear_gains)
+    linear = build_control_law(
+        dyn,
+        sym,
+        "linear",
+        GAIN_SHAPES["constant"],
+        GAIN_SHAPES["constant"],
+        "de",
+        dyn.spec.controllers.get("linear"),
+    )
+    nonlinear = build_control_law(
+        dyn,
+        sym,
+        "nonlinear",
+        GAIN_SHAPES[shapes[0]],
+        GAIN_SHAPES[shapes[1]],
+        shapes[2],
+        nonlinear_gains,
+    )
     q, dq = sp.Matrix(dyn.q), sp.Matrix(dyn.dq)
     return ControlLaws(
         dynamics=dyn,

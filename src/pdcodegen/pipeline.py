@@ -21,8 +21,9 @@ class DeriveResult:
     files: dict[str, str]
 
 
-def derive_controller(spec_path: str | Path, outdir: str | Path = "generated",
-                      precision: str = "double", log=print) -> DeriveResult:
+def derive_controller(
+    spec_path: str | Path, outdir: str | Path = "generated", precision: str = "double", log=print
+) -> DeriveResult:
     """Run every stage for one spec and write OUTDIR/<name>/ in one atomic move."""
     from .emit import emit_code  # imported here: the emit stage pulls in CasADi
     from .proofs import prove
@@ -52,6 +53,8 @@ def manifest(spec, files: dict[str, str], precision: str) -> str:
         "ndof": spec.ndof,
         "precision": precision,
         "tool_versions": tool_versions(),
-        "files": {name: hashlib.sha256(text.encode()).hexdigest() for name, text in sorted(files.items())},
+        "files": {
+            name: hashlib.sha256(text.encode()).hexdigest() for name, text in sorted(files.items())
+        },
     }
     return json.dumps(body, indent=2, sort_keys=True) + "\n"

@@ -1,0 +1,86 @@
+/*
+ * Fixed-rate closed loop of a pdcodegen robot, run the way firmware runs it: the controller is
+ * sampled once per step and its torque held over the step (zero-order hold); the plant is the
+ * generated forward dynamics, integrated by classical fourth-order Runge-Kutta.
+ *
+ * Compiled by pdcodegen's simulate stage against one generated robot:
+ *   -DROBOT=<name> -DROBOT_HEADER='"<name>.h"' -DNDOF=<n>
+ * Part of pdcodegen (not generated).
+ */
+#include ROBOT_HEADER
+
+#define PDC_CAT2(a, b) a##_##b
+#define PDC_CAT(a, b) PDC_CAT2(a, b)
+#define PDC_FN(f) PDC_CAT(ROBOT, f)
+
+static void plant(const double x[2 * NDOF], const double tau[NDOF], double dx[2 * NDOF])
+{
+    int i;
+    PDC_FN(forward_dynamics)(x, x + NDOF, tau, dx + NDOF);
+    for (i = 0; i < NDOF; ++i) {
+        dx[i] = x[NDOF + i];
+    }
+}
+
+static void axpy(double out[2 * NDOF], const double x[2 * NDOF], double h, const double k[2 * NDOF])
+{
+    int i;
+    for (i = 0; i < 2 * NDOF; ++i) {
+        out[i] = x[i] + h * k[i];
+    }
+}
+
+/*
+ * Simulates `steps` steps of length 1/rate_hz from x0 = [q, dq]. Every `record_every` steps
+ * (and at step 0) writes a row t, q[n], dq[n], q_d[n], dq_d[n], tau[n] into `out`; tau is the
+ * torque applied from that row's t on. Returns the number of rows written.
+ */
+long pdcodegen_closed_loop(int nonlinear, long steps, double rate_hz, const double x0[2 * NDOF],
+                           const double kp[NDOF], const double kv[NDOF], const double alpha[NDOF],
+                           const double beta[NDOF], long record_every, double *out)
+{
+    const double h = 1.0 / rate_hz;
+    double x[2 * NDOF], k1[2 * NDOF], k2[2 * NDOF], k3[2 * NDOF], k4[2 * NDOF], tmp[2 * NDOF];
+    double q_d[NDOF], dq_d[NDOF], ddq_d[NDOF], tau[NDOF];
+    long step, rows = 0;
+    int i;
+
+    for (i = 0; i < 2 * NDOF; ++i) {
+        x[i] = x0[i];
+    }
+    for (step = 0; step <= steps; ++step) {
+        const double t = (double)step * h;
+        PDC_FN(desired_trajectory)(t, q_d, dq_d, ddq_d);
+        if (nonlinear) {
+            PDC_FN(pdplus_nonlinear)(x, x + NDOF, q_d, dq_d, ddq_d, kp, kv, alpha, beta, tau);
+        } else {
+            PDC_FN(pdplus_linear)(x, x + NDOF, q_d, dq_d, ddq_d, kp, kv, tau);
+        }
+        if (step % record_every == 0 || step == steps) {
+            double *row = out + rows * (1 + 5 * NDOF);
+            row[0] = t;
+            for (i = 0; i < NDOF; ++i) {
+                row[1 + i] = x[i];
+                row[1 + NDOF + i] = x[NDOF + i];
+                row[1 + 2 * NDOF + i] = q_d[i];
+                row[1 + 3 * NDOF + i] = dq_d[i];
+                row[1 + 4 * NDOF + i] = tau[i];
+            }
+            ++rows;
+        }
+        if (step == steps) {
+            break;
+        }
+        plant(x, tau, k1);
+        axpy(tmp, x, 0.5 * h, k1);
+        plant(tmp, tau, k2);
+        axpy(tmp, x, 0.5 * h, k2);
+        plant(tmp, tau, k3);
+        axpy(tmp, x, h, k3);
+        plant(tmp, tau, k4);
+        for (i = 0; i < 2 * NDOF; ++i) {
+            x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        }
+    }
+    return rows;
+}

@@ -1,0 +1,178 @@
+"""Reproduction report: the paper's claims about its simulations beside measured numbers (section 4).
+
+Claims come from each spec's `simulation.claims`; every scenario is simulated through the
+generated Python (continuous) and C (1 kHz RK4) code, and each claim gets a verdict with numbers.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .control_laws import build_control_laws
+from .dynamics import derive
+from .output import write_directory_atomically
+from .plots import FIGURES, scenario_figures
+from .simulate import CONTROLLERS, SETTLING_THRESHOLD, SimulationResult, metrics_json, simulate
+from .spec import load_spec
+from .templating import preamble, render
+
+# "About N seconds" is read off a plot with no stated threshold. Moving the threshold by a factor
+# of sqrt(10) around 1e-3 rad moves our settling times by about +-25 %, so a claim within 20 % of
+# the measured time is taken as agreeing; a larger gap is reported as a disagreement.
+SETTLING_RELATIVE_TOLERANCE = 0.20
+
+
+def _fmt(x: float, digits: int = 3) -> str:
+    return (
+        f"{x:.{digits}g}"
+        if abs(x) < 1e-2 or abs(x) >= 1e4
+        else f"{x:.{digits}f}".rstrip("0").rstrip(".")
+    )
+
+
+def _settling_claim(claim, result: SimulationResult) -> dict:
+    run = result.runs.get("python") or result.runs["c"]
+    i = claim.joint - 1
+    stated = float(claim.settling_time)
+    measured = result.metrics["joints"][i]["settling_time"]
+    after = np.abs(run.e[run.t >= stated, i])
+    envelope = float(after.max()) if len(after) else float("nan")
+    agrees = abs(measured - stated) <= SETTLING_RELATIVE_TOLERANCE * stated
+    return {
+        "verdict": "agrees" if agrees else "does not agree",
+        "measured": (
+            f"joint {claim.joint} settles (|e| ≤ {SETTLING_THRESHOLD:g} rad for good) at "
+            f"{measured:.2f} s; stated {stated:g} s ({(measured - stated) / stated:+.0%}). "
+            f"After {stated:g} s, |e| stays below {_fmt(envelope)} rad."
+        ),
+    }
+
+
+def _convergence_claim(claim, results: dict[str, SimulationResult]) -> dict:
+    mine = results[claim.controller]
+    parts = [
+        f"{claim.controller}: joint {j['joint']} settles at {j['settling_time']:.2f} s "
+        f"(peak error {_fmt(j['peak_error'])} rad)"
+        for j in mine.metrics["joints"]
+    ]
+    other = next((r for c, r in results.items() if c != claim.controller), None)
+    if other is not None:
+        parts += [
+            f"{other.controller}: joint {j['joint']} at {j['settling_time']:.2f} s"
+            for j in other.metrics["joints"]
+        ]
+    return {"verdict": "vague (no time stated); measured", "measured": "; ".join(parts) + "."}
+
+
+def _saturation_claim(claim, results: dict[str, SimulationResult], laws) -> dict:
+    parts = []
+    nonlinear = laws.nonlinear
+    if (
+        nonlinear.kp_shape.name == "inverse_abs"
+        and nonlinear.kv_shape.name == "inverse_abs"
+        and "nonlinear" in results
+    ):
+        gains = laws.dynamics.spec.controllers["nonlinear"]
+        bounds = [float(kp + kv) for kp, kv in zip(gains.kp, gains.kv, strict=True)]
+        parts.append(
+            "nonlinear feedback is bounded whatever the error: |τ_fb,i| < kp1_i + kv1_i = "
+            + ", ".join(f"{b:g}" for b in bounds)
+            + " N·m"
+        )
+    for controller, result in results.items():
+        fb = ", ".join(_fmt(j["peak_feedback_torque"]) for j in result.metrics["joints"])
+        total = ", ".join(_fmt(j["peak_torque"]) for j in result.metrics["joints"])
+        parts.append(f"{controller}: peak feedback {fb} N·m, peak total torque {total} N·m")
+    parts.append(
+        "the total torque also carries M(q) q̈_d + C(q, q̇) q̇_d + G(q), which no gain "
+        "shape bounds (C grows with q̇), and the two scenarios use different gains, so "
+        "their peaks compare gain choices as much as gain shapes"
+    )
+    return {"verdict": "holds for the feedback part only", "measured": "; ".join(parts) + "."}
+
+
+def evaluate_claims(spec, laws, results: dict[str, SimulationResult]) -> list[dict]:
+    rows = []
+    for claim in spec.simulation.claims if spec.simulation else ():
+        if claim.controller not in results:
+            continue
+        if claim.kind == "settling":
+            verdict = _settling_claim(claim, results[claim.controller])
+        elif claim.kind == "convergence":
+            verdict = _convergence_claim(claim, results)
+        else:
+            verdict = _saturation_claim(claim, results, laws)
+        rows.append(
+            {"source": claim.source, "text": claim.text, "controller": claim.controller, **verdict}
+        )
+    return rows
+
+
+def _scenario_row(result: SimulationResult) -> dict:
+    m = result.metrics
+    return {
+        "controller": result.controller,
+        "folder": f"{result.name}/{result.controller}",
+        "figures": list(FIGURES),
+        "joints": [
+            {k: (_fmt(v) if isinstance(v, float) else v) for k, v in j.items()} for j in m["joints"]
+        ],
+        "lyapunov_nonincreasing": m["lyapunov_nonincreasing"],
+        "lyapunov_max_increase": _fmt(m["lyapunov_max_increase"]),
+        "lyapunov_initial": _fmt(m["lyapunov_initial"]),
+        "lyapunov_final": _fmt(m["lyapunov_final"]),
+        "python_c_max_difference": _fmt(m.get("python_c_max_difference", float("nan"))),
+        "c_lyapunov_max_increase": _fmt(m.get("c_lyapunov_max_increase", float("nan"))),
+        "kv_argument": m["kv_argument"],
+    }
+
+
+def build_report(spec_paths: list[str | Path], log=print) -> dict[str, bytes | str]:
+    """Simulate every controller of every spec; return the report's files (relative path -> data)."""
+    files: dict[str, bytes | str] = {}
+    robots = []
+    first_spec = None
+    for path in spec_paths:
+        spec = load_spec(path)
+        first_spec = first_spec or spec
+        if spec.simulation is None or spec.trajectory is None or not spec.controllers:
+            log(f"report: {spec.name}: no simulation, trajectory or controller section; skipped")
+            continue
+        laws = build_control_laws(derive(spec))
+        results = {}
+        for controller in CONTROLLERS:
+            if controller not in spec.controllers:
+                continue
+            log(f"report: {spec.name}: {controller}")
+            result = simulate(laws, controller, log=log)
+            results[controller] = result
+            folder = f"{spec.name}/{controller}"
+            files[f"{folder}/metrics.json"] = metrics_json(result.metrics)
+            joint_types = tuple(link.joint for link in spec.links)
+            for figure, png in scenario_figures(result, joint_types).items():
+                files[f"{folder}/{figure}.png"] = png
+        robots.append(
+            {
+                "name": spec.name,
+                "spec_file": Path(spec.path).name,
+                "description": spec.description,
+                "scenarios": [_scenario_row(r) for r in results.values()],
+                "claims": evaluate_claims(spec, laws, results),
+                "t_final": _fmt(next(iter(results.values())).t_final),
+            }
+        )
+    files["report.md"] = (preamble(first_spec, "<!--") if first_spec else "") + render(
+        "report/reproduction.md.jinja",
+        robots=robots,
+        threshold=SETTLING_THRESHOLD,
+        tolerance=f"{SETTLING_RELATIVE_TOLERANCE:.0%}",
+    )
+    return files
+
+
+def write_report(spec_paths, outdir: str | Path, log=print) -> Path:
+    files = build_report(spec_paths, log=log)
+    write_directory_atomically(Path(outdir), files)
+    return Path(outdir)

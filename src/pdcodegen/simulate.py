@@ -1,0 +1,432 @@
+"""Closed-loop simulation of the generated plant and controller, two ways (section 4).
+
+- Python: the generated module's `closed_loop_rhs` with `scipy.integrate.solve_ivp` (DOP853,
+  tight tolerances): the continuous-time closed loop the stability argument is about.
+- C: the compiled generated C stepped at a fixed rate by RK4 with the controller held over each
+  step (zero-order hold), as firmware runs it (`csim/closed_loop_rk4.c`).
+
+Both use the code pdcodegen emits, never the SymPy expressions, so a simulation also tests the
+product. Metrics follow the issue's `metrics.json` contract.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import importlib.util
+import json
+import subprocess
+import sys
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import sympy as sp
+from scipy.integrate import solve_ivp
+
+from .control_laws import ControlLaws
+from .errors import PdcodegenError, SpecError
+from .gain_shapes import GAIN_SHAPES
+
+SETTLING_THRESHOLD = 1e-3  # rad (or m): the issue's definition of "converged"
+CONTROLLERS = ("linear", "nonlinear")
+RTOL, ATOL = 1e-10, 1e-12
+# V may rise by this much (relative to V(0)) between samples and still count as non-increasing:
+# the integrator's own error, a few orders above RTOL, not a physical increase.
+LYAPUNOV_TOLERANCE = 1e-7
+
+
+class SimulationError(PdcodegenError):
+    """The generated code could not be built or run."""
+
+
+@dataclass(frozen=True)
+class Gains:
+    kp: tuple[float, ...]
+    kv: tuple[float, ...]
+    alpha: tuple[float, ...]
+    beta: tuple[float, ...]
+
+
+@dataclass
+class Run:
+    """One simulated path on a common time grid; arrays are (samples, joints)."""
+
+    path: str  # "python" | "c"
+    t: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    q_d: np.ndarray
+    dq_d: np.ndarray
+    tau: np.ndarray
+    feedback: np.ndarray = field(default=None)  # tau minus the model feed-forward
+    lyapunov: np.ndarray = field(default=None)
+
+    @property
+    def e(self) -> np.ndarray:
+        return self.q - self.q_d
+
+    @property
+    def de(self) -> np.ndarray:
+        return self.dq - self.dq_d
+
+
+@dataclass
+class SimulationResult:
+    name: str
+    controller: str
+    kv_argument: str
+    joint_names: tuple[str, ...]
+    t_final: float
+    rate_hz: float
+    runs: dict[str, Run]
+    metrics: dict
+
+
+@dataclass(frozen=True)
+class GeneratedCode:
+    """The generated Python module and compiled C library of one robot, built in a folder."""
+
+    name: str
+    ndof: int
+    module: object
+    library: ctypes.CDLL | None
+    folder: Path
+
+
+def _float(value, where: str, spec_path: str) -> float:
+    try:
+        return float(value)
+    except TypeError:
+        raise SpecError(
+            spec_path, where, f"needs a numeric value to simulate, got {value}"
+        ) from None
+
+
+def spec_gains(laws: ControlLaws, controller: str) -> Gains:
+    spec = laws.dynamics.spec
+    g = spec.controllers.get(controller)
+    if g is None:
+        raise SpecError(
+            spec.path,
+            f"controller.{controller}",
+            f"missing: `simulate --controller {controller}` needs these gains",
+        )
+    n = spec.ndof
+    where = f"controller.{controller}"
+    values = spec.numeric_parameters
+
+    def vec(v, key):
+        if v is None:
+            return (1.0,) * n  # alpha/beta are unused by the linear law
+        return tuple(
+            _float(x.xreplace(values), f"{where}.{key}[{i}]", spec.path) for i, x in enumerate(v)
+        )
+
+    return Gains(
+        kp=vec(g.kp, "kp"),
+        kv=vec(g.kv, "kv"),
+        alpha=vec(g.alpha, "alpha"),
+        beta=vec(g.beta, "beta"),
+    )
+
+
+def build_generated(laws: ControlLaws, folder: Path, with_c: bool = True) -> GeneratedCode:
+    """Emit the robot's code into `folder`, import the Python module, compile and load the C."""
+    from .emit import emit_code
+
+    spec = laws.dynamics.spec
+    folder.mkdir(parents=True, exist_ok=True)
+    for filename, text in emit_code(laws, precision="double").items():
+        (folder / filename).write_text(text, encoding="utf-8")
+    module = _import_module(folder / f"{spec.name}.py", f"pdcodegen_generated_{spec.name}")
+    library = _compile_closed_loop(folder, spec.name, spec.ndof) if with_c else None
+    return GeneratedCode(spec.name, spec.ndof, module, library, folder)
+
+
+def _import_module(path: Path, module_name: str):
+    loader_spec = importlib.util.spec_from_file_location(module_name, path)
+    module = importlib.util.module_from_spec(loader_spec)
+    loader_spec.loader.exec_module(module)
+    return module
+
+
+def _compile_closed_loop(folder: Path, name: str, ndof: int) -> ctypes.CDLL:
+    driver = Path(__file__).with_name("csim") / "closed_loop_rk4.c"
+    library = folder / f"lib{name}_closed_loop.so"
+    command = [
+        "cc",
+        "-std=c99",
+        "-O2",
+        "-fPIC",
+        "-shared",
+        "-Wall",
+        "-Wextra",
+        "-Werror",
+        "-pedantic",
+        f"-DROBOT={name}",
+        f'-DROBOT_HEADER="{name}.h"',
+        f"-DNDOF={ndof}",
+        f"-I{folder}",
+        str(driver),
+        str(folder / f"{name}.c"),
+        "-o",
+        str(library),
+        "-lm",
+    ]
+    done = subprocess.run(command, capture_output=True, text=True)
+    if done.returncode != 0:
+        raise SimulationError(f"compiling the generated C failed:\n{done.stderr.strip()}")
+    lib = ctypes.CDLL(str(library))
+    dbl = ctypes.POINTER(ctypes.c_double)
+    lib.pdcodegen_closed_loop.restype = ctypes.c_long
+    lib.pdcodegen_closed_loop.argtypes = [
+        ctypes.c_int,
+        ctypes.c_long,
+        ctypes.c_double,
+        dbl,
+        dbl,
+        dbl,
+        dbl,
+        dbl,
+        ctypes.c_long,
+        dbl,
+    ]
+    return lib
+
+
+def _time_grid(t_final: float, rate_hz: float) -> tuple[int, np.ndarray]:
+    steps = int(round(t_final * rate_hz))
+    if abs(steps / rate_hz - t_final) > 1e-9 * max(1.0, t_final):
+        raise PdcodegenError(f"t_final = {t_final} s is not a whole number of {rate_hz} Hz steps")
+    return steps, np.arange(steps + 1) / rate_hz
+
+
+def simulate_python(
+    code: GeneratedCode, controller: str, gains: Gains, x0: np.ndarray, t_grid: np.ndarray, log
+) -> Run:
+    """The continuous closed loop: generated `closed_loop_rhs` under solve_ivp."""
+    m = code.module
+    gain_args = {"kp": gains.kp, "kv": gains.kv}
+    if controller == "nonlinear":
+        gain_args.update(alpha=gains.alpha, beta=gains.beta)
+    t_final = float(t_grid[-1])
+    milestone = [max(t_final / 4, 1e-9)]
+
+    def rhs(t, x):
+        if t >= milestone[0]:
+            log(f"simulate: python  t = {t:6.2f} / {t_final:g} s")
+            milestone[0] += t_final / 4
+        return m.closed_loop_rhs(t, x, controller=controller, gains=gain_args)
+
+    sol = solve_ivp(rhs, (0.0, t_final), x0, method="DOP853", t_eval=t_grid, rtol=RTOL, atol=ATOL)
+    if not sol.success:
+        raise SimulationError(f"solve_ivp failed: {sol.message}")
+    n = code.ndof
+    q, dq = sol.y[:n].T.copy(), sol.y[n:].T.copy()
+    q_d, dq_d, tau = (np.empty_like(q) for _ in range(3))
+    for k, t in enumerate(t_grid):
+        qd, dqd, ddqd = m.desired_trajectory(float(t))
+        q_d[k], dq_d[k] = qd, dqd
+        if controller == "linear":
+            tau[k] = m.pdplus_linear(q[k], dq[k], qd, dqd, ddqd, gains.kp, gains.kv)
+        else:
+            tau[k] = m.pdplus_nonlinear(
+                q[k], dq[k], qd, dqd, ddqd, gains.kp, gains.kv, gains.alpha, gains.beta
+            )
+    return Run("python", t_grid.copy(), q, dq, q_d, dq_d, tau)
+
+
+def simulate_c(
+    code: GeneratedCode,
+    controller: str,
+    gains: Gains,
+    x0: np.ndarray,
+    steps: int,
+    rate_hz: float,
+    log,
+) -> Run:
+    """The sampled closed loop: compiled generated C, fixed-step RK4, zero-order hold."""
+    n = code.ndof
+    rows = steps + 1
+    out = np.zeros((rows, 1 + 5 * n))
+
+    def arr(values):
+        return (ctypes.c_double * len(values))(*values)
+
+    log(f"simulate: c       {steps} steps at {rate_hz:g} Hz (RK4, zero-order hold)")
+    written = code.library.pdcodegen_closed_loop(
+        1 if controller == "nonlinear" else 0,
+        steps,
+        rate_hz,
+        arr(list(x0)),
+        arr(gains.kp),
+        arr(gains.kv),
+        arr(gains.alpha),
+        arr(gains.beta),
+        1,
+        out.ctypes.data_as(ctypes.POINTER(ctypes.c_double)),
+    )
+    if written != rows:
+        raise SimulationError(f"C closed loop wrote {written} rows, expected {rows}")
+    cols = [out[:, 1 + k * n : 1 + (k + 1) * n] for k in range(5)]
+    return Run("c", out[:, 0].copy(), *cols)
+
+
+def lyapunov_function(laws: ControlLaws, controller: str, gains: Gains):
+    """V(e, de, q) = 1/2 de^T M(q) de + sum_i int_0^{e_i} s k_i(s) ds, eq. (13)-(14).
+
+    For the linear law the integral is 1/2 kp_i e_i^2. Built from the law's gain shape.
+    """
+    law = getattr(laws, controller)
+    shape = law.kp_shape if controller == "nonlinear" else GAIN_SHAPES["constant"]
+    x = sp.Symbol("x", real=True)
+    terms = [
+        sp.lambdify(
+            x, shape.potential(x, sp.Float(gains.kp[i], 17), sp.Float(gains.alpha[i], 17)), "math"
+        )
+        for i in range(laws.dynamics.ndof)
+    ]
+    return terms
+
+
+def attach_derived(run: Run, code: GeneratedCode, laws: ControlLaws, controller: str, gains: Gains):
+    """Feedback torque (tau minus model feed-forward) and V(t) along a run, from generated code."""
+    m = code.module
+    potential = lyapunov_function(laws, controller, gains)
+    zeros = np.zeros(code.ndof)
+    feedback = np.empty_like(run.tau)
+    lyap = np.empty(len(run.t))
+    for k, t in enumerate(run.t):
+        qd, dqd, ddqd = m.desired_trajectory(float(t))
+        feedforward = m.pdplus_linear(run.q[k], run.dq[k], qd, dqd, ddqd, zeros, zeros)
+        feedback[k] = run.tau[k] - feedforward
+        de = run.de[k]
+        mass = m.mass_matrix(run.q[k])
+        lyap[k] = 0.5 * de @ mass @ de + sum(
+            p(float(e)) for p, e in zip(potential, run.e[k], strict=True)
+        )
+    run.feedback = feedback
+    run.lyapunov = lyap
+
+
+def settling_time(t: np.ndarray, error: np.ndarray, threshold: float = SETTLING_THRESHOLD) -> float:
+    """The last time |e| exceeds the threshold (0 if it never does)."""
+    above = np.nonzero(np.abs(error) > threshold)[0]
+    return float(t[above[-1]]) if len(above) else 0.0
+
+
+def compute_metrics(
+    result_runs: dict[str, Run],
+    joint_names,
+    controller: str,
+    spec_name: str,
+    t_final: float,
+    rate_hz: float,
+    kv_argument: str,
+) -> dict:
+    ref = result_runs.get("python") or result_runs["c"]
+    joints = []
+    for i, name in enumerate(joint_names):
+        e = ref.e[:, i]
+        joints.append(
+            {
+                "joint": i + 1,
+                "name": name,
+                "settling_time": settling_time(ref.t, e),
+                "settled": bool(settling_time(ref.t, e) < ref.t[-1]),
+                "peak_error": float(np.max(np.abs(e))),
+                "rms_error": float(np.sqrt(np.mean(e**2))),
+                "final_error": float(abs(e[-1])),
+                "peak_torque": float(np.max(np.abs(ref.tau[:, i]))),
+                "peak_feedback_torque": float(np.max(np.abs(ref.feedback[:, i]))),
+            }
+        )
+    v = ref.lyapunov
+    increase = float(np.max(np.diff(v))) if len(v) > 1 else 0.0
+    metrics = {
+        "spec": spec_name,
+        "controller": controller,
+        "kv_argument": kv_argument if controller == "nonlinear" else None,
+        "reference_path": ref.path,
+        "t_final": t_final,
+        "rate_hz": rate_hz,
+        "settling_threshold": SETTLING_THRESHOLD,
+        "joints": joints,
+        "lyapunov_initial": float(v[0]),
+        "lyapunov_final": float(v[-1]),
+        "lyapunov_max_increase": max(increase, 0.0),
+        "lyapunov_nonincreasing": bool(increase <= LYAPUNOV_TOLERANCE * max(1.0, float(v[0]))),
+        "lyapunov_tolerance": LYAPUNOV_TOLERANCE,
+    }
+    if "python" in result_runs and "c" in result_runs:
+        py, c = result_runs["python"], result_runs["c"]
+        metrics["python_c_max_difference"] = float(np.max(np.abs(py.q - c.q)))
+        metrics["python_c_max_velocity_difference"] = float(np.max(np.abs(py.dq - c.dq)))
+        c_increase = float(np.max(np.diff(c.lyapunov)))
+        metrics["c_lyapunov_max_increase"] = max(c_increase, 0.0)
+    return metrics
+
+
+def simulate(
+    laws: ControlLaws,
+    controller: str,
+    paths: tuple[str, ...] = ("python", "c"),
+    log=print,
+    build_folder: Path | None = None,
+) -> SimulationResult:
+    """Simulate the spec's scenario under one law along the chosen paths."""
+    if controller not in CONTROLLERS:
+        raise PdcodegenError(f"unknown controller {controller!r} (expected linear or nonlinear)")
+    spec = laws.dynamics.spec
+    if spec.simulation is None:
+        raise SpecError(
+            spec.path, "simulation", "missing: simulate needs t_final (and q0, dq0, rate_hz)"
+        )
+    if spec.trajectory is None:
+        raise SpecError(
+            spec.path, "trajectory", "missing: simulate needs the desired trajectory q_d(t)"
+        )
+    gains = spec_gains(laws, controller)
+    sim = spec.simulation
+    values = spec.numeric_parameters
+    t_final = _float(sim.t_final.xreplace(values), "simulation.t_final", spec.path)
+    rate_hz = _float(sim.rate_hz.xreplace(values), "simulation.rate_hz", spec.path)
+    x0 = np.array(
+        [_float(v.xreplace(values), "simulation.q0", spec.path) for v in sim.q0 + sim.dq0]
+    )
+    steps, grid = _time_grid(t_final, rate_hz)
+
+    with tempfile.TemporaryDirectory(prefix="pdcodegen-sim-") as tmp:
+        code = build_generated(laws, Path(build_folder or tmp) / spec.name, with_c="c" in paths)
+        runs: dict[str, Run] = {}
+        if "python" in paths:
+            runs["python"] = simulate_python(code, controller, gains, x0, grid, log)
+        if "c" in paths:
+            runs["c"] = simulate_c(code, controller, gains, x0, steps, rate_hz, log)
+        for run in runs.values():
+            attach_derived(run, code, laws, controller, gains)
+        sys.modules.pop(f"pdcodegen_generated_{spec.name}", None)
+    names = tuple(link.name for link in spec.links)
+    kv_argument = laws.nonlinear.kv_argument
+    metrics = compute_metrics(runs, names, controller, spec.name, t_final, rate_hz, kv_argument)
+    return SimulationResult(
+        spec.name, controller, kv_argument, names, t_final, rate_hz, runs, metrics
+    )
+
+
+def trajectory_csv(run: Run, joint_names, every: int = 1) -> str:
+    """t, then per joint q, dq, q_d, dq_d, e, tau; floats round-trip (repr)."""
+    cols = ["t"]
+    for kind in ("q", "dq", "q_d", "dq_d", "e", "tau"):
+        cols += [f"{kind}_{name}" for name in joint_names]
+    lines = [",".join(cols)]
+    blocks = (run.q, run.dq, run.q_d, run.dq_d, run.e, run.tau)
+    for k in range(0, len(run.t), every):
+        values = [run.t[k]] + [float(b[k, i]) for b in blocks for i in range(len(joint_names))]
+        lines.append(",".join(repr(float(v)) for v in values))
+    return "\n".join(lines) + "\n"
+
+
+def metrics_json(metrics: dict) -> str:
+    return json.dumps(metrics, indent=2, sort_keys=True, allow_nan=False) + "\n"
