@@ -1,1 +1,20 @@
-"""Emit stage (placeholder until the code generator lands)."""
+"""Emit stage: the laws and dynamics as firmware C (`<name>.h`, `<name>.c`) and a Python module.
+
+One set of CasADi Functions (`casadi_kernels`) feeds both back ends, so the C and the Python
+evaluate the same common-subexpression-eliminated computation.
+"""
+
+from __future__ import annotations
+
+from ..control_laws import ControlLaws
+from .c_backend import emit_c
+from .casadi_kernels import build_kernels
+from .python_backend import emit_python
+
+
+def emit_code(laws: ControlLaws, precision: str = "double") -> dict[str, str]:
+    """`{"<name>.h", "<name>.c", "<name>.py"}`: pure and deterministic; precision affects only C."""
+    kernels = build_kernels(laws)
+    files = emit_c(laws, kernels, precision)
+    files.update(emit_python(laws, kernels))
+    return files

@@ -1,0 +1,246 @@
+"""The numeric kernels as CasADi Functions with CSE: SymPy expressions translated into SX.
+
+Every generated function (C and Python) is one `casadi.Function` built here, once, from the
+derivation's exact expressions: s_i and c_i become `sin(q_i)` and `cos(q_i)` (one node each, so
+every kernel computes them once), `Abs` becomes `fabs`, exact numbers (rationals, sqrt(3), pi)
+become the nearest double. Matrices leave as dense vectors in row-major order, which is what the
+C API promises, so no back end ever reorders CasADi's column-major output.
+
+Forward dynamics solves M ddq = tau - C dq - G with an LDL^T factorisation written out in SX:
+M is symmetric positive definite, LDL^T is backward stable without pivoting for such matrices, and
+it costs n^3/6 multiplications where a symbolic inverse of a 6x6 matrix of trigonometric
+polynomials would not fit in any firmware.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import sympy as sp
+
+from ..control_laws import ControlLaw, ControlLaws
+from ..spec import TIME
+
+_UNARY = {
+    sp.sin: ca.sin,
+    sp.cos: ca.cos,
+    sp.tan: ca.tan,
+    sp.exp: ca.exp,
+    sp.tanh: ca.tanh,
+    sp.atan: ca.atan,
+    sp.Abs: ca.fabs,
+}
+
+
+@dataclass(frozen=True)
+class Port:
+    """One argument or result of a kernel: a dense vector of `size` numbers."""
+
+    name: str
+    size: int
+    rows: int  # matrices: rows x cols, stored row-major; vectors: size x 1
+    cols: int
+    doc: str
+    scalar: bool = False  # a plain number (time), not an array
+
+
+@dataclass(frozen=True)
+class Kernel:
+    """One generated function: its CasADi Function and the names the back ends give it."""
+
+    name: str  # e.g. "mass_matrix"; C adds the robot prefix
+    doc: str
+    inputs: tuple[Port, ...]
+    outputs: tuple[Port, ...]
+    function: ca.Function
+
+
+class SympyToSX:
+    """Translate expressions in q, s_i, c_i, dq and the laws' symbols into CasADi SX."""
+
+    def __init__(self, symbols: dict[sp.Symbol, ca.SX]):
+        self.symbols = symbols
+        self._memo: dict[sp.Expr, ca.SX] = {}
+
+    def __call__(self, expr: sp.Expr) -> ca.SX:
+        expr = sp.sympify(expr)
+        if expr not in self._memo:
+            self._memo[expr] = self._translate(expr)
+        return self._memo[expr]
+
+    def matrix(self, m: sp.Matrix) -> list[list[ca.SX]]:
+        return [[self(m[i, j]) for j in range(m.cols)] for i in range(m.rows)]
+
+    def _translate(self, expr: sp.Expr) -> ca.SX:
+        if expr.is_number:
+            # one rounding from the exact value, whatever mix of rationals, roots and pi it is
+            return ca.SX(float(sp.N(expr, 40)))
+        if expr.is_Symbol:
+            if expr not in self.symbols:
+                raise ValueError(f"symbol {expr} has no run-time input in the generated code")
+            return self.symbols[expr]
+        if expr.is_Add:
+            number, terms = expr.as_coeff_Add()
+            total = self(number) if number != 0 else None
+            for term in sp.Add.make_args(terms):
+                total = self(term) if total is None else total + self(term)
+            return total
+        if expr.is_Mul:
+            numbers = [a for a in expr.args if a.is_number]
+            factors = [a for a in expr.args if not a.is_number]
+            product = self(factors[0])
+            for f in factors[1:]:
+                product = product * self(f)
+            coefficient = sp.Mul(*numbers)
+            if coefficient == 1:
+                return product
+            if coefficient == -1:
+                return -product
+            return self(coefficient) * product
+        if expr.is_Pow:
+            base, exponent = expr.args
+            if exponent.is_Integer:
+                return self(base) ** int(exponent)
+            if exponent == sp.Rational(1, 2):
+                return ca.sqrt(self(base))
+            if exponent == sp.Rational(-1, 2):
+                return 1 / ca.sqrt(self(base))
+            raise ValueError(f"cannot generate code for the power {expr}")
+        if expr.func in _UNARY:
+            return _UNARY[expr.func](self(expr.args[0]))
+        raise ValueError(f"cannot generate code for {expr.func.__name__} in {expr}")
+
+
+def ldl_solve(m: list[list[ca.SX]], b: list[ca.SX]) -> list[ca.SX]:
+    """x with m x = b for symmetric positive definite m, by m = L D L^T (lower triangle read)."""
+    n = len(b)
+    lower = [[ca.SX(0)] * n for _ in range(n)]
+    ld = [[ca.SX(0)] * n for _ in range(n)]  # L[j][k] * D[k], reused by every row below j
+    d = [ca.SX(0)] * n
+    for j in range(n):
+        dj = m[j][j]
+        for k in range(j):
+            ld[j][k] = lower[j][k] * d[k]
+            dj = dj - lower[j][k] * ld[j][k]
+        d[j] = dj
+        for i in range(j + 1, n):
+            lij = m[i][j]
+            for k in range(j):
+                lij = lij - lower[i][k] * ld[j][k]
+            lower[i][j] = lij / dj
+    y = list(b)
+    for i in range(n):
+        for k in range(i):
+            y[i] = y[i] - lower[i][k] * y[k]
+    x = [y[i] / d[i] for i in range(n)]
+    for i in reversed(range(n)):
+        for k in range(i + 1, n):
+            x[i] = x[i] - lower[k][i] * x[k]
+    return x
+
+
+def _dense(elements: list[ca.SX]) -> ca.SX:
+    return ca.densify(ca.vertcat(*elements))
+
+
+def _row_major(m: list[list[ca.SX]]) -> ca.SX:
+    return _dense([e for row in m for e in row])
+
+
+def _vector_port(name: str, n: int, doc: str) -> Port:
+    return Port(name=name, size=n, rows=n, cols=1, doc=doc)
+
+
+def _matrix_port(name: str, n: int, doc: str) -> Port:
+    return Port(name=name, size=n * n, rows=n, cols=n, doc=doc)
+
+
+_ARGUMENT_DOCS = {
+    "q": "joint positions",
+    "dq": "joint velocities",
+    "q_d": "desired joint positions",
+    "dq_d": "desired joint velocities",
+    "ddq_d": "desired joint accelerations",
+    "kp": "proportional gains (diagonal of K_p)",
+    "kv": "derivative gains (diagonal of K_v)",
+    "alpha": "shape parameters of the position gains",
+    "beta": "shape parameters of the velocity gains",
+    "tau": "joint torques",
+}
+
+
+def _function(name: str, inputs: list[tuple[Port, ca.SX]], outputs: list[tuple[Port, ca.SX]]):
+    return ca.Function(name, [x for _, x in inputs], [y for _, y in outputs],
+                       [p.name for p, _ in inputs], [p.name for p, _ in outputs], {"cse": True})
+
+
+def build_kernels(laws: ControlLaws) -> tuple[Kernel, ...]:
+    """The kernels of the C API and the Python module, in the order they are emitted."""
+    dyn = laws.dynamics
+    tv = dyn.variables
+    n = dyn.ndof
+    sym = laws.symbols
+    x = {name: ca.SX.sym(name, n) for name in ("q", "dq", "tau", *sym.__dataclass_fields__)}
+    t = ca.SX.sym("t")
+
+    mapping: dict[sp.Symbol, ca.SX] = {TIME: t}
+    for i in range(n):
+        mapping[tv.q[i]] = x["q"][i]
+        mapping[tv.dq[i]] = x["dq"][i]
+        for name in sym.__dataclass_fields__:
+            mapping[getattr(sym, name)[i]] = x[name][i]
+    for i, s, c in tv.trig_pairs:
+        mapping[s] = ca.sin(x["q"][i])
+        mapping[c] = ca.cos(x["q"][i])
+    to_sx = SympyToSX(mapping)
+
+    def port(name: str) -> tuple[Port, ca.SX]:
+        return _vector_port(name, n, _ARGUMENT_DOCS[name]), x[name]
+
+    mass = to_sx.matrix(dyn.mass_matrix)
+    coriolis = to_sx.matrix(dyn.coriolis_matrix)
+    gravity = [to_sx(g) for g in dyn.gravity_vector]
+    bias = [sum((coriolis[i][j] * x["dq"][j] for j in range(n)), gravity[i]) for i in range(n)]
+    ddq = ldl_solve(mass, [x["tau"][i] - bias[i] for i in range(n)])
+
+    kernels = [
+        ("mass_matrix", "Mass (inertia) matrix M(q) of eq. (1), row-major.",
+         [port("q")], [(_matrix_port("M", n, "M(q), row-major"), _row_major(mass))]),
+        ("coriolis_matrix", "Coriolis and centrifugal matrix C(q, dq) of eq. (2)-(3), row-major.",
+         [port("q"), port("dq")],
+         [(_matrix_port("C", n, "C(q, dq), row-major"), _row_major(coriolis))]),
+        ("gravity", "Gravity vector G(q) of eq. (1).",
+         [port("q")], [(_vector_port("G", n, "G(q)"), _dense(gravity))]),
+        ("forward_dynamics", "Joint accelerations ddq = M(q)^-1 (tau - C(q, dq) dq - G(q)).",
+         [port("q"), port("dq"), port("tau")],
+         [(_vector_port("ddq", n, "joint accelerations"), _dense(ddq))]),
+    ]
+    for law in laws.laws:
+        kernels.append(_law_kernel(law, to_sx, port, n))
+    if laws.trajectory is not None:
+        traj = laws.trajectory
+        kernels.append((
+            "desired_trajectory", "The spec's desired motion q_d(t) and its first two derivatives.",
+            [(Port("t", 1, 1, 1, "time in seconds", scalar=True), t)],
+            [(_vector_port(name, n, _ARGUMENT_DOCS[name]), _dense([to_sx(e) for e in m]))
+             for name, m in (("q_d", traj.q_d), ("dq_d", traj.dq_d), ("ddq_d", traj.ddq_d))],
+        ))
+    return tuple(
+        Kernel(name=name, doc=doc, inputs=tuple(p for p, _ in ins),
+               outputs=tuple(p for p, _ in outs), function=_function(name, ins, outs))
+        for name, doc, ins, outs in kernels
+    )
+
+
+def _law_kernel(law: ControlLaw, to_sx: SympyToSX, port, n: int):
+    if law.name == "linear":
+        doc = ("Linear PD+ law, eq. (5), (27): tau = -Kp e - Kv de + M ddq_d + C dq_d + G, "
+               "e = q - q_d, de = dq - dq_d.")
+    else:
+        shapes = {law.kp_shape.description, law.kv_shape.description}
+        doc = (f"Nonlinear PD+ law, eq. (6), (28)-(29): tau = -Kp(e) e - Kv({law.kv_argument}) de "
+               f"+ M ddq_d + C dq_d + G, gains {'; '.join(sorted(shapes))}.")
+    torque = _dense([to_sx(e) for e in law.torque])
+    return (f"pdplus_{law.name}", doc, [port(a) for a in law.arguments],
+            [(_vector_port("tau", n, "joint torques"), torque)])
