@@ -55,7 +55,9 @@ def cmd_simulate(args) -> int:
     log = _log(args.quiet)
     spec = load_spec(args.spec)
     paths = ("python", "c") if args.path == "both" else (args.path,)
-    result = simulate(build_control_laws(derive(spec)), args.controller, paths=paths, log=log)
+    result = simulate(
+        build_control_laws(derive(spec)), args.controller, paths=paths, log=log, rate_hz=args.rate
+    )
     every = max(1, round(result.rate_hz / args.sample_rate))
     files: dict[str, str | bytes] = {"metrics.json": metrics_json(result.metrics)}
     reference = result.runs.get("python") or result.runs["c"]
@@ -132,6 +134,9 @@ def build_parser() -> argparse.ArgumentParser:
         choices=("both", "python", "c"),
         default="both",
         help="generated Python under solve_ivp, compiled C at the spec's rate, or both",
+    )
+    p.add_argument(
+        "--rate", type=float, help="C path step rate in Hz (default: the spec's simulation.rate_hz)"
     )
     p.add_argument(
         "--sample-rate",

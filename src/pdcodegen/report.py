@@ -124,6 +124,18 @@ def _scenario_row(result: SimulationResult) -> dict:
         "lyapunov_initial": _fmt(m["lyapunov_initial"]),
         "lyapunov_final": _fmt(m["lyapunov_final"]),
         "python_c_max_difference": _fmt(m.get("python_c_max_difference", float("nan"))),
+        "python_c_continuous_max_difference": _fmt(
+            m.get("python_c_continuous_max_difference", float("nan"))
+        ),
+        "hold_lag": _fmt(
+            float(np.max(np.abs(result.runs["python"].dq_d))) / (2 * result.rate_hz)
+            if "python" in result.runs
+            else float("nan")
+        ),
+        "c_final_errors": ", ".join(
+            _fmt(j["c_final_error"]) for j in m["joints"] if "c_final_error" in j
+        ),
+        "rate_hz": _fmt(result.rate_hz),
         "c_lyapunov_max_increase": _fmt(m.get("c_lyapunov_max_increase", float("nan"))),
         "kv_argument": m["kv_argument"],
     }

@@ -182,6 +182,7 @@ def _compile_closed_loop(folder: Path, name: str, ndof: int) -> ctypes.CDLL:
     lib.pdcodegen_closed_loop.restype = ctypes.c_long
     lib.pdcodegen_closed_loop.argtypes = [
         ctypes.c_int,
+        ctypes.c_int,
         ctypes.c_long,
         ctypes.c_double,
         dbl,
@@ -245,8 +246,12 @@ def simulate_c(
     steps: int,
     rate_hz: float,
     log,
+    hold: bool = True,
 ) -> Run:
-    """The sampled closed loop: compiled generated C, fixed-step RK4, zero-order hold."""
+    """The sampled closed loop: compiled generated C, fixed-step RK4, zero-order hold.
+
+    With hold=False the controller is evaluated at every RK4 stage (the continuous loop).
+    """
     n = code.ndof
     rows = steps + 1
     out = np.zeros((rows, 1 + 5 * n))
@@ -254,9 +259,11 @@ def simulate_c(
     def arr(values):
         return (ctypes.c_double * len(values))(*values)
 
-    log(f"simulate: c       {steps} steps at {rate_hz:g} Hz (RK4, zero-order hold)")
+    mode = "zero-order hold" if hold else "controller at every stage"
+    log(f"simulate: c       {steps} steps at {rate_hz:g} Hz (RK4, {mode})")
     written = code.library.pdcodegen_closed_loop(
         1 if controller == "nonlinear" else 0,
+        1 if hold else 0,
         steps,
         rate_hz,
         arr(list(x0)),
@@ -270,7 +277,7 @@ def simulate_c(
     if written != rows:
         raise SimulationError(f"C closed loop wrote {written} rows, expected {rows}")
     cols = [out[:, 1 + k * n : 1 + (k + 1) * n] for k in range(5)]
-    return Run("c", out[:, 0].copy(), *cols)
+    return Run("c" if hold else "c_continuous", out[:, 0].copy(), *cols)
 
 
 def lyapunov_function(laws: ControlLaws, controller: str, gains: Gains):
@@ -297,14 +304,15 @@ def attach_derived(run: Run, code: GeneratedCode, laws: ControlLaws, controller:
     zeros = np.zeros(code.ndof)
     feedback = np.empty_like(run.tau)
     lyap = np.empty(len(run.t))
+    errors, error_rates = run.e, run.de
     for k, t in enumerate(run.t):
         qd, dqd, ddqd = m.desired_trajectory(float(t))
         feedforward = m.pdplus_linear(run.q[k], run.dq[k], qd, dqd, ddqd, zeros, zeros)
         feedback[k] = run.tau[k] - feedforward
-        de = run.de[k]
+        de = error_rates[k]
         mass = m.mass_matrix(run.q[k])
         lyap[k] = 0.5 * de @ mass @ de + sum(
-            p(float(e)) for p, e in zip(potential, run.e[k], strict=True)
+            p(float(e)) for p, e in zip(potential, errors[k], strict=True)
         )
     run.feedback = feedback
     run.lyapunov = lyap
@@ -342,6 +350,10 @@ def compute_metrics(
                 "peak_feedback_torque": float(np.max(np.abs(ref.feedback[:, i]))),
             }
         )
+        if "c" in result_runs and ref.path != "c":
+            c_error = result_runs["c"].e[:, i]
+            joints[-1]["c_settling_time"] = settling_time(result_runs["c"].t, c_error)
+            joints[-1]["c_final_error"] = float(abs(c_error[-1]))
     v = ref.lyapunov
     increase = float(np.max(np.diff(v))) if len(v) > 1 else 0.0
     metrics = {
@@ -363,6 +375,10 @@ def compute_metrics(
         py, c = result_runs["python"], result_runs["c"]
         metrics["python_c_max_difference"] = float(np.max(np.abs(py.q - c.q)))
         metrics["python_c_max_velocity_difference"] = float(np.max(np.abs(py.dq - c.dq)))
+        if "c_continuous" in result_runs:
+            metrics["python_c_continuous_max_difference"] = float(
+                np.max(np.abs(py.q - result_runs["c_continuous"].q))
+            )
         c_increase = float(np.max(np.diff(c.lyapunov)))
         metrics["c_lyapunov_max_increase"] = max(c_increase, 0.0)
     return metrics
@@ -373,9 +389,10 @@ def simulate(
     controller: str,
     paths: tuple[str, ...] = ("python", "c"),
     log=print,
+    rate_hz: float | None = None,
     build_folder: Path | None = None,
 ) -> SimulationResult:
-    """Simulate the spec's scenario under one law along the chosen paths."""
+    """Simulate the spec's scenario under one law along the chosen paths (rate_hz overrides the spec)."""
     if controller not in CONTROLLERS:
         raise PdcodegenError(f"unknown controller {controller!r} (expected linear or nonlinear)")
     spec = laws.dynamics.spec
@@ -391,7 +408,8 @@ def simulate(
     sim = spec.simulation
     values = spec.numeric_parameters
     t_final = _float(sim.t_final.xreplace(values), "simulation.t_final", spec.path)
-    rate_hz = _float(sim.rate_hz.xreplace(values), "simulation.rate_hz", spec.path)
+    if rate_hz is None:
+        rate_hz = _float(sim.rate_hz.xreplace(values), "simulation.rate_hz", spec.path)
     x0 = np.array(
         [_float(v.xreplace(values), "simulation.q0", spec.path) for v in sim.q0 + sim.dq0]
     )
@@ -406,6 +424,10 @@ def simulate(
             runs["c"] = simulate_c(code, controller, gains, x0, steps, rate_hz, log)
         for run in runs.values():
             attach_derived(run, code, laws, controller, gains)
+        if "c" in paths and "python" in paths:
+            # the same loop without sampling: separates what the code does from what ZOH does
+            check = simulate_c(code, controller, gains, x0, steps, rate_hz, log, hold=False)
+            runs["c_continuous"] = check
         sys.modules.pop(f"pdcodegen_generated_{spec.name}", None)
     names = tuple(link.name for link in spec.links)
     kv_argument = laws.nonlinear.kv_argument

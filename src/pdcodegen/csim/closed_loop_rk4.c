@@ -2,21 +2,48 @@
  * Fixed-rate closed loop of a pdcodegen robot, run the way firmware runs it: the controller is
  * sampled once per step and its torque held over the step (zero-order hold); the plant is the
  * generated forward dynamics, integrated by classical fourth-order Runge-Kutta.
+ * With hold = 0 the controller is instead evaluated at every Runge-Kutta stage: that integrates
+ * the continuous closed loop, so it can be compared with the Python path to integration accuracy.
  *
  * Compiled by pdcodegen's simulate stage against one generated robot:
  *   -DROBOT=<name> -DROBOT_HEADER='"<name>.h"' -DNDOF=<n>
  * Part of pdcodegen (not generated).
  */
+#include <stddef.h>
+
 #include ROBOT_HEADER
 
 #define PDC_CAT2(a, b) a##_##b
 #define PDC_CAT(a, b) PDC_CAT2(a, b)
 #define PDC_FN(f) PDC_CAT(ROBOT, f)
 
-static void plant(const double x[2 * NDOF], const double tau[NDOF], double dx[2 * NDOF])
+struct gains {
+    int nonlinear;
+    const double *kp, *kv, *alpha, *beta;
+};
+
+static void control(const struct gains *g, double t, const double x[2 * NDOF], double q_d[NDOF],
+                    double dq_d[NDOF], double tau[NDOF])
 {
+    double ddq_d[NDOF];
+    PDC_FN(desired_trajectory)(t, q_d, dq_d, ddq_d);
+    if (g->nonlinear) {
+        PDC_FN(pdplus_nonlinear)(x, x + NDOF, q_d, dq_d, ddq_d, g->kp, g->kv, g->alpha, g->beta, tau);
+    } else {
+        PDC_FN(pdplus_linear)(x, x + NDOF, q_d, dq_d, ddq_d, g->kp, g->kv, tau);
+    }
+}
+
+/* dx/dt of the plant; with g != NULL the torque is recomputed from (t, x) instead of held. */
+static void plant(const struct gains *g, double t, const double x[2 * NDOF],
+                  const double tau_held[NDOF], double dx[2 * NDOF])
+{
+    double q_d[NDOF], dq_d[NDOF], tau_stage[NDOF];
     int i;
-    PDC_FN(forward_dynamics)(x, x + NDOF, tau, dx + NDOF);
+    if (g != NULL) {
+        control(g, t, x, q_d, dq_d, tau_stage);
+    }
+    PDC_FN(forward_dynamics)(x, x + NDOF, g != NULL ? tau_stage : tau_held, dx + NDOF);
     for (i = 0; i < NDOF; ++i) {
         dx[i] = x[NDOF + i];
     }
@@ -33,15 +60,19 @@ static void axpy(double out[2 * NDOF], const double x[2 * NDOF], double h, const
 /*
  * Simulates `steps` steps of length 1/rate_hz from x0 = [q, dq]. Every `record_every` steps
  * (and at step 0) writes a row t, q[n], dq[n], q_d[n], dq_d[n], tau[n] into `out`; tau is the
- * torque applied from that row's t on. Returns the number of rows written.
+ * controller's torque at that row's t (with hold, the torque applied until the next step).
+ * Returns the number of rows written.
  */
-long pdcodegen_closed_loop(int nonlinear, long steps, double rate_hz, const double x0[2 * NDOF],
-                           const double kp[NDOF], const double kv[NDOF], const double alpha[NDOF],
-                           const double beta[NDOF], long record_every, double *out)
+long pdcodegen_closed_loop(int nonlinear, int hold, long steps, double rate_hz,
+                           const double x0[2 * NDOF], const double kp[NDOF], const double kv[NDOF],
+                           const double alpha[NDOF], const double beta[NDOF], long record_every,
+                           double *out)
 {
     const double h = 1.0 / rate_hz;
+    const struct gains g = {nonlinear, kp, kv, alpha, beta};
+    const struct gains *stage = hold ? NULL : &g;
     double x[2 * NDOF], k1[2 * NDOF], k2[2 * NDOF], k3[2 * NDOF], k4[2 * NDOF], tmp[2 * NDOF];
-    double q_d[NDOF], dq_d[NDOF], ddq_d[NDOF], tau[NDOF];
+    double q_d[NDOF], dq_d[NDOF], tau[NDOF];
     long step, rows = 0;
     int i;
 
@@ -50,12 +81,7 @@ long pdcodegen_closed_loop(int nonlinear, long steps, double rate_hz, const doub
     }
     for (step = 0; step <= steps; ++step) {
         const double t = (double)step * h;
-        PDC_FN(desired_trajectory)(t, q_d, dq_d, ddq_d);
-        if (nonlinear) {
-            PDC_FN(pdplus_nonlinear)(x, x + NDOF, q_d, dq_d, ddq_d, kp, kv, alpha, beta, tau);
-        } else {
-            PDC_FN(pdplus_linear)(x, x + NDOF, q_d, dq_d, ddq_d, kp, kv, tau);
-        }
+        control(&g, t, x, q_d, dq_d, tau);
         if (step % record_every == 0 || step == steps) {
             double *row = out + rows * (1 + 5 * NDOF);
             row[0] = t;
@@ -71,13 +97,13 @@ long pdcodegen_closed_loop(int nonlinear, long steps, double rate_hz, const doub
         if (step == steps) {
             break;
         }
-        plant(x, tau, k1);
+        plant(stage, t, x, tau, k1);
         axpy(tmp, x, 0.5 * h, k1);
-        plant(tmp, tau, k2);
+        plant(stage, t + 0.5 * h, tmp, tau, k2);
         axpy(tmp, x, 0.5 * h, k2);
-        plant(tmp, tau, k3);
+        plant(stage, t + 0.5 * h, tmp, tau, k3);
         axpy(tmp, x, h, k3);
-        plant(tmp, tau, k4);
+        plant(stage, t + h, tmp, tau, k4);
         for (i = 0; i < 2 * NDOF; ++i) {
             x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
         }

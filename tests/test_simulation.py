@@ -1,0 +1,210 @@
+"""Closed-loop simulations of the paper's three scenarios through the generated code (section 4)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pdcodegen.control_laws import build_control_laws
+from pdcodegen.dynamics import derive
+from pdcodegen.report import evaluate_claims
+from pdcodegen.simulate import settling_time, simulate
+from pdcodegen.spec import load_spec
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIOS = [("onelink", "linear"), ("twolink", "linear"), ("twolink", "nonlinear")]
+
+
+@pytest.fixture(scope="module")
+def laws():
+    return {
+        name: build_control_laws(derive(load_spec(ROOT / "derive" / f"{name}.yaml")))
+        for name in ("onelink", "twolink")
+    }
+
+
+@pytest.fixture(scope="module")
+def results(laws):
+    quiet = lambda *a, **k: None  # noqa: E731
+    return {(name, c): simulate(laws[name], c, log=quiet) for name, c in SCENARIOS}
+
+
+def _settle(results, name, controller, joint):
+    return results[(name, controller)].metrics["joints"][joint - 1]["settling_time"]
+
+
+# The paper states settling times read off its figures ("after 12 seconds", "about 10 seconds").
+# We allow +-1 s: the figures span 20 s, and our 1e-3 rad threshold is one plausible reading of
+# "converged"; a factor sqrt(10) in that threshold moves the time by about 3 s.
+def test_onelink_settles_after_about_12_s(results):
+    assert _settle(results, "onelink", "linear", 1) == pytest.approx(12.0, abs=1.0)
+
+
+def test_twolink_linear_joint1_settles_after_about_10_s(results):
+    assert _settle(results, "twolink", "linear", 1) == pytest.approx(10.0, abs=1.0)
+
+
+def test_twolink_linear_joint2_settles_earlier_than_the_paper_says(results):
+    """The paper says about 15 s; with the 1e-3 rad threshold joint 2 settles at about 11.6 s.
+
+    That is a documented disagreement (the report says so). The paper's figure is consistent with
+    a tighter threshold: at 1e-4 rad joint 2 settles near 15 s.
+    """
+    measured = _settle(results, "twolink", "linear", 2)
+    assert 10.5 < measured < 12.5
+    run = results[("twolink", "linear")].runs["python"]
+    assert settling_time(run.t, run.e[:, 1], threshold=1e-4) == pytest.approx(15.0, abs=1.0)
+
+
+def test_nonlinear_gains_converge_faster_than_linear(results):
+    for joint in (1, 2):
+        nonlinear = _settle(results, "twolink", "nonlinear", joint)
+        linear = _settle(results, "twolink", "linear", joint)
+        assert nonlinear < 0.6 * linear, (joint, nonlinear, linear)
+        assert nonlinear < 7.0
+
+
+@pytest.mark.parametrize("scenario", SCENARIOS, ids=[f"{a}-{b}" for a, b in SCENARIOS])
+def test_lyapunov_function_never_increases(results, scenario):
+    metrics = results[scenario].metrics
+    assert metrics["lyapunov_nonincreasing"], metrics["lyapunov_max_increase"]
+    v = results[scenario].runs["python"].lyapunov
+    assert v[-1] < 1e-4 * v[0]  # and it actually decays: the error converges
+
+
+@pytest.mark.parametrize("scenario", SCENARIOS, ids=[f"{a}-{b}" for a, b in SCENARIOS])
+def test_python_and_c_implement_the_same_closed_loop(results, scenario):
+    """solve_ivp on the generated Python vs 1 kHz RK4 on the generated C, controller at each stage."""
+    assert results[scenario].metrics["python_c_continuous_max_difference"] < 1e-6
+
+
+@pytest.mark.parametrize("scenario", SCENARIOS, ids=[f"{a}-{b}" for a, b in SCENARIOS])
+def test_zero_order_hold_lags_by_half_a_sample(results, laws, scenario):
+    """Holding the torque over each 1 ms step delays the loop by about h/2 on average, so the
+    sampled arm trails the continuous one by about |dq_d| h / 2 (pi * 0.5 ms = 1.6e-3 rad for the
+    two-link trajectory): more than 1e-4 rad, and not a code defect (see the test above)."""
+    result = results[scenario]
+    h = 1.0 / result.rate_hz
+    speed = np.max(np.abs(result.runs["python"].dq_d))
+    difference = result.metrics["python_c_max_difference"]
+    assert difference < 1.5 * speed * h / 2
+    assert difference > 1e-6  # the hold is really there
+
+
+def test_zero_order_hold_difference_halves_with_the_sample_time(laws):
+    """First-order convergence in h: the gap to the continuous loop is the hold, nothing else."""
+    quiet = lambda *a, **k: None  # noqa: E731
+    gaps = [
+        simulate(laws["onelink"], "linear", log=quiet, rate_hz=rate).metrics[
+            "python_c_max_difference"
+        ]
+        for rate in (1000, 2000)
+    ]
+    assert gaps[1] == pytest.approx(gaps[0] / 2, rel=0.1)
+
+
+@pytest.mark.parametrize("scenario", SCENARIOS, ids=[f"{a}-{b}" for a, b in SCENARIOS])
+def test_error_converges_to_zero(results, scenario):
+    for joint in results[scenario].metrics["joints"]:
+        assert joint["settled"]
+        assert joint["final_error"] < 1e-4
+
+
+def test_nonlinear_feedback_torque_is_bounded_by_kp_plus_kv(results, laws):
+    gains = laws["twolink"].dynamics.spec.controllers["nonlinear"]
+    run = results[("twolink", "nonlinear")].runs["python"]
+    for i in range(2):
+        bound = float(gains.kp[i] + gains.kv[i])
+        assert np.max(np.abs(run.feedback[:, i])) < bound
+
+
+def test_metrics_contract(results):
+    metrics = results[("twolink", "linear")].metrics
+    for key in ("lyapunov_nonincreasing", "python_c_max_difference", "joints"):
+        assert key in metrics
+    for joint in metrics["joints"]:
+        for key in ("settling_time", "peak_error", "rms_error", "peak_torque"):
+            assert isinstance(joint[key], float)
+    json.dumps(metrics, allow_nan=False)
+
+
+def test_report_verdicts(results, laws):
+    spec = laws["twolink"].dynamics.spec
+    rows = evaluate_claims(
+        spec, laws["twolink"], {c: results[("twolink", c)] for c in ("linear", "nonlinear")}
+    )
+    verdicts = [r["verdict"] for r in rows]
+    assert verdicts[0] == "agrees"  # joint 1, about 10 s
+    assert verdicts[1] == "does not agree"  # joint 2, about 15 s
+    assert "bounded" in rows[3]["measured"]
+
+
+def test_cli_simulate_writes_outputs(tmp_path):
+    out = tmp_path / "sim"
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pdcodegen",
+            "simulate",
+            str(ROOT / "derive" / "onelink.yaml"),
+            "--controller",
+            "linear",
+            "-o",
+            str(out),
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stderr == ""
+    names = {p.name for p in out.iterdir()}
+    assert {
+        "trajectory.csv",
+        "trajectory_c.csv",
+        "metrics.json",
+        "position.png",
+        "velocity.png",
+        "error.png",
+        "torque.png",
+        "lyapunov.png",
+    } <= names
+    header = (out / "trajectory.csv").read_text().splitlines()[0].split(",")
+    assert header == ["t", "q_link1", "dq_link1", "q_d_link1", "dq_d_link1", "e_link1", "tau_link1"]
+    rows = (out / "trajectory.csv").read_text().splitlines()[1:]
+    assert len(rows) == 2001  # 20 s at 100 rows per second, both ends
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["joints"][0]["settling_time"] == pytest.approx(12.0, abs=1.0)
+
+
+def test_cli_simulate_missing_controller_is_bad_input(tmp_path):
+    spec = tmp_path / "r.yaml"
+    text = (ROOT / "derive" / "onelink.yaml").read_text()
+    spec.write_text(text)
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pdcodegen",
+            "simulate",
+            str(spec),
+            "--controller",
+            "nonlinear",
+            "-o",
+            str(tmp_path / "o"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 2
+    assert "controller.nonlinear" in done.stderr
+    assert "Traceback" not in done.stderr
+    assert not (tmp_path / "o").exists()
