@@ -69,11 +69,16 @@ def casadi_c(kernels: tuple[Kernel, ...], prefix: str, real: str) -> CasadiC:
     helpers = "\n".join("static " + m.group(0) for m in _HELPER_RE.finditer(text)).rstrip("\n")
     bodies = {
         name: (f"static void {prefix}_{name}_kernel(const casadi_real **arg, casadi_real **res)\n"
-               f"{{\n{m['body']}}}")
+               f"{{\n{_mark_unused_arguments(m['body'])}}}")
         for name, m in found.items()
     }
     return CasadiC(helpers=_to_precision(helpers, real),
                    kernels={name: _to_precision(body, real) for name, body in bodies.items()})
+
+
+def _mark_unused_arguments(body: str) -> str:
+    """A constant result (a one-link arm's M) reads no input; say so rather than warn."""
+    return body if "arg[" in body else "  (void)arg;\n" + body
 
 
 def _to_precision(code: str, real: str) -> str:

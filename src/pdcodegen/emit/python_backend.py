@@ -138,7 +138,7 @@ def _unpack(port: Port) -> str:
     names = ", ".join(_input_name(port, nz) for nz in range(port.size))
     if port.size == 1:
         names += ","
-    return f"{names} = _np.asarray({port.name}, dtype=float).reshape({port.size}).tolist()"
+    return f"{names} = _floats({port.name})"
 
 
 def _function_data(kernel: Kernel) -> dict:
