@@ -98,7 +98,7 @@ def c_literal(value, real: str) -> str:
 def _declaration(port: Port, real: str, macro: str, output: bool) -> str:
     if port.scalar:
         return f"{real} {port.name}"
-    size = macro if port.cols == 1 else f"{macro} * {macro}"
+    size = f"{macro} * {macro}" if port.matrix else macro
     return f"{'' if output else 'const '}{real} {port.name}[{size}]"
 
 

@@ -43,6 +43,7 @@ class Port:
     cols: int
     doc: str
     scalar: bool = False  # a plain number (time), not an array
+    matrix: bool = False  # rows x cols, even when n = 1
 
 
 @dataclass(frozen=True)
@@ -153,7 +154,7 @@ def _vector_port(name: str, n: int, doc: str) -> Port:
 
 
 def _matrix_port(name: str, n: int, doc: str) -> Port:
-    return Port(name=name, size=n * n, rows=n, cols=n, doc=doc)
+    return Port(name=name, size=n * n, rows=n, cols=n, doc=doc, matrix=True)
 
 
 _ARGUMENT_DOCS = {

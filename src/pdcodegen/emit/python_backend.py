@@ -126,7 +126,7 @@ def _strip(expr: str) -> str:
 
 
 def _return_value(port: Port, entries: list[str]) -> str:
-    if port.cols == 1:
+    if not port.matrix:
         return f"_np.array([{', '.join(entries)}])"
     rows = [f"[{', '.join(entries[r * port.cols:(r + 1) * port.cols])}]" for r in range(port.rows)]
     return f"_np.array([{', '.join(rows)}])"
@@ -149,7 +149,7 @@ def _function_data(kernel: Kernel) -> dict:
         "doc": kernel.doc,
         "args": [p.name for p in kernel.inputs],
         "params": [{"name": p.name, "doc": p.doc} for p in kernel.inputs],
-        "results": [{"name": p.name, "doc": p.doc, "shape": f"({p.rows}, {p.cols})" if p.cols > 1
+        "results": [{"name": p.name, "doc": p.doc, "shape": f"({p.rows}, {p.cols})" if p.matrix
                      else f"({p.rows},)"} for p in kernel.outputs],
         "unpack": [_unpack(p) for p in kernel.inputs],
         "body": lines,
