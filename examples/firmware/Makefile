@@ -1,0 +1,59 @@
+# Bare-metal Cortex-M4F firmware running pdcodegen's generated two-link PD+ controller, emulated
+# by QEMU's mps2-an386 machine. Targets: build (default), run, size, clean.
+#   make GEN_DIR=<folder>   use code generated elsewhere with --precision float
+#                           (it must hold $(ROBOT)/$(ROBOT).h and $(ROBOT)/$(ROBOT).c)
+
+PYTHON   ?= python3
+SPEC     ?= ../../derive/twolink.yaml
+ROBOT    ?= twolink
+BUILD    ?= build
+GEN_DIR  ?= $(BUILD)/gen
+TIMEOUT  ?= 120
+
+CC       := arm-none-eabi-gcc
+SIZE     := arm-none-eabi-size
+QEMU     := qemu-system-arm
+
+ARCH     := -mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16
+CFLAGS   := $(ARCH) -std=c99 -O2 -g -ffunction-sections -fdata-sections \
+            -Wall -Wextra -Werror -pedantic -Wdouble-promotion
+LDFLAGS  := $(ARCH) -T mps2_an386.ld -nostartfiles --specs=nano.specs -Wl,--gc-sections \
+            -Wl,-Map=$(BUILD)/firmware.map
+LDLIBS   := -lm
+# -icount shift=0: one instruction per virtual nanosecond, so SysTick counts instructions and
+# a run is deterministic.
+QEMUFLAGS := -M mps2-an386 -cpu cortex-m4 -nographic -monitor none -serial none \
+             -semihosting-config enable=on,target=native -icount shift=0
+
+GEN      := $(GEN_DIR)/$(ROBOT)
+SOURCES  := startup.c semihosting.c main.c $(GEN)/$(ROBOT).c
+OBJECTS  := $(patsubst %.c,$(BUILD)/obj/%.o,$(notdir $(SOURCES)))
+ELF      := $(BUILD)/firmware.elf
+
+vpath %.c . $(GEN)
+
+.PHONY: build run size clean
+build: $(ELF)
+
+# Generated on demand only when GEN_DIR is the default folder under build/.
+$(BUILD)/gen/$(ROBOT)/$(ROBOT).c $(BUILD)/gen/$(ROBOT)/$(ROBOT).h: $(SPEC)
+	$(PYTHON) -m pdcodegen derive $(SPEC) --precision float -o $(BUILD)/gen
+
+$(BUILD)/obj/%.o: %.c $(GEN)/$(ROBOT).h semihosting.h | $(BUILD)/obj
+	$(CC) $(CFLAGS) -I$(GEN) -c $< -o $@
+
+$(BUILD)/obj:
+	mkdir -p $@
+
+$(ELF): $(OBJECTS) mps2_an386.ld
+	$(CC) $(LDFLAGS) $(OBJECTS) $(LDLIBS) -o $@
+	$(SIZE) $@
+
+run: $(ELF)
+	timeout $(TIMEOUT) $(QEMU) $(QEMUFLAGS) -kernel $(ELF)
+
+size:
+	$(PYTHON) size_report.py
+
+clean:
+	rm -rf $(BUILD)

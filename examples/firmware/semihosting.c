@@ -1,0 +1,32 @@
+/*
+ * Arm semihosting over BKPT 0xAB (M profile): operation number in r0, argument in r1.
+ * Part of pdcodegen's firmware example (not generated).
+ */
+#include "semihosting.h"
+
+#define SYS_WRITE0 0x04
+#define SYS_EXIT 0x18
+#define ADP_STOPPED_APPLICATION_EXIT 0x20026
+#define ADP_STOPPED_RUNTIME_ERROR_UNKNOWN 0x20023
+
+static int semihosting_call(int operation, const void *argument)
+{
+    register int r0 __asm__("r0") = operation;
+    register const void *r1 __asm__("r1") = argument;
+    __asm__ volatile("bkpt 0xAB" : "+r"(r0) : "r"(r1) : "memory");
+    return r0;
+}
+
+void semihosting_write(const char *text)
+{
+    (void)semihosting_call(SYS_WRITE0, text);
+}
+
+void semihosting_exit(int success)
+{
+    /* on AArch32 SYS_EXIT takes the reason code itself, not a pointer to a block */
+    const int reason = success ? ADP_STOPPED_APPLICATION_EXIT : ADP_STOPPED_RUNTIME_ERROR_UNKNOWN;
+    (void)semihosting_call(SYS_EXIT, (const void *)reason);
+    for (;;) {
+    }
+}
