@@ -1,0 +1,129 @@
+"""Render a `ProofReport` as proof.md (Jinja2 template, LaTeX) and proof.json; deterministic.
+
+Nothing time- or machine-dependent is written: no timings (they go to the console), no absolute
+paths, sorted JSON keys, numbers printed from exact values or rounded to fixed digits.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import sympy as sp
+
+from .proof_records import latex_names
+from .templating import preamble, render
+from .versions import tool_versions
+
+MODEL_MAX_DOF = 3  # larger models are not typeset: their entries run to pages
+
+SCOPE_CHECKED = [
+    "The model: M = M^T, M > 0 (exactly where a one-angle Sturm argument applies, otherwise "
+    "sampled and labelled so), C from the Christoffel symbols, dM/dt - 2C skew-symmetric, "
+    "dM/dt = C + C^T, and the Euler-Lagrange equations of the model's energies.",
+    "Both laws: the closed-loop error equation (12); the gain structure (7)-(8); Lemma 1 for each "
+    "proportional gain shape; the closed form of the integral term (14); V' = -de^T Kv de exactly "
+    "along the closed loop for every q, dq, q_d(t), dq_d, ddq_d and every positive gain; whether "
+    "Kv is bounded away from zero; the bound on the feedback torque.",
+    "Together these give, for the tracking error (e, de): V is positive definite and radially "
+    "unbounded in de and in e (M > 0 uniformly over q for revolute joints, by continuity on the "
+    "torus; Lemma 1), and V' <= 0. So the origin e = de = 0 is uniformly stable and every "
+    "trajectory's error stays bounded (V(t) <= V(0)); in addition int_0^oo de^T Kv de dt <= V(0).",
+]
+SCOPE_CITED = [
+    "Asymptotic convergence (e, de) -> 0. Section 3 uses LaSalle's invariance principle, which is "
+    "for autonomous systems; with a moving q_d(t) the closed loop (12) is time-varying, so LaSalle "
+    "does not apply (finding paper-lasalle). For the linear law, global asymptotic stability rests "
+    "on Matrosov's theorem as used by Paden and Panja (1988); for the nonlinear law on Kelly and "
+    "Carelli (1996). Neither is machine-checked here, nor are their side conditions (e.g. bounded "
+    "q_d, dq_d, ddq_d; for inverse-abs Kv, which is not bounded away from zero, any condition "
+    "that needs a uniform dissipation bound).",
+    "For regulation (constant q_d) the closed loop is autonomous and LaSalle applies to the "
+    "checked V' = -de^T Kv de: the largest invariant set in {de = 0} is e = 0 when Kp(e) e = 0 "
+    "only at e = 0, which the structure (7) with k_p,i > 0 gives.",
+    "That M is the true inertia of the described links (the kinematics and mass properties): "
+    "checked against Pinocchio in the test suite, not in this report.",
+    "Everything holds for the rigid-body model of eq. (1): no friction, actuator dynamics or "
+    "delays; exact arithmetic on the symbolic model, not on the generated floating-point code.",
+]
+
+
+def _cell(text: str) -> str:
+    """Markdown table cells cannot hold a bare '|' (it would split the cell)."""
+    return text.replace("|", r"\|")
+
+
+def _obligation_view(o) -> dict:
+    return {"id": o.id, "claim": o.claim, "claim_latex": o.claim_latex or o.claim,
+            "claim_cell": _cell(o.claim_latex or o.claim), "equation": o.equation,
+            "method": o.method, "status": o.status, "residual": o.residual,
+            "residual_latex": o.residual_latex, "detail": o.detail,
+            "entries": [_entry_view(e) for e in getattr(o, "entries", ())]}
+
+
+def _entry_view(e) -> dict:
+    def both(p):
+        return {"text": p.text, "latex": p.latex}
+
+    return {"matrix": e.matrix, "index": e.index, "reference": both(e.reference),
+            "derived": both(e.derived), "difference": both(e.difference), "size": f"{e.size:g}",
+            "within_tolerance": e.within_tolerance}
+
+
+def _model_view(laws) -> dict | None:
+    dyn = laws.dynamics
+    if dyn.ndof > MODEL_MAX_DOF:
+        return None
+    names = latex_names(dyn.ndof)
+
+    def tex(m):
+        return sp.latex(dyn.in_q(m), symbol_names=names)
+
+    return {"M": tex(dyn.mass_matrix), "C": tex(dyn.coriolis_matrix), "G": tex(dyn.gravity_vector)}
+
+
+def _law_view(law) -> dict:
+    names = latex_names(law.kp_matrix.rows)
+    gains = None
+    if law.gains is not None:
+        g = law.gains
+        gains = {"kp": ", ".join(map(sp.sstr, g.kp)), "kv": ", ".join(map(sp.sstr, g.kv)),
+                 "alpha": ", ".join(map(sp.sstr, g.alpha)) if g.alpha else None,
+                 "beta": ", ".join(map(sp.sstr, g.beta)) if g.beta else None}
+    return {"name": law.name, "equation": law.equation, "kp_shape": law.kp_shape.description,
+            "kv_shape": law.kv_shape.description, "kv_argument": law.kv_argument,
+            "kp_latex": sp.latex(law.kp_matrix, symbol_names=names) if law.kp_matrix.rows <= MODEL_MAX_DOF else None,
+            "kv_latex": sp.latex(law.kv_matrix, symbol_names=names) if law.kv_matrix.rows <= MODEL_MAX_DOF else None,
+            "gains": gains}
+
+
+def render_files(report) -> dict[str, str]:
+    spec = report.laws.dynamics.spec
+    counts = {s: report.count(s) for s in ("proven", "refuted", "not proven")}
+    off = [f for f in report.findings if f.status != "holds"]
+    markdown = preamble(spec, "<!--") + render(
+        "report/proof.md.jinja",
+        robot=spec.name,
+        spec_file=Path(spec.path).name,
+        ndof=spec.ndof,
+        summary=report.summary_line(),
+        counts=counts,
+        obligations=[_obligation_view(o) for o in report.obligations],
+        findings=[_obligation_view(f) for f in report.findings],
+        findings_off=len(off),
+        model=_model_view(report.laws),
+        laws=[_law_view(law) for law in report.laws.laws],
+        scope_checked=SCOPE_CHECKED,
+        scope_cited=SCOPE_CITED,
+    )
+    body = {
+        "generator": {"name": "pdcodegen", "tool_versions": tool_versions()},
+        "spec": {"file": Path(spec.path).name, "name": spec.name, "sha256": spec.sha256},
+        "summary": {"obligations": len(report.obligations), **counts,
+                    "findings": len(report.findings), "findings_not_holding": len(off),
+                    "any_refuted": report.refuted},
+        "obligations": [o.record() for o in report.obligations],
+        "findings": [f.record() for f in report.findings],
+        "scope": {"machine_checked": SCOPE_CHECKED, "cited_not_checked": SCOPE_CITED},
+    }
+    return {"proof.md": markdown, "proof.json": json.dumps(body, indent=2, sort_keys=True) + "\n"}
