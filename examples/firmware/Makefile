@@ -49,8 +49,9 @@ $(ELF): $(OBJECTS) mps2_an386.ld
 	$(CC) $(LDFLAGS) $(OBJECTS) $(LDLIBS) -o $@
 	$(SIZE) $@
 
+# QEMU writes semihosting output to its stderr; 2>&1 puts it on make's stdout.
 run: $(ELF)
-	timeout $(TIMEOUT) $(QEMU) $(QEMUFLAGS) -kernel $(ELF)
+	timeout $(TIMEOUT) $(QEMU) $(QEMUFLAGS) -kernel $(ELF) 2>&1
 
 size:
 	$(PYTHON) size_report.py

@@ -7,12 +7,14 @@
  *
  * Output, over semihosting, one record a line (parsed by run_on_target.py):
  *   scenario rate_hz=.. t_final=.. steps=.. print_every=.. q0=a,b dq0=a,b
- *   calibration instructions=N ticks=T        SysTick ticks taken by N known instructions
+ *   calibration instructions=N ticks=T empty_measurements=M empty_ticks=U
+ *                                             SysTick ticks taken by N known instructions and
+ *                                             by M measurements of nothing (their overhead)
  *   begin <law>
  *   s <t> <q1> <q2> <e1> <e2>                 every print_every steps, e = q - q_d
  *   final <law> e=<|e1|>,<|e2|>               at t = t_final
  *   peak <law> e=<max|e1|>,<max|e2|>          over every step
- *   cost <law> control_calls=.. control_ticks=.. plant_calls=.. plant_ticks=..
+ *   cost <law> periods=.. trajectory_ticks=.. law_ticks=.. plant_calls=.. plant_ticks=..
  *   end <law>
  * Part of pdcodegen's firmware example (not generated); the robot's code is build/gen/twolink.
  */
@@ -38,6 +40,7 @@ static const float dq0[NDOF] = {0.0f, 0.0f};
 #define SYST_CVR (*(volatile uint32_t *)0xE000E018u)
 #define SYST_MASK 0x00FFFFFFu
 #define CALIBRATION_LOOPS 100000u /* two instructions each */
+#define EMPTY_MEASUREMENTS 20000u
 
 struct controller {
     const char *name;
@@ -45,10 +48,28 @@ struct controller {
     const float *kp, *kv, *alpha, *beta;
 };
 
+/* SysTick ticks spent in each generated function, summed over a run. */
 struct cost {
-    uint32_t control_calls, plant_calls;
-    uint64_t control_ticks, plant_ticks;
+    uint32_t periods, plant_calls;
+    uint64_t trajectory_ticks, law_ticks, plant_ticks;
 };
+
+/*
+ * Under -icount shift=0 one tick of the 25 MHz SysTick is 40 instructions, so one measurement
+ * is coarse and, in a loop of fixed length, biased by the phase it keeps starting at. Spinning
+ * 3k instructions first, k cycling through 1..40 (3 and 40 coprime), starts the measurements at
+ * every phase of the tick equally often: summed ticks times 40 then count instructions.
+ */
+#define DITHER_PERIOD 40u
+static uint32_t dither_phase;
+
+static uint32_t start_measurement(void)
+{
+    register uint32_t spins __asm__("r0") = dither_phase + 1u;
+    dither_phase = (dither_phase + 1u) % DITHER_PERIOD;
+    __asm__ volatile("1: subs %0, %0, #1\n\tnop\n\tbne 1b" : "+r"(spins) : : "cc");
+    return SYST_CVR;
+}
 
 static uint32_t ticks_since(uint32_t start)
 {
@@ -57,17 +78,22 @@ static uint32_t ticks_since(uint32_t start)
 
 /* What a control-loop interrupt does each period: read the state, compute the torque. */
 static void control(const struct controller *c, float t, const float x[NX], float e[NDOF],
-                    float tau[NDOF])
+                    float tau[NDOF], struct cost *cost)
 {
     float q_d[NDOF], dq_d[NDOF], ddq_d[NDOF];
     int i;
+    uint32_t start = start_measurement();
     twolink_desired_trajectory(t, q_d, dq_d, ddq_d);
+    cost->trajectory_ticks += ticks_since(start);
+    start = start_measurement();
     if (c->nonlinear) {
         twolink_pdplus_nonlinear(x, x + NDOF, q_d, dq_d, ddq_d, c->kp, c->kv, c->alpha, c->beta,
                                  tau);
     } else {
         twolink_pdplus_linear(x, x + NDOF, q_d, dq_d, ddq_d, c->kp, c->kv, tau);
     }
+    cost->law_ticks += ticks_since(start);
+    cost->periods++;
     for (i = 0; i < NDOF; ++i) {
         e[i] = x[i] - q_d[i];
     }
@@ -77,7 +103,7 @@ static void control(const struct controller *c, float t, const float x[NX], floa
 static void plant(const float x[NX], const float tau[NDOF], float dx[NX], struct cost *cost)
 {
     int i;
-    const uint32_t start = SYST_CVR;
+    const uint32_t start = start_measurement();
     twolink_forward_dynamics(x, x + NDOF, tau, dx + NDOF);
     cost->plant_ticks += ticks_since(start);
     cost->plant_calls++;
@@ -167,7 +193,7 @@ static void run(const struct controller *c)
     const float h = 1.0f / (float)RATE_HZ;
     float x[NX], k1[NX], k2[NX], k3[NX], k4[NX], tmp[NX];
     float e[NDOF], tau[NDOF], peak[NDOF] = {0.0f, 0.0f};
-    struct cost cost = {0u, 0u, 0u, 0u};
+    struct cost cost = {0u, 0u, 0u, 0u, 0u};
     char line[160], *p;
     uint32_t step;
     int i;
@@ -180,10 +206,7 @@ static void run(const struct controller *c)
     put_line(line, p);
     for (step = 0u; step <= STEPS; ++step) {
         const float t = (float)step * h;
-        const uint32_t start = SYST_CVR;
-        control(c, t, x, e, tau);
-        cost.control_ticks += ticks_since(start);
-        cost.control_calls++;
+        control(c, t, x, e, tau, &cost);
         for (i = 0; i < NDOF; ++i) {
             const float magnitude = e[i] < 0.0f ? -e[i] : e[i];
             peak[i] = magnitude > peak[i] ? magnitude : peak[i];
@@ -219,9 +242,9 @@ static void run(const struct controller *c)
     put_line(line, p);
     p = put_vector(put_text(put_text(line, "peak "), c->name), " e=", peak);
     put_line(line, p);
-    p = put_uint(put_text(put_text(put_text(line, "cost "), c->name), " control_calls="),
-                 cost.control_calls);
-    p = put_uint(put_text(p, " control_ticks="), cost.control_ticks);
+    p = put_uint(put_text(put_text(put_text(line, "cost "), c->name), " periods="), cost.periods);
+    p = put_uint(put_text(p, " trajectory_ticks="), cost.trajectory_ticks);
+    p = put_uint(put_text(p, " law_ticks="), cost.law_ticks);
     p = put_uint(put_text(p, " plant_calls="), cost.plant_calls);
     p = put_uint(put_text(p, " plant_ticks="), cost.plant_ticks);
     put_line(line, p);
@@ -236,6 +259,19 @@ static uint32_t calibrate(void)
     const uint32_t start = SYST_CVR;
     __asm__ volatile("1: subs %0, %0, #1\n\tbne 1b" : "+r"(loops) : : "cc");
     return ticks_since(start);
+}
+
+/* Ticks of EMPTY_MEASUREMENTS measurements around nothing, the way struct cost is summed. */
+static uint64_t measure_nothing(void)
+{
+    struct cost cost = {0u, 0u, 0u, 0u, 0u};
+    uint32_t k;
+    for (k = 0u; k < EMPTY_MEASUREMENTS; ++k) {
+        const uint32_t start = start_measurement();
+        __asm__ volatile("" ::: "memory");
+        cost.law_ticks += ticks_since(start);
+    }
+    return cost.law_ticks;
 }
 
 int main(void)
@@ -262,6 +298,8 @@ int main(void)
     put_line(line, p);
     p = put_uint(put_text(line, "calibration instructions="), 2u * CALIBRATION_LOOPS);
     p = put_uint(put_text(p, " ticks="), calibrate());
+    p = put_uint(put_text(p, " empty_measurements="), EMPTY_MEASUREMENTS);
+    p = put_uint(put_text(p, " empty_ticks="), measure_nothing());
     put_line(line, p);
 
     run(&linear);
