@@ -4,12 +4,14 @@ CasADi emits, per Function, a static kernel `casadi_fK(arg, res, iw, w, mem)` pl
 entry point and about a dozen introspection functions (sparsity, names, work sizes, reference
 counting) meant for loading the code back into CasADi. A firmware library wants none of those:
 they would be external symbols without prototypes, and their unused parameters fail
-`-Wextra -Werror`. So this module keeps exactly what CasADi wrote for the arithmetic, the kernel
-bodies and the helper functions they call, makes them `static`, and gives each kernel the
-two-argument signature the API wrappers call (the dropped `iw`, `w`, `mem` are unused: SX kernels
-keep every intermediate in local scalars). Nothing in the arithmetic is touched, except that the
-single-precision variant gets `float`, `f`-suffixed literals and the `f` math functions (`sinf`,
-`fabsf`, ...), so no expression is silently evaluated in double on a single-precision FPU.
+`-Wextra -Werror`. So this module keeps what CasADi wrote for the arithmetic, the kernel bodies
+and the (static) helpers they call, and gives each kernel the two-argument signature the API
+wrappers call (the dropped `iw`, `w`, `mem` are unused: SX kernels keep every intermediate in
+local scalars). Two rewrites, both outside the arithmetic: CasADi's per-element null-pointer
+tests go (the API has no optional arrays, and in the two-link benchmark the branches cost about
+5 % of a call), and the single-precision variant gets `float`, `f`-suffixed literals and the `f`
+math functions (`sinf`, `fabsf`, ...), so nothing is silently evaluated in double on a
+single-precision FPU.
 """
 
 from __future__ import annotations
@@ -33,8 +35,12 @@ _KERNEL_RE = re.compile(
     r"  return 0;\n\}\n",
     re.DOTALL | re.MULTILINE,
 )
-_HELPER_RE = re.compile(r"^casadi_real casadi_\w+\(casadi_real x\) \{(?: .*\}\n|\n(?:.*\n)*?\}\n)",
-                        re.MULTILINE)
+_HELPER_RE = re.compile(
+    r"^static casadi_real casadi_\w+\(casadi_real x\) \{(?: .*\}\n|\n(?:.*\n)*?\}\n)", re.MULTILINE)
+# CasADi lets a caller pass null for an input (read as zeros) or an output (skipped); the C API
+# takes every array, so the per-element tests only cost branches in the control loop
+_NULL_INPUT_RE = re.compile(r"arg\[(\d+)\]\? (arg\[\1\]\[\d+\]) : 0")
+_NULL_OUTPUT_RE = re.compile(r"if \(res\[(\d+)\]!=0\) (res\[\1\])")
 _LITERAL_RE = re.compile(r"(?<![\w.])(\d+\.\d*(?:e[+-]?\d+)?|\d+e[+-]?\d+)(?![\w.])")
 _MATH_RE = re.compile(r"\b(sin|cos|tan|exp|tanh|atan|sqrt|fabs|pow)\(")
 
@@ -57,6 +63,7 @@ def casadi_c(kernels: tuple[Kernel, ...], prefix: str, real: str) -> CasadiC:
         "mex": False,
         "casadi_real": real,
         "casadi_int": "int",
+        "static_aux": True,
     })
     for k in kernels:
         gen.add(k.function)
@@ -66,14 +73,18 @@ def casadi_c(kernels: tuple[Kernel, ...], prefix: str, real: str) -> CasadiC:
     if missing:
         raise RuntimeError(f"CasADi {ca.__version__} output has an unexpected layout: "
                            f"no kernel for {', '.join(missing)}")
-    helpers = "\n".join("static " + m.group(0) for m in _HELPER_RE.finditer(text)).rstrip("\n")
+    helpers = "\n".join(m.group(0) for m in _HELPER_RE.finditer(text)).rstrip("\n")
     bodies = {
         name: (f"static void {prefix}_{name}_kernel(const casadi_real **arg, casadi_real **res)\n"
-               f"{{\n{_mark_unused_arguments(m['body'])}}}")
+               f"{{\n{_mark_unused_arguments(_without_null_tests(m['body']))}}}")
         for name, m in found.items()
     }
     return CasadiC(helpers=_to_precision(helpers, real),
                    kernels={name: _to_precision(body, real) for name, body in bodies.items()})
+
+
+def _without_null_tests(body: str) -> str:
+    return _NULL_OUTPUT_RE.sub(r"\2", _NULL_INPUT_RE.sub(r"\2", body))
 
 
 def _mark_unused_arguments(body: str) -> str:

@@ -6,6 +6,11 @@ every kernel computes them once), `Abs` becomes `fabs`, exact numbers (rationals
 become the nearest double. Matrices leave as dense vectors in row-major order, which is what the
 C API promises, so no back end ever reorders CasADi's column-major output.
 
+The PD+ laws are emitted as ControlLaw defines them, feedback + M ddq_d + C dq_d + G, over the
+same M, C, G nodes as the dynamics kernels. `law.torque` is the expansion of exactly that sum
+(the form the proof stage reasons about, and the one the tests compare with); printed expanded,
+every trigonometric product would be multiplied out once per term, about three times the work.
+
 Forward dynamics solves M ddq = tau - C dq - G with an LDL^T factorisation written out in SX:
 M is symmetric positive definite, LDL^T is backward stable without pivoting for such matrices, and
 it costs n^3/6 multiplications where a symbolic inverse of a 6x6 matrix of trigonometric
@@ -218,7 +223,12 @@ def build_kernels(laws: ControlLaws) -> tuple[Kernel, ...]:
          [(_vector_port("ddq", n, "joint accelerations"), _dense(ddq))]),
     ]
     for law in laws.laws:
-        kernels.append(_law_kernel(law, to_sx, port, n))
+        feedback = [to_sx(e) for e in law.feedback]
+        torque = [feedback[i]
+                  + sum((mass[i][j] * x["ddq_d"][j] + coriolis[i][j] * x["dq_d"][j]
+                         for j in range(n)), gravity[i])
+                  for i in range(n)]
+        kernels.append(_law_kernel(law, torque, port, n))
     if laws.trajectory is not None:
         traj = laws.trajectory
         kernels.append((
@@ -234,7 +244,7 @@ def build_kernels(laws: ControlLaws) -> tuple[Kernel, ...]:
     )
 
 
-def _law_kernel(law: ControlLaw, to_sx: SympyToSX, port, n: int):
+def _law_kernel(law: ControlLaw, torque: list[ca.SX], port, n: int):
     if law.name == "linear":
         doc = ("Linear PD+ law, eq. (5), (27): tau = -Kp e - Kv de + M ddq_d + C dq_d + G, "
                "e = q - q_d, de = dq - dq_d.")
@@ -242,6 +252,5 @@ def _law_kernel(law: ControlLaw, to_sx: SympyToSX, port, n: int):
         shapes = {law.kp_shape.description, law.kv_shape.description}
         doc = (f"Nonlinear PD+ law, eq. (6), (28)-(29): tau = -Kp(e) e - Kv({law.kv_argument}) de "
                f"+ M ddq_d + C dq_d + G, gains {'; '.join(sorted(shapes))}.")
-    torque = _dense([to_sx(e) for e in law.torque])
     return (f"pdplus_{law.name}", doc, [port(a) for a in law.arguments],
-            [(_vector_port("tau", n, "joint torques"), torque)])
+            [(_vector_port("tau", n, "joint torques"), _dense(torque))])
