@@ -86,7 +86,16 @@ class Comparison:
 
 
 def missing_tools() -> list[str]:
-    return [tool for tool in TOOLS if shutil.which(tool) is None]
+    """The cross toolchain, newlib for the M4F's hard-float ABI and QEMU, whichever are absent."""
+    missing = [tool for tool in TOOLS if shutil.which(tool) is None]
+    if "arm-none-eabi-gcc" not in missing:
+        arch = ["-mcpu=cortex-m4", "-mthumb", "-mfloat-abi=hard", "-mfpu=fpv4-sp-d16"]
+        found = subprocess.run(
+            ["arm-none-eabi-gcc", *arch, "-print-file-name=libm.a"], capture_output=True, text=True
+        ).stdout.strip()
+        if not Path(found).is_absolute():
+            missing.append("libnewlib-arm-none-eabi")
+    return missing
 
 
 def _make(target: str, build: Path, gen_dir: Path | None, timeout: float) -> str:
