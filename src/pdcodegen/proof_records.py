@@ -53,9 +53,15 @@ class Obligation:
     residual_latex: str | None = None
 
     def record(self) -> dict:
-        return {"id": self.id, "claim": self.claim, "equation": self.equation,
-                "method": self.method, "status": self.status, "residual": self.residual,
-                "detail": self.detail}
+        return {
+            "id": self.id,
+            "claim": self.claim,
+            "equation": self.equation,
+            "method": self.method,
+            "status": self.status,
+            "residual": self.residual,
+            "detail": self.detail,
+        }
 
 
 @dataclass(frozen=True)
@@ -71,9 +77,15 @@ class ReferenceEntry:
     within_tolerance: bool
 
     def record(self) -> dict:
-        return {"matrix": self.matrix, "index": self.index, "reference": self.reference.text,
-                "derived": self.derived.text, "difference": self.difference.text,
-                "size": self.size, "within_tolerance": self.within_tolerance}
+        return {
+            "matrix": self.matrix,
+            "index": self.index,
+            "reference": self.reference.text,
+            "derived": self.derived.text,
+            "difference": self.difference.text,
+            "size": self.size,
+            "within_tolerance": self.within_tolerance,
+        }
 
 
 @dataclass(frozen=True)
@@ -93,9 +105,15 @@ class Finding:
     entries: tuple[ReferenceEntry, ...] = field(default=())
 
     def record(self) -> dict:
-        out = {"id": self.id, "claim": self.claim, "equation": self.equation,
-               "method": self.method, "status": self.status, "residual": self.residual,
-               "detail": self.detail}
+        out = {
+            "id": self.id,
+            "claim": self.claim,
+            "equation": self.equation,
+            "method": self.method,
+            "status": self.status,
+            "residual": self.residual,
+            "detail": self.detail,
+        }
         if self.entries:
             out["entries"] = [e.record() for e in self.entries]
         return out
@@ -105,11 +123,18 @@ def latex_names(n: int) -> dict[sp.Symbol, str]:
     """LaTeX for the joint, trajectory and gain symbols, in the paper's notation."""
     names: dict[sp.Symbol, str] = {}
     for i in range(1, n + 1):
-        for name, tex in ((f"q{i}", f"q_{{{i}}}"), (f"dq{i}", f"\\dot q_{{{i}}}"),
-                          (f"ddq{i}", f"\\ddot q_{{{i}}}"), (f"q_d{i}", f"q_{{d{i}}}"),
-                          (f"dq_d{i}", f"\\dot q_{{d{i}}}"), (f"ddq_d{i}", f"\\ddot q_{{d{i}}}"),
-                          (f"kp{i}", f"k_{{p{i}}}"), (f"kv{i}", f"k_{{v{i}}}"),
-                          (f"alpha{i}", f"\\alpha_{{{i}}}"), (f"beta{i}", f"\\beta_{{{i}}}")):
+        for name, tex in (
+            (f"q{i}", f"q_{{{i}}}"),
+            (f"dq{i}", f"\\dot q_{{{i}}}"),
+            (f"ddq{i}", f"\\ddot q_{{{i}}}"),
+            (f"q_d{i}", f"q_{{d{i}}}"),
+            (f"dq_d{i}", f"\\dot q_{{d{i}}}"),
+            (f"ddq_d{i}", f"\\ddot q_{{d{i}}}"),
+            (f"kp{i}", f"k_{{p{i}}}"),
+            (f"kv{i}", f"k_{{v{i}}}"),
+            (f"alpha{i}", f"\\alpha_{{{i}}}"),
+            (f"beta{i}", f"\\beta_{{{i}}}"),
+        ):
             names[sp.Symbol(name, real=True)] = tex
             names[sp.Symbol(name, real=True, positive=True)] = tex
     return names

@@ -54,20 +54,34 @@ def _cell(text: str) -> str:
 
 
 def _obligation_view(o) -> dict:
-    return {"id": o.id, "claim": o.claim, "claim_latex": o.claim_latex or o.claim,
-            "claim_cell": _cell(o.claim_latex or o.claim), "equation": o.equation,
-            "method": o.method, "status": o.status, "residual": o.residual,
-            "residual_latex": o.residual_latex, "detail": o.detail,
-            "entries": [_entry_view(e) for e in getattr(o, "entries", ())]}
+    return {
+        "id": o.id,
+        "claim": o.claim,
+        "claim_latex": o.claim_latex or o.claim,
+        "claim_cell": _cell(o.claim_latex or o.claim),
+        "equation": o.equation,
+        "method": o.method,
+        "status": o.status,
+        "residual": o.residual,
+        "residual_latex": o.residual_latex,
+        "detail": o.detail,
+        "entries": [_entry_view(e) for e in getattr(o, "entries", ())],
+    }
 
 
 def _entry_view(e) -> dict:
     def both(p):
         return {"text": p.text, "latex": p.latex}
 
-    return {"matrix": e.matrix, "index": e.index, "reference": both(e.reference),
-            "derived": both(e.derived), "difference": both(e.difference), "size": f"{e.size:g}",
-            "within_tolerance": e.within_tolerance}
+    return {
+        "matrix": e.matrix,
+        "index": e.index,
+        "reference": both(e.reference),
+        "derived": both(e.derived),
+        "difference": both(e.difference),
+        "size": f"{e.size:g}",
+        "within_tolerance": e.within_tolerance,
+    }
 
 
 def _model_view(laws) -> dict | None:
@@ -87,14 +101,57 @@ def _law_view(law) -> dict:
     gains = None
     if law.gains is not None:
         g = law.gains
-        gains = {"kp": ", ".join(map(sp.sstr, g.kp)), "kv": ", ".join(map(sp.sstr, g.kv)),
-                 "alpha": ", ".join(map(sp.sstr, g.alpha)) if g.alpha else None,
-                 "beta": ", ".join(map(sp.sstr, g.beta)) if g.beta else None}
-    return {"name": law.name, "equation": law.equation, "kp_shape": law.kp_shape.description,
-            "kv_shape": law.kv_shape.description, "kv_argument": law.kv_argument,
-            "kp_latex": sp.latex(law.kp_matrix, symbol_names=names) if law.kp_matrix.rows <= MODEL_MAX_DOF else None,
-            "kv_latex": sp.latex(law.kv_matrix, symbol_names=names) if law.kv_matrix.rows <= MODEL_MAX_DOF else None,
-            "gains": gains}
+        gains = {
+            "kp": ", ".join(map(sp.sstr, g.kp)),
+            "kv": ", ".join(map(sp.sstr, g.kv)),
+            "alpha": ", ".join(map(sp.sstr, g.alpha)) if g.alpha else None,
+            "beta": ", ".join(map(sp.sstr, g.beta)) if g.beta else None,
+        }
+    return {
+        "name": law.name,
+        "equation": law.equation,
+        "kp_shape": law.kp_shape.description,
+        "kv_shape": law.kv_shape.description,
+        "kv_argument": law.kv_argument,
+        "kp_latex": sp.latex(law.kp_matrix, symbol_names=names)
+        if law.kp_matrix.rows <= MODEL_MAX_DOF
+        else None,
+        "kv_latex": sp.latex(law.kv_matrix, symbol_names=names)
+        if law.kv_matrix.rows <= MODEL_MAX_DOF
+        else None,
+        "gains": gains,
+    }
+
+
+def _lyapunov_verdict(report) -> str:
+    """Which of the two Lyapunov arguments holds, from the statuses found (not assumed)."""
+    found = {f.id: f.status for f in report.findings}
+    proven = {o.id: o.status for o in report.obligations}
+    printed = (
+        f"for regulation it {found.get('paper-eq18-regulation', 'was not checked')}, "
+        f"for tracking it {found.get('paper-eq18-tracking', 'was not checked')}"
+    )
+    tracking = ", ".join(
+        f"`{key}` {proven[key]}" for key in ("lyapunov-linear", "lyapunov-nonlinear") if key in proven
+    )
+    return (
+        "The paper's argument in its own variables (eq. 13-18, with $\\dot q$ and eq. 16 "
+        f"$\\dot{{\\tilde q}} = \\dot q$): {printed}. The tracking form "
+        "$V = \\tfrac12\\dot e^\\top M\\dot e + \\int_0^{e}\\delta^\\top K_p(\\delta)\\,d\\delta$, "
+        f"$e = q - q_d$, $\\dot e = \\dot q - \\dot q_d$: {tracking}."
+    )
+
+
+def _scope_checked(report) -> list[str]:
+    lines = list(SCOPE_CHECKED)
+    pd = next((o for o in report.obligations if o.id == "M-positive-definite"), None)
+    if pd is not None and pd.status != "proven":
+        lines.append(
+            f"Caveat for this robot: M-positive-definite is {pd.status} ({pd.method}), so the "
+            "positive definiteness of V in de, and with it the conclusions above, rest on that "
+            "evidence rather than on a proof."
+        )
+    return lines
 
 
 def render_files(report) -> dict[str, str]:
@@ -113,17 +170,22 @@ def render_files(report) -> dict[str, str]:
         findings_off=len(off),
         model=_model_view(report.laws),
         laws=[_law_view(law) for law in report.laws.laws],
-        scope_checked=SCOPE_CHECKED,
+        lyapunov_verdict=_lyapunov_verdict(report),
+        scope_checked=_scope_checked(report),
         scope_cited=SCOPE_CITED,
     )
     body = {
         "generator": {"name": "pdcodegen", "tool_versions": tool_versions()},
         "spec": {"file": Path(spec.path).name, "name": spec.name, "sha256": spec.sha256},
-        "summary": {"obligations": len(report.obligations), **counts,
-                    "findings": len(report.findings), "findings_not_holding": len(off),
-                    "any_refuted": report.refuted},
+        "summary": {
+            "obligations": len(report.obligations),
+            **counts,
+            "findings": len(report.findings),
+            "findings_not_holding": len(off),
+            "any_refuted": report.refuted,
+        },
         "obligations": [o.record() for o in report.obligations],
         "findings": [f.record() for f in report.findings],
-        "scope": {"machine_checked": SCOPE_CHECKED, "cited_not_checked": SCOPE_CITED},
+        "scope": {"machine_checked": _scope_checked(report), "cited_not_checked": SCOPE_CITED},
     }
     return {"proof.md": markdown, "proof.json": json.dumps(body, indent=2, sort_keys=True) + "\n"}

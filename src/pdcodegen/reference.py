@@ -29,8 +29,14 @@ def _simplified(expr: sp.Expr, generators) -> sp.Expr:
     if expr == 0:
         return expr
     poly = sp.Poly(expr, *generators)
-    return sum((sp.trigsimp(sp.simplify(c)) * sp.Mul(*(g**p for g, p in zip(generators, m, strict=True)))
-                for m, c in poly.terms()), sp.Integer(0))
+    return sum(
+        (
+            sp.trigsimp(sp.simplify(c))
+            * sp.Mul(*(g**p for g, p in zip(generators, m, strict=True)))
+            for m, c in poly.terms()
+        ),
+        sp.Integer(0),
+    )
 
 
 def _rounded(expr: sp.Expr) -> sp.Expr:
@@ -72,34 +78,55 @@ def compare_reference(dyn: Dynamics, ref: ReferenceSpec, index: int, names) -> l
                     mine = mine.xreplace(values)
                 difference = _simplified(tv.normal_form(tv.from_q(ref_entry) - mine), generators)
                 numeric = tv.normal_form(difference.xreplace(values))
-                size = max((abs(float(sp.N(c))) for c in _coefficients(numeric, generators)),
-                           default=0.0)
+                size = max(
+                    (abs(float(sp.N(c))) for c in _coefficients(numeric, generators)), default=0.0
+                )
                 size = float(f"{size:.6g}")
                 within = difference == 0 if ref.symbolic else size <= float(ref.tolerance)
                 shown = _simplified(mine, generators) if ref.symbolic else _rounded(mine)
                 where = f"({i + 1},{j + 1})" if printed_matrix.cols > 1 else f"({i + 1})"
-                entries.append(ReferenceEntry(
-                    matrix=label, index=where,
-                    reference=printed(printed_matrix[i, j] if ref.symbolic
-                                      else _rounded(printed_matrix[i, j]), names),
-                    derived=printed(dyn.in_q(shown), names),
-                    difference=printed(_compact(dyn.in_q(difference), ref.symbolic), names),
-                    size=size, within_tolerance=bool(within)))
-        findings.append(_finding(dyn, ref, index, key, label, entries, printed_matrix, derived,
-                                 values, names))
+                entries.append(
+                    ReferenceEntry(
+                        matrix=label,
+                        index=where,
+                        reference=printed(
+                            printed_matrix[i, j]
+                            if ref.symbolic
+                            else _rounded(printed_matrix[i, j]),
+                            names,
+                        ),
+                        derived=printed(dyn.in_q(shown), names),
+                        difference=printed(_compact(dyn.in_q(difference), ref.symbolic), names),
+                        size=size,
+                        within_tolerance=bool(within),
+                    )
+                )
+        findings.append(
+            _finding(dyn, ref, index, key, label, entries, printed_matrix, derived, values, names)
+        )
     return findings
 
 
-def _finding(dyn, ref, index, key, label, entries, printed_matrix, derived, values, names) -> Finding:
+def _finding(
+    dyn, ref, index, key, label, entries, printed_matrix, derived, values, names
+) -> Finding:
     off = [e for e in entries if not e.within_tolerance]
-    how = ("exactly, in the spec's parameter symbols" if ref.symbolic
-           else f"coefficient by coefficient, tolerance {float(ref.tolerance):g} (printed precision)")
+    how = (
+        "exactly, in the spec's parameter symbols"
+        if ref.symbolic
+        else f"coefficient by coefficient, tolerance {float(ref.tolerance):g} (printed precision)"
+    )
     detail = f"Compared {how}; size = largest |coefficient| of reference - derived"
     detail += " with the spec's parameter values put in." if ref.symbolic else "."
     if off:
         worst = max(off, key=lambda e: e.size)
-        residual = "; ".join(f"{e.matrix} {e.index}: {e.difference.text} (size {e.size:g})" for e in off)
-        detail += f" {len(off)} of {len(entries)} entries differ; the largest is {worst.index}, size {worst.size:g}."
+        residual = "; ".join(
+            f"{e.matrix} {e.index}: {e.difference.text} (size {e.size:g})" for e in off
+        )
+        detail += (
+            f" {len(off)} of {len(entries)} entries differ; the largest is {worst.index}, "
+            f"size {worst.size:g}."
+        )
         if key == "coriolis_matrix":
             detail += _coriolis_note(dyn, ref, printed_matrix, derived, values)
         if key == "mass_matrix" and printed_matrix != printed_matrix.T:
@@ -128,8 +155,12 @@ def _coriolis_note(dyn, ref, printed_matrix, derived, values) -> str:
     gap = tv.normal_form(gap)
     tolerance = 0 if ref.symbolic else float(ref.tolerance)
     generators = [s for _, s, _ in tv.trig_pairs] + [c for _, _, c in tv.trig_pairs] + list(tv.dq)
-    size = max((abs(float(sp.N(c))) for g in gap for c in _coefficients(g, generators)), default=0.0)
+    size = max(
+        (abs(float(sp.N(c))) for g in gap for c in _coefficients(g, generators)), default=0.0
+    )
     if size <= tolerance:
-        return (" The printed C gives the same C(q, dq) dq (the same equations of motion) but is"
-                " not the Christoffel form of eq. (2)-(3).")
+        return (
+            " The printed C gives the same C(q, dq) dq (the same equations of motion) but is"
+            " not the Christoffel form of eq. (2)-(3)."
+        )
     return ""

@@ -56,8 +56,10 @@ def tidy(expr: sp.Expr) -> sp.Expr:
 def integral(shape: GainShape) -> ShapeIntegral:
     plus = tidy(sp.integrate(_S * gain(shape, _S), (_S, 0, U)))
     minus = tidy(sp.integrate(_S * gain(shape, -_S), (_S, 0, U)))
-    checked = (sp.simplify(sp.diff(plus, U) - U * gain(shape, U)) == 0
-               and sp.simplify(sp.diff(minus, U) - U * gain(shape, -U)) == 0)
+    checked = (
+        sp.simplify(sp.diff(plus, U) - U * gain(shape, U)) == 0
+        and sp.simplify(sp.diff(minus, U) - U * gain(shape, -U)) == 0
+    )
     return ShapeIntegral(plus, minus, checked)
 
 
@@ -80,8 +82,10 @@ class Verdict:
 def lemma1(shape: GainShape, result: ShapeIntegral) -> Verdict:
     """(10) F(x) > 0 for x != 0 and (11) F(x) -> oo as |x| -> oo, on both half-lines."""
     reasons, refuted, unknown = [], False, False
-    for side, branch, k in (("x > 0", result.positive_branch, gain(shape, U)),
-                            ("x < 0", result.negative_branch, gain(shape, -U))):
+    for side, branch, k in (
+        ("x > 0", result.positive_branch, gain(shape, U)),
+        ("x < 0", result.negative_branch, gain(shape, -U)),
+    ):
         sign = "" if side == "x > 0" else "-"
         if (U * k).is_positive:
             reasons.append(f"{side}: F(0) = 0 and dF/du = u k({sign}u) > 0, so F > 0")
@@ -89,8 +93,10 @@ def lemma1(shape: GainShape, result: ShapeIntegral) -> Verdict:
             bad = _negative_at(branch)
             if bad is not None:
                 value = sp.nsimplify(branch.xreplace({GAIN: 1, PARAM: 1, U: bad}))
-                reasons.append(f"(10) fails: at x = {sign}{bad}, K = a = 1 the integral is "
-                               f"{sp.sstr(value)} = {sp.N(value, 6)} <= 0")
+                reasons.append(
+                    f"(10) fails: at x = {sign}{bad}, K = a = 1 the integral is "
+                    f"{sp.sstr(value)} = {sp.N(value, 6)} <= 0"
+                )
                 refuted = True
             else:
                 reasons.append(f"{side}: sign of k not decided and no counterexample on the grid")
@@ -112,8 +118,11 @@ def positive(shape: GainShape) -> Verdict:
     """k(x) > 0 for every real x (so a diagonal gain matrix of it is positive definite)."""
     parts = [gain(shape, U), gain(shape, -U), gain(shape, sp.Integer(0))]
     if all(p.is_positive for p in parts):
-        return Verdict("proven", f"k(x) = {sp.sstr(gain(shape, sp.Symbol('x', real=True)))} > 0 "
-                       "for x > 0, x < 0 and x = 0 (every K > 0, a > 0)")
+        return Verdict(
+            "proven",
+            f"k(x) = {sp.sstr(gain(shape, sp.Symbol('x', real=True)))} > 0 "
+            "for x > 0, x < 0 and x = 0 (every K > 0, a > 0)",
+        )
     for sign in (1, -1):
         bad = _negative_at(gain(shape, sign * U))
         if bad is not None:
@@ -143,9 +152,13 @@ def feedback_supremum(shape: GainShape) -> Supremum:
         return Supremum(False, None, False, f"|x k(x)| -> oo as |x| -> oo (limits {limits})")
     if increasing and all(lim.is_finite for lim in limits):
         value = sp.Max(*limits)
-        return Supremum(True, value, False,
-                        f"|x k(x)| is strictly increasing in |x| with limit {sp.sstr(value)} K: "
-                        "a supremum, not attained")
+        return Supremum(
+            True,
+            value,
+            False,
+            f"|x k(x)| is strictly increasing in |x| with limit {sp.sstr(value)} K: "
+            "a supremum, not attained",
+        )
     return Supremum(None, None, False, f"not decided (limits {limits})")
 
 
@@ -165,9 +178,15 @@ def lower_bound(shape: GainShape) -> LowerBound:
         return LowerBound(True, k, f"k(x) = {sp.sstr(k)} is constant")
     limits = [sp.limit(gain(shape, sign * U), U, sp.oo) for sign in (1, -1)]
     if any(lim == 0 for lim in limits):
-        return LowerBound(False, sp.Integer(0),
-                          f"k(x) -> 0 as |x| -> oo (limits {limits}): inf k = 0, not attained")
+        return LowerBound(
+            False,
+            sp.Integer(0),
+            f"k(x) -> 0 as |x| -> oo (limits {limits}): inf k = 0, not attained",
+        )
     if all(lim.is_positive for lim in limits) and positive(shape).status == "proven":
-        return LowerBound(True, None, "k is continuous and positive with positive limits at "
-                          f"+-oo ({limits}), so inf k > 0")
+        return LowerBound(
+            True,
+            None,
+            f"k is continuous and positive with positive limits at +-oo ({limits}), so inf k > 0",
+        )
     return LowerBound(None, None, f"not decided (limits {limits})")
