@@ -10,10 +10,16 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import sympy as sp
+from sympy.polys.rings import PolyElement
 
-from .kinematics import LinkKinematics, forward_kinematics, substituted_links
+from .kinematics import (
+    LinkKinematics,
+    forward_kinematics_in_ring,
+    kinematic_inputs,
+    substituted_links,
+)
 from .spec import RobotSpec
-from .trigpoly import TrigVariables
+from .trigpoly import TrigRing, TrigVariables, joint_coordinates
 
 
 @dataclass(frozen=True)
@@ -51,7 +57,12 @@ class Dynamics:
     def parameter_symbols(self) -> tuple[sp.Symbol, ...]:
         """Symbols other than q, dq, s_i, c_i that remain in the expressions."""
         tv = self.variables
-        own = set(tv.q) | set(tv.dq) | {s for _, s, _ in tv.trig_pairs} | {c for _, _, c in tv.trig_pairs}
+        own = (
+            set(tv.q)
+            | set(tv.dq)
+            | {s for _, s, _ in tv.trig_pairs}
+            | {c for _, _, c in tv.trig_pairs}
+        )
         found = set()
         for m in (self.mass_matrix, self.coriolis_matrix, self.gravity_vector):
             found |= m.free_symbols
@@ -62,68 +73,149 @@ class Dynamics:
         return self.variables.to_q(expr)
 
 
+def _ring_matrix(tr: TrigRing, m: sp.Matrix) -> list:
+    return [[tr.element(m[i, j]) for j in range(m.cols)] for i in range(m.rows)]
+
+
+def _expr_matrix(tr: TrigRing, rows: list) -> sp.Matrix:
+    return sp.Matrix([[tr.expr(p) for p in row] for row in rows])
+
+
+def _nested_expr(tr: TrigRing, c: list) -> tuple:
+    return tuple(tuple(tuple(tr.expr(p) for p in row) for row in plane) for plane in c)
+
+
+# Each quantity is computed once, on `TrigRing` elements (the _functions); the public functions of
+# the same name take and return SymPy expressions, for callers outside `derive` (the proofs).
+
+
+def _mass_matrix(bodies: list, tr: TrigRing) -> list:
+    """bodies: (mass, Jv, Jw, inertia in the base frame) per link, as ring elements."""
+    n = tr.variables.n
+    upper = {}
+    for i in range(n):
+        for j in range(i, n):
+            total = tr.zero
+            for mass, jv, jw, inertia in bodies:
+                total += mass * sum((jv[r][i] * jv[r][j] for r in range(3)), tr.zero)
+                total += sum(
+                    (jw[r][i] * inertia[r][c] * jw[c][j] for r in range(3) for c in range(3)),
+                    tr.zero,
+                )
+            upper[i, j] = tr.reduce(total)
+    return [[upper[min(i, j), max(i, j)] for j in range(n)] for i in range(n)]
+
+
 def mass_matrix(links: tuple[LinkKinematics, ...], masses, tv: TrigVariables) -> sp.Matrix:
     """M(q) = sum_i m_i Jv_i^T Jv_i + Jw_i^T I_i Jw_i, from the kinetic energy."""
-    n = tv.n
-    m = sp.zeros(n, n)
-    for link, mass in zip(links, masses, strict=True):
-        jv, jw = link.com_jacobian, link.angular_jacobian
-        m += mass * (jv.T * jv) + jw.T * link.inertia_world * jw
-    upper = {(i, j): tv.normal_form(m[i, j]) for i in range(n) for j in range(i, n)}
-    return sp.Matrix(n, n, lambda i, j: upper[(min(i, j), max(i, j))])
+    inputs = list(masses)
+    for link in links:
+        inputs += [*link.com_jacobian, *link.angular_jacobian, *link.inertia_world]
+    tr = TrigRing(tv, inputs)
+    bodies = [
+        (
+            tr.element(mass),
+            _ring_matrix(tr, link.com_jacobian),
+            _ring_matrix(tr, link.angular_jacobian),
+            _ring_matrix(tr, link.inertia_world),
+        )
+        for link, mass in zip(links, masses, strict=True)
+    ]
+    return _expr_matrix(tr, _mass_matrix(bodies, tr))
+
+
+def _christoffel_symbols(mass: list, tr: TrigRing) -> list:
+    n = tr.variables.n
+    dm = [[[tr.diff(mass[i][j], k) for j in range(n)] for i in range(n)] for k in range(n)]
+    half = tr.ring.domain(1, 2)
+    return [
+        [
+            [tr.reduce(half * (dm[i][k][j] + dm[j][k][i] - dm[k][i][j])) for k in range(n)]
+            for j in range(n)
+        ]
+        for i in range(n)
+    ]
 
 
 def christoffel_symbols(mass: sp.Matrix, tv: TrigVariables) -> tuple:
     """c_ijk = 1/2 (d m_kj/d q_i + d m_ki/d q_j - d m_ij/d q_k), eq. (3)."""
+    tr = TrigRing(tv, list(mass))
+    return _nested_expr(tr, _christoffel_symbols(_ring_matrix(tr, mass), tr))
+
+
+def _coriolis_matrix(christoffel: list, tr: TrigRing) -> list:
+    tv = tr.variables
+    dq = [tr.gen(v) for v in tv.dq]
     n = tv.n
-    dm = [mass.applyfunc(lambda e, k=k: tv.diff(e, k)) for k in range(n)]  # dm[k] = dM/dq_k
-    return tuple(
-        tuple(
-            tuple(tv.normal_form(sp.Rational(1, 2) * (dm[i][k, j] + dm[j][k, i] - dm[k][i, j]))
-                  for k in range(n))
-            for j in range(n)
-        )
-        for i in range(n)
-    )
+    return [
+        [sum((christoffel[i][j][k] * dq[i] for i in range(n)), tr.zero) for j in range(n)]
+        for k in range(n)
+    ]
 
 
 def coriolis_matrix(christoffel: tuple, tv: TrigVariables) -> sp.Matrix:
     """c_kj = sum_i c_ijk dq_i, eq. (2)."""
-    n = tv.n
-    return sp.Matrix(n, n, lambda k, j: sp.expand(
-        sum((christoffel[i][j][k] * tv.dq[i] for i in range(n)), sp.Integer(0))))
+    tr = TrigRing(tv, [e for plane in christoffel for row in plane for e in row])
+    ring = [[[tr.element(e) for e in row] for row in plane] for plane in christoffel]
+    return _expr_matrix(tr, _coriolis_matrix(ring, tr))
+
+
+def _potential_energy(bodies: list, gravity: list, tr: TrigRing) -> PolyElement:
+    """bodies: (mass, COM position) per link, as ring elements; not reduced."""
+    total = tr.zero
+    for mass, com in bodies:
+        total -= mass * sum((g * p for g, p in zip(gravity, com, strict=True)), tr.zero)
+    return total
 
 
 def potential_energy(links: tuple[LinkKinematics, ...], masses, gravity) -> sp.Expr:
     """P = -sum_i m_i g . p_ci, with g the gravity acceleration vector in the base frame."""
-    g = sp.Matrix(gravity)
-    return sp.expand(-sum((mass * (g.T * link.com_position)[0, 0]
-                           for link, mass in zip(links, masses, strict=True)), sp.Integer(0)))
+    n = links[0].com_jacobian.cols if links else 0
+    tv = TrigVariables(*joint_coordinates(n), revolute=(False,) * n)  # COMs are given: no trig
+    inputs = [*masses, *gravity, *(p for link in links for p in link.com_position)]
+    tr = TrigRing(tv, inputs)
+    bodies = [
+        (tr.element(mass), [tr.element(p) for p in link.com_position])
+        for link, mass in zip(links, masses, strict=True)
+    ]
+    return tr.expr(_potential_energy(bodies, [tr.element(g) for g in gravity], tr))
 
 
 def derive(spec: RobotSpec, symbolic: bool = False) -> Dynamics:
     """Derive M, C, G of the spec's robot; `symbolic` keeps named parameters as symbols."""
     links_spec = substituted_links(spec, symbolic)
-    gravity = spec.gravity if symbolic else tuple(g.xreplace(spec.numeric_parameters) for g in spec.gravity)
+    values = {} if symbolic else spec.numeric_parameters
+    gravity = tuple(g.xreplace(values) for g in spec.gravity)
     tv = TrigVariables.for_joints(tuple(link.joint for link in links_spec))
-    links = forward_kinematics(links_spec, spec.kinematics, tv)
-    masses = [link.mass for link in links_spec]
-    mass = mass_matrix(links, masses, tv)
-    christoffel = christoffel_symbols(mass, tv)
-    coriolis = coriolis_matrix(christoffel, tv)
-    potential = tv.normal_form(potential_energy(links, masses, gravity))
-    gravity_vector = sp.Matrix([tv.normal_form(tv.diff(potential, i)) for i in range(tv.n)])
-    dq = sp.Matrix(tv.dq)
-    kinetic = sp.expand(sp.Rational(1, 2) * (dq.T * mass * dq)[0, 0])
+    tr = TrigRing(tv, [*kinematic_inputs(links_spec, spec.kinematics), *gravity])
+    ring_links = forward_kinematics_in_ring(links_spec, spec.kinematics, tr)
+    masses = [tr.element(link.mass) for link in links_spec]
+    bodies = [
+        (mass, link.com_jacobian, link.angular_jacobian, link.inertia_world)
+        for link, mass in zip(ring_links, masses, strict=True)
+    ]
+    mass = _mass_matrix(bodies, tr)
+    christoffel = _christoffel_symbols(mass, tr)
+    potential = tr.reduce(
+        _potential_energy(
+            [(m, link.com_position) for link, m in zip(ring_links, masses, strict=True)],
+            [tr.element(g) for g in gravity],
+            tr,
+        )
+    )
+    dq = [tr.gen(v) for v in tv.dq]
+    kinetic = tr.ring.domain(1, 2) * sum(
+        (dq[i] * mass[i][j] * dq[j] for i in range(tv.n) for j in range(tv.n)), tr.zero
+    )
     return Dynamics(
         spec=spec,
         symbolic=symbolic,
         variables=tv,
-        links=links,
-        mass_matrix=mass,
-        christoffel_symbols=christoffel,
-        coriolis_matrix=coriolis,
-        gravity_vector=gravity_vector,
-        kinetic_energy=kinetic,
-        potential_energy=potential,
+        links=tuple(link.to_expr(tr) for link in ring_links),
+        mass_matrix=_expr_matrix(tr, mass),
+        christoffel_symbols=_nested_expr(tr, christoffel),
+        coriolis_matrix=_expr_matrix(tr, _coriolis_matrix(christoffel, tr)),
+        gravity_vector=sp.Matrix([tr.expr(tr.diff(potential, i)) for i in range(tv.n)]),
+        kinetic_energy=tr.expr(kinetic),
+        potential_energy=tr.expr(potential),
     )

@@ -1,4 +1,9 @@
-"""Forward kinematics and centre-of-mass Jacobians of a serial chain (planar or standard DH)."""
+"""Forward kinematics and centre-of-mass Jacobians of a serial chain (planar or standard DH).
+
+planar: link frame i = frame i-1 . Tx(L_{i-1}) . Rz(offset_i) . (Rz(q_i) | Tx(q_i)), L_0 = 0.
+dh:     link frame i = frame i-1 . Rz(theta_i + q_i) . Tz(d_i) . Tx(a_i) . Rx(alpha_i)
+        (prismatic: Tz(d_i + q_i)). COM and centroidal inertia are given in link frame i.
+"""
 
 from __future__ import annotations
 
@@ -7,7 +12,7 @@ from dataclasses import dataclass
 import sympy as sp
 
 from .spec import LinkSpec, RobotSpec
-from .trigpoly import TrigVariables
+from .trigpoly import TrigRing, TrigVariables
 
 
 @dataclass(frozen=True)
@@ -21,71 +26,171 @@ class LinkKinematics:
     inertia_world: sp.Matrix  # centroidal inertia rotated into the base frame
 
 
-def _rot_z(c, s) -> sp.Matrix:
-    return sp.Matrix([[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]])
+@dataclass(frozen=True)
+class RingLink:
+    """`LinkKinematics` with `TrigRing` elements (nested lists): what `dynamics` computes with."""
+
+    frame: list
+    com_position: list
+    com_jacobian: list
+    angular_jacobian: list
+    inertia_world: list
+
+    def to_expr(self, tr: TrigRing) -> LinkKinematics:
+        def matrix(rows):
+            return sp.Matrix([[tr.expr(p) for p in row] for row in rows])
+
+        return LinkKinematics(
+            frame=matrix(self.frame),
+            com_position=matrix([[p] for p in self.com_position]),
+            com_jacobian=matrix(self.com_jacobian),
+            angular_jacobian=matrix(self.angular_jacobian),
+            inertia_world=matrix(self.inertia_world),
+        )
 
 
-def _rot_x(c, s) -> sp.Matrix:
-    return sp.Matrix([[1, 0, 0, 0], [0, c, -s, 0], [0, s, c, 0], [0, 0, 0, 1]])
+def _matmul(a: list, b: list) -> list:
+    inner = range(len(b))
+    return [
+        [sum((row[k] * b[k][j] for k in inner), row[0] * 0) for j in range(len(b[0]))] for row in a
+    ]
 
 
-def _trans(x, y, z) -> sp.Matrix:
-    return sp.Matrix([[1, 0, 0, x], [0, 1, 0, y], [0, 0, 1, z], [0, 0, 0, 1]])
+def _transpose(a: list) -> list:
+    return [list(col) for col in zip(*a, strict=True)]
 
 
-def _fixed_rot_z(angle) -> sp.Matrix:
-    return _rot_z(sp.cos(angle), sp.sin(angle))
-
-
-def _expand(m: sp.Matrix) -> sp.Matrix:
-    return m.applyfunc(sp.expand)
-
-
-def forward_kinematics(spec_links: tuple[LinkSpec, ...], kinematics: str,
-                       tv: TrigVariables) -> tuple[LinkKinematics, ...]:
-    """Link frames, centres of mass and their Jacobians, base to tip."""
-    n = tv.n
-    frame = sp.eye(4)
-    axes: list[sp.Matrix] = []  # joint axis in the base frame (for angular Jacobians)
-    revolute: list[bool] = []
-    out = []
-    previous_length = sp.Integer(0)
-    for i, link in enumerate(spec_links):
-        joint_motion = _rot_z(tv.c(i), tv.s(i)) if tv.revolute[i] else None
+def kinematic_inputs(spec_links: tuple[LinkSpec, ...], kinematics: str) -> list:
+    """Every expression `forward_kinematics_in_ring` reads from the links (for `TrigRing`)."""
+    out: list = []
+    for link in spec_links:
+        out.append(link.mass)
         if kinematics == "planar":
-            before = _trans(previous_length, 0, 0) * _fixed_rot_z(link.offset)
-            frame_joint = _expand(frame * before)  # the joint axis is z of this frame
-            motion = joint_motion if joint_motion is not None else _trans(tv.q[i], 0, 0)
-            link_frame = _expand(frame_joint * motion)
-            axes.append(frame_joint[:3, 2] if tv.revolute[i] else frame_joint[:3, 0])
-            previous_length = link.length
-            com_local = sp.Matrix([link.com_distance * sp.cos(link.com_angle),
-                                   link.com_distance * sp.sin(link.com_angle), 0, 1])
-            inertia_local = sp.diag(0, 0, link.inertia_zz)
+            out += [
+                link.length,
+                sp.cos(link.offset),
+                sp.sin(link.offset),
+                link.com_distance,
+                sp.cos(link.com_angle),
+                sp.sin(link.com_angle),
+                link.inertia_zz,
+            ]
+        else:
+            out += [
+                sp.cos(link.theta),
+                sp.sin(link.theta),
+                link.d,
+                link.a,
+                sp.cos(link.alpha),
+                sp.sin(link.alpha),
+                *link.com,
+                *link.inertia,
+            ]
+    return out
+
+
+def forward_kinematics_in_ring(
+    spec_links: tuple[LinkSpec, ...], kinematics: str, tr: TrigRing
+) -> tuple[RingLink, ...]:
+    """Link frames, centres of mass and their Jacobians, base to tip, reduced ring elements."""
+    tv = tr.variables
+    n = tv.n
+    one, zero, el = tr.one, tr.zero, tr.element
+
+    def rot_z(c, s):
+        return [
+            [c, -s, zero, zero],
+            [s, c, zero, zero],
+            [zero, zero, one, zero],
+            [zero, zero, zero, one],
+        ]
+
+    def rot_x(c, s):
+        return [
+            [one, zero, zero, zero],
+            [zero, c, -s, zero],
+            [zero, s, c, zero],
+            [zero, zero, zero, one],
+        ]
+
+    def trans(x, y, z):
+        return [
+            [one, zero, zero, x],
+            [zero, one, zero, y],
+            [zero, zero, one, z],
+            [zero, zero, zero, one],
+        ]
+
+    def fixed_rot_z(angle):
+        return rot_z(el(sp.cos(angle)), el(sp.sin(angle)))
+
+    def reduced(rows):
+        return [[tr.reduce(p) for p in row] for row in rows]
+
+    frame = trans(zero, zero, zero)
+    axes: list = []  # joint axis in the base frame (for angular Jacobians)
+    out = []
+    previous_length = zero
+    for i, link in enumerate(spec_links):
+        if tv.revolute[i]:
+            joint_motion = rot_z(tr.gen(tv.c(i)), tr.gen(tv.s(i)))
+        if kinematics == "planar":
+            before = _matmul(trans(previous_length, zero, zero), fixed_rot_z(link.offset))
+            frame_joint = _matmul(frame, before)  # the joint axis is z of this frame
+            motion = joint_motion if tv.revolute[i] else trans(tr.gen(tv.q[i]), zero, zero)
+            link_frame = reduced(_matmul(frame_joint, motion))
+            axes.append([frame_joint[r][2 if tv.revolute[i] else 0] for r in range(3)])
+            previous_length = el(link.length)
+            distance = el(link.com_distance)
+            com_local = [
+                [distance * el(sp.cos(link.com_angle))],
+                [distance * el(sp.sin(link.com_angle))],
+                [zero],
+                [one],
+            ]
+            inertia_local = [
+                [zero, zero, zero],
+                [zero, zero, zero],
+                [zero, zero, el(link.inertia_zz)],
+            ]
         else:
             frame_joint = frame  # DH: joint i moves about / along z of frame i-1
             if tv.revolute[i]:
-                motion = _fixed_rot_z(link.theta) * joint_motion * _trans(0, 0, link.d)
+                motion = _matmul(
+                    _matmul(fixed_rot_z(link.theta), joint_motion), trans(zero, zero, el(link.d))
+                )
             else:
-                motion = _fixed_rot_z(link.theta) * _trans(0, 0, link.d + tv.q[i])
-            motion = motion * _trans(link.a, 0, 0) * _rot_x(sp.cos(link.alpha), sp.sin(link.alpha))
-            link_frame = _expand(frame_joint * motion)
-            axes.append(frame_joint[:3, 2])
-            com_local = sp.Matrix([*link.com, 1])
-            inertia_local = link.inertia
-        revolute.append(tv.revolute[i])
-        link_frame = tv.normal_form(link_frame)
-        com = tv.normal_form((link_frame * com_local)[:3, 0])
-        jv = sp.Matrix.hstack(*[tv.normal_form(tv.diff(com, j)) for j in range(n)])
-        jw = sp.zeros(3, n)
-        for j in range(i + 1):
-            if revolute[j]:
-                jw[:, j] = axes[j]
-        rot = link_frame[:3, :3]
-        inertia_world = tv.normal_form(rot * inertia_local * rot.T)
-        out.append(LinkKinematics(link_frame, com, jv, jw, inertia_world))
+                motion = _matmul(
+                    fixed_rot_z(link.theta), trans(zero, zero, el(link.d) + tr.gen(tv.q[i]))
+                )
+            motion = _matmul(
+                _matmul(motion, trans(el(link.a), zero, zero)),
+                rot_x(el(sp.cos(link.alpha)), el(sp.sin(link.alpha))),
+            )
+            link_frame = reduced(_matmul(frame_joint, motion))
+            axes.append([frame_joint[r][2] for r in range(3)])
+            com_local = [[el(x)] for x in link.com] + [[one]]
+            inertia_local = [[el(link.inertia[r, c]) for c in range(3)] for r in range(3)]
+        com = [tr.reduce(row[0]) for row in _matmul(link_frame, com_local)[:3]]
+        jv = _transpose([[tr.diff(x, j) for x in com] for j in range(n)])
+        jw = [
+            [axes[j][r] if j <= i and tv.revolute[j] else zero for j in range(n)] for r in range(3)
+        ]
+        rot = [row[:3] for row in link_frame[:3]]
+        inertia_world = reduced(_matmul(_matmul(rot, inertia_local), _transpose(rot)))
+        out.append(RingLink(link_frame, com, jv, jw, inertia_world))
         frame = link_frame
     return tuple(out)
+
+
+def forward_kinematics(
+    spec_links: tuple[LinkSpec, ...], kinematics: str, tv: TrigVariables
+) -> tuple[LinkKinematics, ...]:
+    """Link frames, centres of mass and their Jacobians, base to tip."""
+    tr = TrigRing(tv, kinematic_inputs(spec_links, kinematics))
+    return tuple(
+        link.to_expr(tr) for link in forward_kinematics_in_ring(spec_links, kinematics, tr)
+    )
 
 
 def substituted_links(spec: RobotSpec, symbolic: bool) -> tuple[LinkSpec, ...]:
@@ -101,10 +206,21 @@ def substituted_links(spec: RobotSpec, symbolic: bool) -> tuple[LinkSpec, ...]:
             return tuple(put(x) for x in v)
         return v.xreplace(values) if values else v
 
-    fields = ("mass", "length", "offset", "com_distance", "com_angle", "inertia_zz", "a", "alpha",
-              "d", "theta", "com", "inertia")
+    fields = (
+        "mass",
+        "length",
+        "offset",
+        "com_distance",
+        "com_angle",
+        "inertia_zz",
+        "a",
+        "alpha",
+        "d",
+        "theta",
+        "com",
+        "inertia",
+    )
     return tuple(
-        LinkSpec(name=link.name, joint=link.joint,
-                 **{f: put(getattr(link, f)) for f in fields})
+        LinkSpec(name=link.name, joint=link.joint, **{f: put(getattr(link, f)) for f in fields})
         for link in spec.links
     )

@@ -9,8 +9,11 @@ It also keeps expressions compact and lets generated code compute each sin/cos o
 from __future__ import annotations
 
 from dataclasses import dataclass
+from math import comb
 
 import sympy as sp
+from sympy.polys.domains import QQ
+from sympy.polys.rings import PolyElement, sring
 
 
 def joint_coordinates(n: int) -> tuple[tuple[sp.Symbol, ...], tuple[sp.Symbol, ...]]:
@@ -56,7 +59,7 @@ class TrigVariables:
         return expr.xreplace(mapping)
 
     def from_q(self, expr):
-        """Rewrite an expression in sin/cos of q into the polynomial form (sums of angles expanded)."""
+        """Rewrite an expression in sin/cos of q as a polynomial (sums of angles expanded)."""
         expr = sp.sympify(expr)
         revolute_q = {self.q[i] for i, _, _ in self.trig_pairs}
         if not expr.free_symbols & revolute_q:
@@ -69,7 +72,9 @@ class TrigVariables:
         expr = expr.xreplace(mapping)
         leftover = expr.free_symbols & revolute_q
         if leftover:
-            raise ValueError(f"cannot write {expr} as a polynomial in sin/cos of {sorted(map(str, leftover))}")
+            raise ValueError(
+                f"cannot write {expr} as a polynomial in sin/cos of {sorted(map(str, leftover))}"
+            )
         return expr
 
     def normal_form(self, expr):
@@ -110,3 +115,69 @@ class TrigVariables:
         if isinstance(expr, sp.MatrixBase):
             return all(self.is_zero(e) for e in expr)
         return self.normal_form(expr) == 0
+
+
+class TrigRing:
+    """The derivation's fast arithmetic: sparse polynomials over the rationals.
+
+    Generators are the trig variables s_i, c_i, the prismatic q_i, the dq_i and every other atom of
+    the inputs (parameters, cos(delta_e), sqrt(3), ...), all treated as independent. Multiplying
+    and reducing these is what `sp.expand` spends minutes on for a 6-joint arm. Converting back
+    with `expr` gives exactly the expression `normal_form` gives: both are the unique reduced
+    polynomial, and SymPy evaluates relations among the other atoms (sqrt(3)**2 = 3) on the way.
+    """
+
+    def __init__(self, tv: TrigVariables, inputs):
+        base = [
+            v for i in range(tv.n) for v in ((tv.s(i), tv.c(i)) if tv.revolute[i] else (tv.q[i],))
+        ]
+        self.variables = tv
+        self.ring, _ = sring([*base, *tv.dq, *inputs], domain=QQ)
+        index = {g: k for k, g in enumerate(self.ring.symbols)}
+        self._trig_index = tuple((index[s], index[c]) for _, s, c in tv.trig_pairs)
+        self._gen = dict(zip(self.ring.symbols, self.ring.gens, strict=True))
+        self.zero, self.one = self.ring.zero, self.ring.one
+
+    def element(self, expr) -> PolyElement:
+        """An input expression (built from the atoms given at construction) as a ring element."""
+        return self.ring.from_expr(sp.sympify(expr))
+
+    def gen(self, symbol: sp.Symbol) -> PolyElement:
+        return self._gen[symbol]
+
+    @staticmethod
+    def expr(p: PolyElement) -> sp.Expr:
+        return p.as_expr()
+
+    def reduce(self, p: PolyElement) -> PolyElement:
+        """Every s_i^k, k >= 2, replaced by s_i^(k mod 2) (1 - c_i^2)^(k div 2): `normal_form`."""
+        if not self._trig_index or all(
+            monom[ks] < 2 for monom in p.itermonoms() for ks, _ in self._trig_index
+        ):
+            return p
+        terms = list(p.iterterms())
+        for ks, kc in self._trig_index:
+            reduced = []
+            for monom, coeff in terms:
+                half, rest = divmod(monom[ks], 2)
+                if not half:
+                    reduced.append((monom, coeff))
+                    continue
+                for k in range(half + 1):
+                    new = list(monom)
+                    new[ks] = rest
+                    new[kc] += 2 * k
+                    reduced.append((tuple(new), coeff * (-1) ** k * comb(half, k)))
+            terms = reduced
+        out: dict = {}
+        for monom, coeff in terms:
+            out[monom] = out.get(monom, 0) + coeff
+        return self.ring.from_dict({m: c for m, c in out.items() if c})
+
+    def diff(self, p: PolyElement, i: int) -> PolyElement:
+        """d p / d q_i, reduced (chain rule through s_i, c_i as in `TrigVariables.diff`)."""
+        tv = self.variables
+        if not tv.revolute[i]:
+            return p.diff(self._gen[tv.q[i]])
+        s, c = self._gen[tv.s(i)], self._gen[tv.c(i)]
+        return self.reduce(p.diff(s) * c - p.diff(c) * s)

@@ -1,0 +1,88 @@
+"""The derivation's output form: `derive` computes on sparse polynomials (`TrigRing`) for speed,
+and must give exactly what the textbook formulas give on SymPy expressions, in normal form."""
+
+from __future__ import annotations
+
+import pytest
+import sympy as sp
+
+from pdcodegen.dynamics import christoffel_symbols, coriolis_matrix, derive, mass_matrix
+from pdcodegen.kinematics import substituted_links
+from pdcodegen.spec import parse_spec
+
+# small on purpose: the reference formulas below run on plain SymPy expressions
+SPATIAL_RPR = """
+name: spatial_rpr
+kinematics: dh
+gravity: [0, 0, -g]
+parameters: {g: 9.81, m1: null, tw: null}
+links:
+  - {joint: revolute, a: 0.1, alpha: tw, d: 0.4, mass: m1, com: [0, -0.1, 0.02],
+     inertia: {xx: "m1/12", yy: 0.04, zz: 0.03, xy: 0.002}}
+  - {joint: prismatic, a: 0.05, alpha: -90 deg, d: 0.2, theta: 30 deg, mass: 1.5,
+     com: [0.01, 0.02, -0.15], inertia: {xx: 0.02, yy: 0.02, zz: 0.004}}
+  - {joint: revolute, a: 0.2, alpha: 45 deg, d: 0, mass: 0.8, com: [0.1, 0, 0.01],
+     inertia: {xx: 0.003, yy: 0.004, zz: 0.002}}
+"""
+
+
+@pytest.fixture(scope="module", params=["twolink", "twolink-symbolic", "spatial_rpr"])
+def dyn(request, derived):
+    if request.param == "spatial_rpr":
+        return derive(parse_spec(SPATIAL_RPR, "spatial_rpr.yaml"), symbolic=True)
+    return derived("twolink", symbolic=request.param.endswith("symbolic"))
+
+
+def test_outputs_are_in_normal_form(dyn):
+    tv = dyn.variables
+    for m in (dyn.mass_matrix, dyn.gravity_vector, dyn.coriolis_matrix):
+        assert tv.normal_form(m) == m
+    assert tv.normal_form(dyn.potential_energy) == dyn.potential_energy
+    for link in dyn.links:
+        assert tv.normal_form(link.frame) == link.frame
+
+
+def test_mass_matrix_is_the_kinetic_energy_formula(dyn):
+    tv = dyn.variables
+    masses = [link.mass for link in substituted_links(dyn.spec, dyn.symbolic)]
+    reference = sp.zeros(tv.n, tv.n)
+    for link, mass in zip(dyn.links, masses, strict=True):
+        jv, jw = link.com_jacobian, link.angular_jacobian
+        reference += mass * (jv.T * jv) + jw.T * link.inertia_world * jw
+    assert dyn.mass_matrix == tv.normal_form(reference)
+    assert mass_matrix(dyn.links, masses, tv) == dyn.mass_matrix
+    assert dyn.kinetic_energy == sp.expand(
+        (sp.Matrix(dyn.dq).T * dyn.mass_matrix * sp.Matrix(dyn.dq))[0, 0] / 2
+    )
+
+
+def test_christoffel_and_coriolis_are_eq2_eq3(dyn):
+    tv, m, n = dyn.variables, dyn.mass_matrix, dyn.ndof
+    for i in range(n):
+        for j in range(n):
+            for k in range(n):
+                c = (tv.diff(m[k, j], i) + tv.diff(m[k, i], j) - tv.diff(m[i, j], k)) / 2
+                assert dyn.christoffel_symbols[i][j][k] == tv.normal_form(c)
+    assert christoffel_symbols(m, tv) == dyn.christoffel_symbols
+    reference = sp.Matrix(
+        n,
+        n,
+        lambda k, j: sp.expand(sum(dyn.christoffel_symbols[i][j][k] * dyn.dq[i] for i in range(n))),
+    )
+    assert dyn.coriolis_matrix == reference
+    assert coriolis_matrix(dyn.christoffel_symbols, tv) == reference
+
+
+def test_gravity_is_the_potential_gradient(dyn):
+    tv = dyn.variables
+    gravity = [
+        g.xreplace({} if dyn.symbolic else dyn.spec.numeric_parameters) for g in dyn.spec.gravity
+    ]
+    masses = [link.mass for link in substituted_links(dyn.spec, dyn.symbolic)]
+    potential = -sum(
+        m * (sp.Matrix(gravity).T * link.com_position)[0, 0]
+        for link, m in zip(dyn.links, masses, strict=True)
+    )
+    assert dyn.potential_energy == tv.normal_form(potential)
+    for i in range(tv.n):
+        assert dyn.gravity_vector[i] == tv.normal_form(tv.diff(dyn.potential_energy, i))
