@@ -1,4 +1,4 @@
-"""Shared fixtures: each spec in derive/ is derived at most once per test session (PUMA: ~10 s)."""
+"""Shared fixtures: each spec in derive/ is derived at most once per test session."""
 
 from __future__ import annotations
 

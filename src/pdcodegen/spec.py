@@ -27,8 +27,8 @@ from .gain_shapes import GAIN_SHAPES
 
 KINEMATICS = ("planar", "dh")
 JOINT_TYPES = ("revolute", "prismatic")
-KV_ARGUMENTS = ("de", "e")
-CLAIM_KINDS = ("settling", "convergence", "saturation")  # eq. (29) uses de; eq. (28) prints B_v(e)
+KV_ARGUMENTS = ("de", "e")  # eq. (29) uses de; eq. (28) prints B_v(e)
+CLAIM_KINDS = ("settling", "convergence", "saturation")
 
 TIME = sp.Symbol("t", real=True)
 
@@ -613,7 +613,9 @@ def _read_simulation(r: _Reader, node: Any, n: int) -> SimulationSpec:
     claims = []
     for i, c in enumerate(claims_node):
         where = f"simulation.claims[{i}]"
-        c = r.mapping(c, where, {"controller", "source", "text", "kind"}, {"joint", "settling_time"})
+        c = r.mapping(
+            c, where, {"controller", "source", "text", "kind"}, {"joint", "settling_time"}
+        )
         kind = r.choice(c["kind"], f"{where}.kind", CLAIM_KINDS)
         if kind == "settling" and ("settling_time" not in c or "joint" not in c):
             raise r.fail(where, "a settling claim needs 'joint' and 'settling_time'")
