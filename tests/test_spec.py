@@ -229,6 +229,12 @@ BAD_SPECS = [
         "unknown name 'm1' (not in 'parameters')",
     ),
     (
+        "parameter-refers-to-parameter",
+        _set(PLANAR, ("parameters", "m3"), "2*m2"),
+        "parameters.m3",
+        "it may not refer to parameter 'm2'",
+    ),
+    (
         "parameter-named-like-a-coordinate",
         _set(PLANAR, ("parameters", "c1"), 1),
         "parameters.c1",

@@ -167,11 +167,13 @@ class _Reader:
         path: str,
         symbols: dict[str, sp.Symbol],
         values: dict[sp.Symbol, sp.Expr] | None = None,
+        parameter_names: frozenset[str] = frozenset(),
     ):
         self.path = path
         self.symbols = symbols
         # numeric parameter values: range checks (mass >= 0, gains > 0, ...) see through names
         self.values = values or {}
+        self.parameter_names = parameter_names  # known, but not usable here (parameter values)
 
     def fail(self, where: str, problem: str) -> SpecError:
         return SpecError(self.path, where, problem)
@@ -310,6 +312,12 @@ class _Reader:
                         where,
                         f"misplaced unit {tok.string!r} in {text!r} "
                         f"(expected '<number or expression> {tok.string}')",
+                    )
+                if tok.string not in names and tok.string in self.parameter_names:
+                    raise self.fail(
+                        where,
+                        f"a parameter's value is a number or an expression of "
+                        f"numbers; it may not refer to parameter {tok.string!r}",
                     )
                 if tok.string not in names:
                     raise self.fail(where, f"unknown name {tok.string!r} (not in 'parameters')")
@@ -485,7 +493,8 @@ def _read_parameters(
             values[sym] = None  # stays symbolic: derivation works, code generation asks for a value
             continue
         # a parameter's value may itself carry an angle unit; it may not refer to other parameters
-        values[sym] = _Reader(path, {}).scalar(raw, f"parameters.{key}", angle=True)
+        reader = _Reader(path, {}, parameter_names=frozenset(symbols))
+        values[sym] = reader.scalar(raw, f"parameters.{key}", angle=True)
     return values, symbols
 
 
