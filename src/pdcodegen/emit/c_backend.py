@@ -29,7 +29,7 @@ PRECISIONS = ("double", "float")
 
 _KERNEL_RE = re.compile(
     r"^/\* (?P<name>\w+):.*? \*/\n"
-    r"static int (?P<symbol>casadi_f\d+)\(const casadi_real\*\* arg, casadi_real\*\* res, "
+    r"static int casadi_f\d+\(const casadi_real\*\* arg, casadi_real\*\* res, "
     r"casadi_int\* iw, casadi_real\* w, int mem\) \{\n"
     r"(?P<body>.*?)"
     r"  return 0;\n\}\n",
