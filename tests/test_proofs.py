@@ -98,14 +98,14 @@ def test_report_files_do_not_depend_on_the_hash_seed(report):
     )
     env = dict(os.environ, PYTHONHASHSEED="12345")
     out = subprocess.run(
-        [sys.executable, "-c", code, str(ROOT / "derive" / "onelink.yaml")],
+        [sys.executable, "-c", code, str(ROOT / "derive" / "twolink.yaml")],
         capture_output=True,
         text=True,
         env=env,
         check=True,
         cwd=ROOT,
     )
-    assert json.loads(out.stdout) == report("onelink").files()
+    assert json.loads(out.stdout) == report("twolink").files()
 
 
 def test_console_gets_one_line_per_obligation_with_its_time(derived):
@@ -208,6 +208,27 @@ def test_a_gain_shape_violating_lemma1_is_refuted(derived):
     assert r.refuted
 
 
+def test_a_derivative_gain_that_changes_sign_is_refuted(derived):
+    laws = build_control_laws(derived("onelink"))
+    bad = build_control_law(
+        laws.dynamics,
+        laws.symbols,
+        "nonlinear",
+        GAIN_SHAPES["inverse_abs"],
+        ONE_MINUS_ABS,
+        "de",
+        None,
+    )
+    r = prove(dataclasses.replace(laws, nonlinear=bad), log=_quiet)
+    assert _by_id(r.obligations)["Kv-positive-definite-nonlinear"].status == "refuted"
+
+
+def test_every_registered_shape_is_checked(derived, monkeypatch):
+    monkeypatch.setitem(GAIN_SHAPES, BOUNDED_INTEGRAL.name, BOUNDED_INTEGRAL)
+    r = prove(build_control_laws(derived("onelink")), log=_quiet)
+    assert _by_id(r.obligations)["lemma1-inverse_square_squared"].status == "refuted"
+
+
 def test_an_extra_shape_with_a_bounded_integral_is_refuted(derived):
     r = prove(build_control_laws(derived("onelink")), log=_quiet, extra_shapes=[BOUNDED_INTEGRAL])
     lemma = _by_id(r.obligations)["lemma1-inverse_square_squared"]
@@ -242,6 +263,18 @@ def test_cli_prove_writes_both_files(tmp_path, capsys):
     assert main(["prove", str(ROOT / "derive" / "twolink.yaml"), "-o", str(out)]) == 0
     assert sorted(p.name for p in out.iterdir()) == ["proof.json", "proof.md"]
     assert "22 proven" in capsys.readouterr().err
+
+
+def test_cli_prove_exits_1_when_an_obligation_is_refuted(tmp_path, monkeypatch, derived):
+    import pdcodegen.dynamics
+
+    dyn = derived("twolink")
+    tampered = dataclasses.replace(dyn, coriolis_matrix=_other_factorisation(dyn))
+    monkeypatch.setattr(pdcodegen.dynamics, "derive", lambda spec, symbolic=False: tampered)
+    out = tmp_path / "proof"
+    assert main(["prove", str(ROOT / "derive" / "twolink.yaml"), "-o", str(out), "--quiet"]) == 1
+    body = json.loads((out / "proof.json").read_text())
+    assert body["summary"]["any_refuted"] is True
 
 
 def test_cli_prove_bad_spec_exits_2(tmp_path, capsys):

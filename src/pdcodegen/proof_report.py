@@ -131,9 +131,8 @@ def _lyapunov_verdict(report) -> str:
         f"for regulation it {found.get('paper-eq18-regulation', 'was not checked')}, "
         f"for tracking it {found.get('paper-eq18-tracking', 'was not checked')}"
     )
-    tracking = ", ".join(
-        f"`{key}` {proven[key]}" for key in ("lyapunov-linear", "lyapunov-nonlinear") if key in proven
-    )
+    keys = [key for key in ("lyapunov-linear", "lyapunov-nonlinear") if key in proven]
+    tracking = ", ".join(f"`{key}` {proven[key]}" for key in keys)
     return (
         "The paper's argument in its own variables (eq. 13-18, with $\\dot q$ and eq. 16 "
         f"$\\dot{{\\tilde q}} = \\dot q$): {printed}. The tracking form "

@@ -20,7 +20,7 @@ import sympy as sp
 from . import shape_proofs
 from .control_laws import ControlLaw, ControlLaws
 from .dynamics import Dynamics, christoffel_symbols, coriolis_matrix
-from .gain_shapes import GainShape
+from .gain_shapes import GAIN_SHAPES, GainShape
 from .paper_findings import paper_findings
 from .proof_records import (
     BOUND,
@@ -76,14 +76,16 @@ class ProofReport:
 def prove(laws: ControlLaws, log=print, extra_shapes: Iterable[GainShape] = ()) -> ProofReport:
     """Check every obligation and finding for `laws`; `log` gets one line each, with its time.
 
-    `extra_shapes` adds gain shapes to the Lemma 1 check beyond the ones the laws use.
+    Lemma 1 is checked for the shapes the laws use, every shape registered in `GAIN_SHAPES`
+    (a user may pick any of them in a spec) and `extra_shapes`.
     """
     dyn = laws.dynamics
     tv = dyn.variables
     names = latex_names(dyn.ndof)
     mdot = tv.time_derivative(dyn.mass_matrix)
     shapes: dict[str, GainShape] = {}
-    for shape in [law.kp_shape for law in laws.laws] + list(extra_shapes):
+    registered = [GAIN_SHAPES[name] for name in sorted(GAIN_SHAPES)]
+    for shape in [law.kp_shape for law in laws.laws] + registered + list(extra_shapes):
         shapes.setdefault(shape.name, shape)
     integrals: dict[str, shape_proofs.ShapeIntegral] = {}
 
@@ -197,6 +199,21 @@ def _half_angle_polynomial(
     return sp.Poly(sp.expand(sp.cancel(rational * (1 + t**2) ** degree)), t, extension=True), degree
 
 
+def _real_root_count(poly: sp.Poly) -> tuple[int, str]:
+    """Real roots of `poly`, with how they were counted.
+
+    Over an algebraic field (sqrt(3) from delta_e = 30 deg) the count is made on the norm, the
+    product of the conjugates, which has rational coefficients and every root of `poly` among
+    its roots: no real root of the norm means none of `poly`, by Sturm over Q alone.
+    """
+    if poly.domain.is_AlgebraicField:
+        norm = poly.norm()
+        if norm.count_roots() == 0:
+            return 0, f"Sturm count on its norm over QQ, degree {norm.degree()}: 0 real roots"
+        return poly.count_roots(), f"Sturm count over {poly.domain}"
+    return poly.count_roots(), f"Sturm count over {poly.domain}"
+
+
 def m_positive_definite(dyn: Dynamics) -> Obligation:
     """Sylvester: all leading principal minors > 0 for all q (one angle each: Sturm count)."""
     tv = dyn.variables
@@ -238,7 +255,7 @@ def m_positive_definite(dyn: Dynamics) -> Obligation:
         i, s, c = angles[0]
         try:
             poly, degree = _half_angle_polynomial(minor, s, c, t)
-            roots = poly.count_roots()
+            roots, counted = _real_root_count(poly)
         except (sp.PolynomialError, NotImplementedError, sp.DomainError):
             return _positive_definite_sampled(dyn, fields, k, notes)
         used_roots = True
@@ -254,8 +271,8 @@ def m_positive_definite(dyn: Dynamics) -> Obligation:
             )
         notes.append(
             f"{label}: with t = tan(q{i + 1}/2), (1 + t^2)^{degree} "
-            f"Delta_{k} = {sp.sstr(poly.as_expr())} has {roots} real roots (Sturm count "
-            f"over {poly.domain}); Delta_{k}(q{i + 1} = 0) = {sp.sstr(at_zero)} > 0 and "
+            f"Delta_{k} = {sp.sstr(poly.as_expr())} has {roots} real roots ({counted}); "
+            f"Delta_{k}(q{i + 1} = 0) = {sp.sstr(at_zero)} > 0 and "
             f"Delta_{k}(q{i + 1} = pi) = {sp.sstr(at_pi)} > 0, so Delta_{k} > 0 for all q"
         )
     return Obligation(
