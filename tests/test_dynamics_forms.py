@@ -86,3 +86,32 @@ def test_gravity_is_the_potential_gradient(dyn):
     assert dyn.potential_energy == tv.normal_form(potential)
     for i in range(tv.n):
         assert dyn.gravity_vector[i] == tv.normal_form(tv.diff(dyn.potential_energy, i))
+
+
+def test_float_inputs_stay_floats():
+    """Callers outside the pipeline may pass floats: they come back as `normal_form` gives them."""
+    from pdcodegen.trigpoly import TrigVariables
+
+    tv = TrigVariables.for_joints(("revolute", "prismatic"))
+    s1, q2 = tv.s(0), tv.q[1]
+    m = sp.Matrix(
+        [
+            [sp.Float("0.1") * q2**2 + sp.sqrt(2) * s1**3, sp.Float("0.3") * tv.c(0)],
+            [sp.Float("0.3") * tv.c(0), 1],
+        ]
+    )
+    reference = tuple(
+        tuple(
+            tuple(
+                tv.normal_form(
+                    (tv.diff(m[k, j], i) + tv.diff(m[k, i], j) - tv.diff(m[i, j], k)) / 2
+                )
+                for k in range(2)
+            )
+            for j in range(2)
+        )
+        for i in range(2)
+    )
+    got = christoffel_symbols(m, tv)
+    assert got == reference
+    assert any(e.has(sp.Float) for plane in got for row in plane for e in row)

@@ -127,7 +127,7 @@ def mass_matrix(links: tuple[LinkKinematics, ...], masses, tv: TrigVariables) ->
 def _christoffel_symbols(mass: list, tr: TrigRing) -> list:
     n = tr.variables.n
     dm = [[[tr.diff(mass[i][j], k) for j in range(n)] for i in range(n)] for k in range(n)]
-    half = tr.ring.domain(1, 2)
+    half = tr.element(sp.Rational(1, 2))
     return [
         [
             [tr.reduce(half * (dm[i][k][j] + dm[j][k][i] - dm[k][i][j])) for k in range(n)]
@@ -204,7 +204,7 @@ def derive(spec: RobotSpec, symbolic: bool = False) -> Dynamics:
         )
     )
     dq = [tr.gen(v) for v in tv.dq]
-    kinetic = tr.ring.domain(1, 2) * sum(
+    kinetic = tr.element(sp.Rational(1, 2)) * sum(
         (dq[i] * mass[i][j] * dq[j] for i in range(tv.n) for j in range(tv.n)), tr.zero
     )
     return Dynamics(

@@ -12,8 +12,8 @@ from dataclasses import dataclass
 from math import comb
 
 import sympy as sp
-from sympy.polys.domains import QQ
-from sympy.polys.rings import PolyElement, sring
+from sympy.polys.domains import EX, QQ
+from sympy.polys.rings import PolyElement, PolyRing, sring
 
 
 def joint_coordinates(n: int) -> tuple[tuple[sp.Symbol, ...], tuple[sp.Symbol, ...]]:
@@ -118,7 +118,7 @@ class TrigVariables:
 
 
 class TrigRing:
-    """The derivation's fast arithmetic: sparse polynomials over the rationals.
+    """The derivation's fast arithmetic: sparse polynomials over the rationals (exact specs).
 
     Generators are the trig variables s_i, c_i, the prismatic q_i, the dq_i and every other atom of
     the inputs (parameters, cos(delta_e), sqrt(3), ...), all treated as independent. Multiplying
@@ -132,7 +132,11 @@ class TrigRing:
             v for i in range(tv.n) for v in ((tv.s(i), tv.c(i)) if tv.revolute[i] else (tv.q[i],))
         ]
         self.variables = tv
+        inputs = [sp.sympify(e) for e in inputs]
         self.ring, _ = sring([*base, *tv.dq, *inputs], domain=QQ)
+        if any(e.has(sp.Float) for e in inputs):
+            # specs are exact; a caller's floats stay floats, as `sp.expand` keeps them
+            self.ring = PolyRing(self.ring.symbols, EX)
         index = {g: k for k, g in enumerate(self.ring.symbols)}
         self._trig_index = tuple((index[s], index[c]) for _, s, c in tv.trig_pairs)
         self._gen = dict(zip(self.ring.symbols, self.ring.gens, strict=True))
