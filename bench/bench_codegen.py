@@ -95,7 +95,9 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{'Python, generated module (twolink.py)':<44} {p:>9.2f} us {py_ratio:>12.1f} x faster")
     print(f"{'Python, calling the CasADi Function':<44} {c:>9.2f} us {1:>12.1f} x faster")
     print(f"generated vs hand-written C results: largest relative difference {difference:.1e}")
-    print("ratios: median over repeats of the ratio within each interleaved pair")
+    print("ratios: median over repeats of the ratio within each interleaved pair; ratio of the "
+          f"fastest repeats (noise only adds time): C {min(c_gen) / min(c_hand):.3f}, "
+          f"Python {min(py_casadi) / min(py_gen):.1f}")
     print(f"targets: C within 10 % of hand-written ({'met' if c_ratio <= 1.1 else 'NOT met'}); "
           f"Python >= 20x faster than CasADi ({'met' if py_ratio >= 20 else 'NOT met'})")
     return 0
