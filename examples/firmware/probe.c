@@ -1,0 +1,150 @@
+/*
+ * What each public function of the generated code costs on the Cortex-M4F, in the precision it
+ * was generated in (float or double): peak stack, including newlib's libm and libgcc's soft
+ * double routines it calls, and mean instructions per call over STATES pseudo-random states.
+ * Built by `make probe` and run by size_report.py, once per precision.
+ *
+ * Output, over semihosting:
+ *   probe precision=<float|double>
+ *   calibration instructions=N ticks=T
+ *   function <name> stack=<bytes> ticks=<ticks> calls=<calls>   "nothing" first: the overhead
+ *   done
+ * Part of pdcodegen's firmware example (not generated).
+ */
+#include <stdint.h>
+
+#include "measure.h"
+#include "text.h"
+#include "twolink.h"
+
+#define NDOF TWOLINK_NDOF
+#if TWOLINK_SINGLE_PRECISION
+typedef float real;
+#define PRECISION "float"
+#else
+typedef double real;
+#define PRECISION "double"
+#endif
+
+#define STATES 50u
+#define REPEATS 40u /* calls per state: one per phase of the measurement dither */
+#define STACK_LIMIT 8192u
+
+static struct {
+    real t, q[NDOF], dq[NDOF], q_d[NDOF], dq_d[NDOF], ddq_d[NDOF], tau[NDOF];
+} in;
+static struct {
+    real matrix[NDOF * NDOF], vector[NDOF], dq_d[NDOF], ddq_d[NDOF];
+} out;
+
+/* States in [-3, 3) from a fixed linear congruential sequence: the same on every run. */
+static void next_state(uint32_t *seed)
+{
+    real *fields[] = {in.q, in.dq, in.q_d, in.dq_d, in.ddq_d, in.tau};
+    uint32_t f;
+    int i;
+    for (f = 0u; f < sizeof fields / sizeof fields[0]; ++f) {
+        for (i = 0; i < NDOF; ++i) {
+            *seed = *seed * 1664525u + 1013904223u;
+            fields[f][i] = (real)(*seed >> 8) / (real)16777216.0 * (real)6.0 - (real)3.0;
+        }
+    }
+    in.t = in.q[0] + (real)3.0;
+}
+
+static void nothing(void)
+{
+    __asm__ volatile("" ::: "memory");
+}
+
+static void mass_matrix(void)
+{
+    twolink_mass_matrix(in.q, out.matrix);
+}
+
+static void coriolis_matrix(void)
+{
+    twolink_coriolis_matrix(in.q, in.dq, out.matrix);
+}
+
+static void gravity(void)
+{
+    twolink_gravity(in.q, out.vector);
+}
+
+static void forward_dynamics(void)
+{
+    twolink_forward_dynamics(in.q, in.dq, in.tau, out.vector);
+}
+
+static void pdplus_linear(void)
+{
+    twolink_pdplus_linear(in.q, in.dq, in.q_d, in.dq_d, in.ddq_d, twolink_linear_kp,
+                          twolink_linear_kv, out.vector);
+}
+
+static void pdplus_nonlinear(void)
+{
+    twolink_pdplus_nonlinear(in.q, in.dq, in.q_d, in.dq_d, in.ddq_d, twolink_nonlinear_kp,
+                             twolink_nonlinear_kv, twolink_nonlinear_alpha, twolink_nonlinear_beta,
+                             out.vector);
+}
+
+static void desired_trajectory(void)
+{
+    twolink_desired_trajectory(in.t, out.vector, out.dq_d, out.ddq_d);
+}
+
+struct probe {
+    const char *name;
+    void (*call)(void);
+};
+
+static void report(const struct probe *probe)
+{
+    char line[160], *p;
+    uint32_t seed = 12345u, state, repeat, stack = 0u;
+    uint64_t ticks = 0u;
+    for (state = 0u; state < STATES; ++state) {
+        next_state(&seed);
+        const uint32_t used = measure_stack(probe->call, STACK_LIMIT);
+        stack = used > stack ? used : stack;
+        for (repeat = 0u; repeat < REPEATS; ++repeat) {
+            const uint32_t start = measure_start();
+            probe->call();
+            ticks += measure_ticks_since(start);
+        }
+    }
+    p = text_put(text_put(line, "function "), probe->name);
+    p = text_uint(text_put(p, " stack="), stack);
+    p = text_uint(text_put(p, " ticks="), ticks);
+    p = text_uint(text_put(p, " calls="), (uint64_t)STATES * REPEATS);
+    text_line(line, p);
+}
+
+int main(void)
+{
+    static const struct probe probes[] = {
+        {"nothing", nothing},
+        {"twolink_mass_matrix", mass_matrix},
+        {"twolink_coriolis_matrix", coriolis_matrix},
+        {"twolink_gravity", gravity},
+        {"twolink_forward_dynamics", forward_dynamics},
+        {"twolink_pdplus_linear", pdplus_linear},
+        {"twolink_pdplus_nonlinear", pdplus_nonlinear},
+        {"twolink_desired_trajectory", desired_trajectory},
+    };
+    char line[160], *p;
+    uint32_t k;
+
+    measure_init();
+    text_line(line, text_put(line, "probe precision=" PRECISION));
+    p = text_uint(text_put(line, "calibration instructions="), MEASURE_CALIBRATION_INSTRUCTIONS);
+    p = text_uint(text_put(p, " ticks="), measure_calibrate());
+    text_line(line, p);
+    for (k = 0u; k < sizeof probes / sizeof probes[0]; ++k) {
+        report(&probes[k]);
+    }
+    text_line(line, text_put(line, "done"));
+    return 0;
+}
