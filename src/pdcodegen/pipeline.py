@@ -25,10 +25,11 @@ def derive_controller(
     spec_path: str | Path, outdir: str | Path = "generated", precision: str = "double", log=print
 ) -> DeriveResult:
     """Run every stage for one spec and write OUTDIR/<name>/ in one atomic move."""
+    spec = load_spec(spec_path)  # first: a bad spec is reported before anything heavy loads
+
     from .emit import emit_code  # imported here: the emit stage pulls in CasADi
     from .proofs import prove
 
-    spec = load_spec(spec_path)
     log(f"derive: {spec.name}: {spec.ndof} joints, {spec.kinematics} kinematics")
     dynamics = derive(spec)
     laws = build_control_laws(dynamics)
