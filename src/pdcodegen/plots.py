@@ -10,13 +10,14 @@ import io
 import math
 
 import matplotlib
+import numpy as np
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from .simulate import SETTLING_THRESHOLD, SimulationResult  # noqa: E402
 
-FIGURES = ("position", "velocity", "error", "torque", "lyapunov")
+FIGURES = ("position", "velocity", "error", "error_log", "torque", "lyapunov")
 
 
 def _unit(joint_type: str, derivative: int) -> str:
@@ -93,6 +94,33 @@ def scenario_figures(result: SimulationResult, joint_types: tuple[str, ...]) -> 
         ax.set_xlabel("time [s]")
     fig.suptitle(f"{title}: tracking error")
     out["error"] = _to_png(fig)
+
+    # the same errors on a log scale, where convergence below the threshold is visible
+    fig, axes = _panels(n)
+    for i, ax in enumerate(axes):
+        floor = 1e-16
+        ax.semilogy(
+            ref.t, np.maximum(np.abs(ref.e[:, i]), floor), "C3", lw=1.2, label=f"|e| ({ref.path})"
+        )
+        if "c" in runs and ref.path != "c":
+            ax.semilogy(
+                runs["c"].t,
+                np.maximum(np.abs(runs["c"].e[:, i]), floor),
+                "C1:",
+                lw=1.0,
+                label="|e| (C, zero-order hold)",
+            )
+        ax.axhline(
+            SETTLING_THRESHOLD, color="grey", lw=0.8, ls=":", label=f"{SETTLING_THRESHOLD:g}"
+        )
+        ax.set_title(f"joint {i + 1} ({result.joint_names[i]})")
+        ax.set_ylabel(f"|tracking error| [{_unit(joint_types[i], 0)}]")
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(loc="upper right", fontsize=8)
+    for ax in axes[-2:] if n > 1 else axes:
+        ax.set_xlabel("time [s]")
+    fig.suptitle(f"{title}: tracking error, log scale")
+    out["error_log"] = _to_png(fig)
 
     fig, axes = _panels(n)
     for i, ax in enumerate(axes):

@@ -1,4 +1,4 @@
-"""Reproduction report: the paper's claims about its simulations beside measured numbers (section 4).
+"""Reproduction report: the paper's claims about its simulations beside measured numbers (sec. 4).
 
 Claims come from each spec's `simulation.claims`; every scenario is simulated through the
 generated Python (continuous) and C (1 kHz RK4) code, and each claim gets a verdict with numbers.
@@ -104,9 +104,13 @@ def evaluate_claims(spec, laws, results: dict[str, SimulationResult]) -> list[di
             verdict = _convergence_claim(claim, results)
         else:
             verdict = _saturation_claim(claim, results, laws)
-        rows.append(
-            {"source": claim.source, "text": claim.text, "controller": claim.controller, **verdict}
-        )
+        row = {
+            "source": claim.source,
+            "text": claim.text,
+            "controller": claim.controller,
+            **verdict,
+        }
+        rows.append(row)
     return rows
 
 
@@ -142,13 +146,13 @@ def _scenario_row(result: SimulationResult) -> dict:
 
 
 def build_report(spec_paths: list[str | Path], log=print) -> dict[str, bytes | str]:
-    """Simulate every controller of every spec; return the report's files (relative path -> data)."""
+    """Simulate every controller of every spec; return the report files (relative path -> data)."""
     files: dict[str, bytes | str] = {}
     robots = []
-    first_spec = None
+    specs = []
     for path in spec_paths:
         spec = load_spec(path)
-        first_spec = first_spec or spec
+        specs.append(spec)
         if spec.simulation is None or spec.trajectory is None or not spec.controllers:
             log(f"report: {spec.name}: no simulation, trajectory or controller section; skipped")
             continue
@@ -175,7 +179,7 @@ def build_report(spec_paths: list[str | Path], log=print) -> dict[str, bytes | s
                 "t_final": _fmt(next(iter(results.values())).t_final),
             }
         )
-    files["report.md"] = (preamble(first_spec, "<!--") if first_spec else "") + render(
+    files["report.md"] = preamble(specs, "<!--", command="pdcodegen report <specs>") + render(
         "report/reproduction.md.jinja",
         robots=robots,
         threshold=SETTLING_THRESHOLD,
