@@ -3,6 +3,7 @@
 #   build (default), run    the closed loop (firmware.elf); run under QEMU with a time limit
 #   probe, probe-run        stack and instructions per generated function (probe.elf)
 #   size                    size_report.py: flash, RAM, stack per function, float and double
+#   analyse                 cppcheck (+ MISRA addon) and gcc -fanalyzer (STATIC_ANALYSIS.md)
 #   clean
 #   make GEN_DIR=<folder>   use code generated elsewhere with --precision float
 #                           (it must hold $(ROBOT)/$(ROBOT).h and $(ROBOT)/$(ROBOT).c)
@@ -39,7 +40,7 @@ PROBE_ELF := $(BUILD)/probe.elf
 
 vpath %.c . $(GEN)
 
-.PHONY: build run probe probe-run size clean
+.PHONY: build run probe probe-run size analyse clean
 build: $(ELF)
 
 # Generated on demand only when GEN_DIR is the default folder under build/.
@@ -70,6 +71,19 @@ probe-run: $(PROBE_ELF)
 
 size:
 	$(PYTHON) size_report.py --build $(BUILD)/size --write size.md
+
+CPPCHECK_FLAGS := --enable=all --inconclusive --std=c99 --addon=misra -q \
+                  --suppress=missingIncludeSystem --template='{file}:{line}: {severity}: {id}'
+ANALYZER_FLAGS := -fanalyzer -Wall -Wextra -pedantic -Wconversion -Wdouble-promotion -Wshadow \
+                  -Wcast-qual -Wstrict-prototypes -Wmissing-prototypes -Wfloat-equal -Werror
+
+# The generated code alone is a library: its public functions are unused within it. Then the
+# firmware's own files, against it.
+analyse: $(GEN)/$(ROBOT).c | $(BUILD)/obj
+	cppcheck $(CPPCHECK_FLAGS) --suppress=unusedFunction -I$(GEN) $(GEN)/$(ROBOT).c
+	$(CC) $(ARCH) -std=c99 $(OPT) $(ANALYZER_FLAGS) -c $(GEN)/$(ROBOT).c -o $(BUILD)/obj/analysed.o
+	cppcheck $(CPPCHECK_FLAGS) -I$(GEN) -I. $(SUPPORT) main.c
+	cppcheck $(CPPCHECK_FLAGS) -I$(GEN) -I. $(SUPPORT) probe.c
 
 clean:
 	rm -rf $(BUILD)

@@ -29,10 +29,10 @@
 #define NX (2 * NDOF)
 
 /* The scenario of derive/twolink.yaml (simulation:); run_on_target.py checks they still agree. */
-#define RATE_HZ 1000
-#define T_FINAL_S 20
-#define STEPS ((uint32_t)RATE_HZ * T_FINAL_S)
-#define PRINT_EVERY 10 /* steps between printed samples: every 10 ms */
+#define RATE_HZ 1000u
+#define T_FINAL_S 20u
+#define STEPS (RATE_HZ * T_FINAL_S)
+#define PRINT_EVERY 10u /* steps between printed samples: every 10 ms */
 static const float q0[NDOF] = {0.0f, 0.0f};
 static const float dq0[NDOF] = {0.0f, 0.0f};
 
@@ -41,30 +41,38 @@ static const float dq0[NDOF] = {0.0f, 0.0f};
 struct controller {
     const char *name;
     int nonlinear;
-    const float *kp, *kv, *alpha, *beta;
+    const float *kp;
+    const float *kv;
+    const float *alpha;
+    const float *beta;
 };
 
 /* SysTick ticks spent in each generated function, summed over a run. */
 struct cost {
-    uint32_t periods, plant_calls;
-    uint64_t trajectory_ticks, law_ticks, plant_ticks;
+    uint32_t periods;
+    uint32_t plant_calls;
+    uint64_t trajectory_ticks;
+    uint64_t law_ticks;
+    uint64_t plant_ticks;
 };
 
 /* What a control-loop interrupt does each period: read the state, compute the torque. */
 static void control(const struct controller *c, float t, const float x[NX], float e[NDOF],
                     float tau[NDOF], struct cost *cost)
 {
-    float q_d[NDOF], dq_d[NDOF], ddq_d[NDOF];
+    float q_d[NDOF];
+    float dq_d[NDOF];
+    float ddq_d[NDOF];
     int i;
     uint32_t start = measure_start();
     twolink_desired_trajectory(t, q_d, dq_d, ddq_d);
     cost->trajectory_ticks += measure_ticks_since(start);
     start = measure_start();
-    if (c->nonlinear) {
-        twolink_pdplus_nonlinear(x, x + NDOF, q_d, dq_d, ddq_d, c->kp, c->kv, c->alpha, c->beta,
+    if (c->nonlinear != 0) {
+        twolink_pdplus_nonlinear(x, &x[NDOF], q_d, dq_d, ddq_d, c->kp, c->kv, c->alpha, c->beta,
                                  tau);
     } else {
-        twolink_pdplus_linear(x, x + NDOF, q_d, dq_d, ddq_d, c->kp, c->kv, tau);
+        twolink_pdplus_linear(x, &x[NDOF], q_d, dq_d, ddq_d, c->kp, c->kv, tau);
     }
     cost->law_ticks += measure_ticks_since(start);
     cost->periods++;
@@ -78,7 +86,7 @@ static void plant(const float x[NX], const float tau[NDOF], float dx[NX], struct
 {
     int i;
     const uint32_t start = measure_start();
-    twolink_forward_dynamics(x, x + NDOF, tau, dx + NDOF);
+    twolink_forward_dynamics(x, &x[NDOF], tau, &dx[NDOF]);
     cost->plant_ticks += measure_ticks_since(start);
     cost->plant_calls++;
     for (i = 0; i < NDOF; ++i) {
@@ -90,17 +98,25 @@ static void axpy(float out[NX], const float x[NX], float h, const float k[NX])
 {
     int i;
     for (i = 0; i < NX; ++i) {
-        out[i] = x[i] + h * k[i];
+        out[i] = x[i] + (h * k[i]);
     }
 }
 
 static void run(const struct controller *c)
 {
     const float h = 1.0f / (float)RATE_HZ;
-    float x[NX], k1[NX], k2[NX], k3[NX], k4[NX], tmp[NX];
-    float e[NDOF], tau[NDOF], peak[NDOF] = {0.0f, 0.0f};
+    float x[NX];
+    float k1[NX];
+    float k2[NX];
+    float k3[NX];
+    float k4[NX];
+    float tmp[NX];
+    float e[NDOF];
+    float tau[NDOF];
+    float peak[NDOF] = {0.0f, 0.0f};
     struct cost cost = {0u, 0u, 0u, 0u, 0u};
-    char line[160], *p;
+    char line[160];
+    char *p;
     uint32_t step;
     int i;
 
@@ -113,10 +129,10 @@ static void run(const struct controller *c)
         const float t = (float)step * h;
         control(c, t, x, e, tau, &cost);
         for (i = 0; i < NDOF; ++i) {
-            const float magnitude = e[i] < 0.0f ? -e[i] : e[i];
-            peak[i] = magnitude > peak[i] ? magnitude : peak[i];
+            const float magnitude = (e[i] < 0.0f) ? -e[i] : e[i];
+            peak[i] = (magnitude > peak[i]) ? magnitude : peak[i];
         }
-        if (step % PRINT_EVERY == 0u || step == STEPS) {
+        if (((step % PRINT_EVERY) == 0u) || (step == STEPS)) {
             p = text_fixed(text_put(line, "s "), (double)t);
             for (i = 0; i < NDOF; ++i) {
                 p = text_fixed(text_put(p, " "), (double)x[i]);
@@ -137,11 +153,11 @@ static void run(const struct controller *c)
         axpy(tmp, x, h, k3);
         plant(tmp, tau, k4, &cost);
         for (i = 0; i < NX; ++i) {
-            x[i] += h / 6.0f * (k1[i] + 2.0f * k2[i] + 2.0f * k3[i] + k4[i]);
+            x[i] += (h / 6.0f) * (k1[i] + (2.0f * k2[i]) + (2.0f * k3[i]) + k4[i]);
         }
     }
     for (i = 0; i < NDOF; ++i) {
-        e[i] = e[i] < 0.0f ? -e[i] : e[i];
+        e[i] = (e[i] < 0.0f) ? -e[i] : e[i];
     }
     text_line(line, text_floats(text_put(text_put(line, "final "), c->name), " e=", e, NDOF));
     text_line(line, text_floats(text_put(text_put(line, "peak "), c->name), " e=", peak, NDOF));
@@ -163,7 +179,8 @@ int main(void)
         "nonlinear",           1, twolink_nonlinear_kp,    twolink_nonlinear_kv,
         twolink_nonlinear_alpha, twolink_nonlinear_beta,
     };
-    char line[160], *p;
+    char line[160];
+    char *p;
 
     measure_init();
     p = text_uint(text_put(line, "scenario rate_hz="), RATE_HZ);

@@ -21,7 +21,6 @@
  * instructions.
  */
 #define DITHER_PERIOD 40u
-static uint32_t dither_phase;
 
 void measure_init(void)
 {
@@ -33,7 +32,8 @@ void measure_init(void)
 /* noinline: measure_nothing must pay the same call overhead as a measurement elsewhere */
 __attribute__((noinline)) uint32_t measure_start(void)
 {
-    register uint32_t spins __asm__("r0") = dither_phase + 1u;
+    static uint32_t dither_phase;
+    uint32_t spins = dither_phase + 1u;
     dither_phase = (dither_phase + 1u) % DITHER_PERIOD;
     __asm__ volatile("1: subs %0, %0, #1\n\tnop\n\tbne 1b" : "+r"(spins) : : "cc");
     return SYST_CVR;
@@ -46,7 +46,7 @@ __attribute__((noinline)) uint32_t measure_ticks_since(uint32_t start)
 
 uint32_t measure_calibrate(void)
 {
-    register uint32_t loops __asm__("r0") = MEASURE_CALIBRATION_INSTRUCTIONS / 2u;
+    uint32_t loops = MEASURE_CALIBRATION_INSTRUCTIONS / 2u;
     const uint32_t start = SYST_CVR;
     __asm__ volatile("1: subs %0, %0, #1\n\tbne 1b" : "+r"(loops) : : "cc");
     return measure_ticks_since(start);
@@ -67,17 +67,20 @@ uint64_t measure_nothing(uint32_t count)
 /* Writing below the stack pointer is safe here: no interrupt is enabled to push a frame there. */
 uint32_t measure_stack(void (*call)(void), uint32_t limit)
 {
-    uint32_t *sp, *word;
+    uintptr_t sp;
+    volatile uint32_t *below;
     uint32_t words = limit / 4u;
+    uint32_t untouched;
     __asm__ volatile("mov %0, sp" : "=r"(sp));
-    for (word = sp - words; word < sp; ++word) {
-        *(volatile uint32_t *)word = STACK_PAINT;
+    below = (volatile uint32_t *)(sp - words * 4u);
+    for (untouched = 0u; untouched < words; ++untouched) {
+        below[untouched] = STACK_PAINT;
     }
     call();
-    for (word = sp - words; word < sp; ++word) {
-        if (*(volatile uint32_t *)word != STACK_PAINT) {
+    for (untouched = 0u; untouched < words; ++untouched) {
+        if (below[untouched] != STACK_PAINT) {
             break;
         }
     }
-    return (uint32_t)(sp - word) * 4u;
+    return (words - untouched) * 4u;
 }

@@ -31,10 +31,19 @@ typedef double real;
 #define STACK_LIMIT 8192u
 
 static struct {
-    real t, q[NDOF], dq[NDOF], q_d[NDOF], dq_d[NDOF], ddq_d[NDOF], tau[NDOF];
+    real t;
+    real q[NDOF];
+    real dq[NDOF];
+    real q_d[NDOF];
+    real dq_d[NDOF];
+    real ddq_d[NDOF];
+    real tau[NDOF];
 } in;
 static struct {
-    real matrix[NDOF * NDOF], vector[NDOF], dq_d[NDOF], ddq_d[NDOF];
+    real matrix[NDOF * NDOF];
+    real vector[NDOF];
+    real dq_d[NDOF];
+    real ddq_d[NDOF];
 } out;
 
 /* States in [-3, 3) from a fixed linear congruential sequence: the same on every run. */
@@ -43,9 +52,9 @@ static void next_state(uint32_t *seed)
     real *fields[] = {in.q, in.dq, in.q_d, in.dq_d, in.ddq_d, in.tau};
     uint32_t f;
     int i;
-    for (f = 0u; f < sizeof fields / sizeof fields[0]; ++f) {
+    for (f = 0u; f < (sizeof(fields) / sizeof(fields[0])); ++f) {
         for (i = 0; i < NDOF; ++i) {
-            *seed = *seed * 1664525u + 1013904223u;
+            *seed = (*seed * 1664525u) + 1013904223u;
             fields[f][i] = (real)(*seed >> 8) / (real)16777216.0 * (real)6.0 - (real)3.0;
         }
     }
@@ -102,13 +111,17 @@ struct probe {
 
 static void report(const struct probe *probe)
 {
-    char line[160], *p;
-    uint32_t seed = 12345u, state, repeat, stack = 0u;
+    char line[160];
+    char *p;
+    uint32_t seed = 12345u;
+    uint32_t state;
+    uint32_t repeat;
+    uint32_t stack = 0u;
     uint64_t ticks = 0u;
     for (state = 0u; state < STATES; ++state) {
         next_state(&seed);
         const uint32_t used = measure_stack(probe->call, STACK_LIMIT);
-        stack = used > stack ? used : stack;
+        stack = (used > stack) ? used : stack;
         for (repeat = 0u; repeat < REPEATS; ++repeat) {
             const uint32_t start = measure_start();
             probe->call();
@@ -134,7 +147,8 @@ int main(void)
         {"twolink_pdplus_nonlinear", pdplus_nonlinear},
         {"twolink_desired_trajectory", desired_trajectory},
     };
-    char line[160], *p;
+    char line[160];
+    char *p;
     uint32_t k;
 
     measure_init();
@@ -142,7 +156,7 @@ int main(void)
     p = text_uint(text_put(line, "calibration instructions="), MEASURE_CALIBRATION_INSTRUCTIONS);
     p = text_uint(text_put(p, " ticks="), measure_calibrate());
     text_line(line, p);
-    for (k = 0u; k < sizeof probes / sizeof probes[0]; ++k) {
+    for (k = 0u; k < (sizeof(probes) / sizeof(probes[0])); ++k) {
         report(&probes[k]);
     }
     text_line(line, text_put(line, "done"));

@@ -6,7 +6,14 @@
 
 #include "semihosting.h"
 
-extern uint32_t __stack_top, __data_start, __data_end, __data_load, __bss_start, __bss_end;
+/* From mps2_an386.ld. Arrays, so that the copy loops index one object instead of comparing
+ * pointers to different ones. */
+extern uint32_t __stack_top[];
+extern uint32_t __data_start[];
+extern uint32_t __data_end[];
+extern const uint32_t __data_load[];
+extern uint32_t __bss_start[];
+extern uint32_t __bss_end[];
 extern int main(void);
 
 void Reset_Handler(void) __attribute__((noreturn));
@@ -20,7 +27,7 @@ void SysTick_Handler(void) __attribute__((weak, noreturn, alias("Default_Handler
 
 /* Initial stack pointer, then the handlers of exceptions 1-15 (the board's IRQs are not used). */
 __attribute__((section(".vectors"), used)) static const uintptr_t vectors[16] = {
-    (uintptr_t)&__stack_top,
+    (uintptr_t)__stack_top,
     (uintptr_t)Reset_Handler,
     (uintptr_t)Default_Handler, /* NMI */
     (uintptr_t)Fault_Handler,   /* HardFault */
@@ -42,12 +49,14 @@ void Reset_Handler(void)
     CPACR |= CPACR_CP10_CP11_FULL;
     __asm__ volatile("dsb\n\tisb" ::: "memory");
 
-    const uint32_t *from = &__data_load;
-    for (uint32_t *to = &__data_start; to < &__data_end;) {
-        *to++ = *from++;
+    const uint32_t data_words = ((uintptr_t)__data_end - (uintptr_t)__data_start) / 4u;
+    const uint32_t bss_words = ((uintptr_t)__bss_end - (uintptr_t)__bss_start) / 4u;
+    uint32_t i;
+    for (i = 0u; i < data_words; ++i) {
+        __data_start[i] = __data_load[i];
     }
-    for (uint32_t *to = &__bss_start; to < &__bss_end;) {
-        *to++ = 0u;
+    for (i = 0u; i < bss_words; ++i) {
+        __bss_start[i] = 0u;
     }
     semihosting_exit(main() == 0);
 }

@@ -30,7 +30,8 @@ char *text_uint(char *p, uint64_t value)
 char *text_fixed(char *p, double value)
 {
     uint64_t scaled;
-    uint32_t fraction, unit;
+    uint32_t fraction;
+    uint32_t unit;
     if (!(value > -1e9 && value < 1e9)) {
         return text_put(p, "nan");
     }
