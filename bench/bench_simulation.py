@@ -53,7 +53,8 @@ def main() -> None:
             row += f"{median:12.2f}"
         print(row)
     print(f"{'all three':<22}" + "".join(f"{totals[label]:12.2f}" for label in PATHS))
-    print("(each cell: median wall time of one simulate() call, code emission and C compile included)")
+    print("(each cell: median wall time of one simulate() call,"
+          " code emission and C compile included)")
 
 
 if __name__ == "__main__":

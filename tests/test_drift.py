@@ -1,4 +1,4 @@
-"""generated/ is committed output: regenerating every spec in derive/ must reproduce it byte for byte."""
+"""generated/ is committed output: regenerating each spec in derive/ must reproduce it exactly."""
 
 from __future__ import annotations
 
@@ -15,7 +15,8 @@ REFRESH = "for s in derive/*.yaml; do pdcodegen derive \"$s\"; done"
 
 
 def _tree(folder: Path) -> dict[str, bytes]:
-    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+    files = sorted(p for p in folder.rglob("*") if p.is_file())
+    return {str(p.relative_to(folder)): p.read_bytes() for p in files}
 
 
 @pytest.mark.parametrize("spec", SPECS, ids=[s.stem for s in SPECS])

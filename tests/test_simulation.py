@@ -79,7 +79,7 @@ def test_lyapunov_function_never_increases(results, scenario):
 
 @pytest.mark.parametrize("scenario", SCENARIOS, ids=[f"{a}-{b}" for a, b in SCENARIOS])
 def test_python_and_c_implement_the_same_closed_loop(results, scenario):
-    """solve_ivp on the generated Python vs 1 kHz RK4 on the generated C, controller at each stage."""
+    """solve_ivp on the generated Python vs 1 kHz RK4 on the generated C (controller per stage)."""
     assert results[scenario].metrics["python_c_continuous_max_difference"] < 1e-6
 
 

@@ -1,4 +1,4 @@
-"""Command line: `pdcodegen derive|prove|simulate|report ...`; bad input is one line on stderr and exit status 2."""
+"""Command line `pdcodegen derive|prove|simulate|report`: bad input is one stderr line, exit 2."""
 
 from __future__ import annotations
 
@@ -101,7 +101,7 @@ def cmd_report(args) -> int:
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="pdcodegen",
-        description="Derive, prove and generate PD+ trajectory-tracking controllers for manipulators.",
+        description="Derive, prove and generate PD+ trajectory-tracking controllers.",
     )
     sub = parser.add_subparsers(dest="command", required=True)
 

@@ -392,7 +392,10 @@ def simulate(
     rate_hz: float | None = None,
     build_folder: Path | None = None,
 ) -> SimulationResult:
-    """Simulate the spec's scenario under one law along the chosen paths (rate_hz overrides the spec)."""
+    """Simulate the spec's scenario under one law along the chosen paths.
+
+    `rate_hz` overrides the spec's C-path step rate.
+    """
     if controller not in CONTROLLERS:
         raise PdcodegenError(f"unknown controller {controller!r} (expected linear or nonlinear)")
     spec = laws.dynamics.spec
