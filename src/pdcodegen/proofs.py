@@ -37,6 +37,7 @@ from .proof_records import (
     printed_entries,
     sampled,
 )
+from .proof_report import render_files
 from .reference import compare_reference
 
 SAMPLES = 2000  # configurations for sampled checks
@@ -48,8 +49,8 @@ class ProofReport:
     """The proof stage's result: obligations (they decide the exit status) and findings."""
 
     laws: ControlLaws
-    obligations: tuple[Obligation, ...]
-    findings: tuple[Finding, ...]
+    obligations: list[Obligation]
+    findings: list[Finding]
 
     @property
     def refuted(self) -> bool:
@@ -68,8 +69,7 @@ class ProofReport:
         )
 
     def files(self) -> dict[str, str]:
-        from .proof_report import render_files
-
+        """{"proof.md": ..., "proof.json": ...}: deterministic text, no times, no paths."""
         return render_files(self)
 
 
@@ -116,7 +116,7 @@ def prove(laws: ControlLaws, log=print, extra_shapes: Iterable[GainShape] = ()) 
             lambda law=law: kv_lower_bound(law),
             lambda law=law: feedback_bound(laws, law),
         ]
-    obligations = tuple(_timed(check, log) for check in checks)
+    obligations = [_timed(check, log) for check in checks]
 
     finding_checks = paper_findings(laws, mdot, names)
     for k, ref in enumerate(dyn.spec.references):
@@ -124,7 +124,7 @@ def prove(laws: ControlLaws, log=print, extra_shapes: Iterable[GainShape] = ()) 
     findings: list[Finding] = []
     for check in finding_checks:
         findings += _timed_findings(check, log)
-    return ProofReport(laws=laws, obligations=obligations, findings=tuple(findings))
+    return ProofReport(laws=laws, obligations=obligations, findings=findings)
 
 
 def _timed(check: Callable[[], Obligation], log) -> Obligation:
