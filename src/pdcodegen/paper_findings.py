@@ -276,8 +276,9 @@ def eq29_beta() -> Finding:
 def section_3_1_gains() -> Finding:
     return Finding(
         id="paper-section3.1-gains",
-        claim="Paden and Panja's result needs Kp, Kv 'symmetric asymptotically stable'",
-        claim_latex=r"$K_p, K_v$ symmetric asymptotically stable",
+        claim="the gain condition of section 3.1 ('symmetric asymptotically stable matrices') "
+        "is the one the PD+ result needs",
+        claim_latex=r"$K_p, K_v$ 'symmetric asymptotically stable'",
         equation="section 3.1",
         method=READING,
         status=DOES_NOT_HOLD,
@@ -313,6 +314,11 @@ def saturation(laws: ControlLaws) -> Finding:
     law = laws.nonlinear
     sym = laws.symbols
     grows = not tv.is_zero(dyn.coriolis_matrix * sp.Matrix(sym.dq_d))
+    bounded_terms = (
+        "M and G are bounded (trig polynomials: every joint is revolute)"
+        if all(tv.revolute)
+        else "M and G may grow with a prismatic joint's q"
+    )
     p = shape_proofs.feedback_supremum(law.kp_shape)
     v = shape_proofs.feedback_supremum(law.kv_shape) if law.kv_argument == "de" else None
     if p.bounded and v is not None and v.bounded:
@@ -354,9 +360,10 @@ def saturation(laws: ControlLaws) -> Finding:
             **fields,
             residual="C(q, dq) dq_d is linear in dq and not identically zero: "
             "|tau| -> oo as |dq| -> oo",
-            detail=f"{fb} The feedforward M(q) ddq_d + C(q, dq) dq_d + G(q) is added on "
-            "top: M and G are bounded (trig polynomials), but C(q, dq) dq_d grows with "
-            f"dq for a moving q_d, so no torque bound follows.{limits}",
+            detail=f"{fb} Both laws add the same feedforward M(q) ddq_d + C(q, dq) dq_d + G(q) "
+            f"on top: {bounded_terms}, but "
+            "C(q, dq) dq_d grows with dq for a moving q_d, so no torque bound follows for "
+            f"either law; a bound on the feedback is all the gains (29) give.{limits}",
         )
     return Finding(
         status=HOLDS if p.bounded and v is not None and v.bounded else DOES_NOT_HOLD,
