@@ -322,10 +322,8 @@ def saturation(laws: ControlLaws) -> Finding:
     p = shape_proofs.feedback_supremum(law.kp_shape)
     v = shape_proofs.feedback_supremum(law.kv_shape) if law.kv_argument == "de" else None
     if p.bounded and v is not None and v.bounded:
-        fb = (
-            f"The feedback is bounded: |tau_fb,i| < {sp.sstr(p.value)} kp_i + "
-            f"{sp.sstr(v.value)} kv_i."
-        )
+        bound = p.value * sp.Symbol("kp_i") + v.value * sp.Symbol("kv_i")
+        fb = f"The feedback is bounded: |tau_fb,i| < {sp.sstr(bound)}."
     else:
         fb = "The feedback itself is not shown bounded (see feedback-bound-nonlinear)."
     limits = ""
