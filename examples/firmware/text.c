@@ -32,7 +32,7 @@ char *text_fixed(char *p, double value)
     uint64_t scaled;
     uint32_t fraction;
     uint32_t unit;
-    if (!(value > -1e9 && value < 1e9)) {
+    if (!((value > -1e9) && (value < 1e9))) {
         return text_put(p, "nan");
     }
     if (value < 0.0) {
