@@ -43,8 +43,10 @@ vpath %.c . $(GEN)
 .PHONY: build run probe probe-run size analyse clean
 build: $(ELF)
 
-# Generated on demand only when GEN_DIR is the default folder under build/.
-$(BUILD)/gen/$(ROBOT)/$(ROBOT).c $(BUILD)/gen/$(ROBOT)/$(ROBOT).h: $(SPEC)
+# Generated on demand only when GEN_DIR is the default folder under build/; again when the
+# spec or the generator changes.
+GENERATOR := $(wildcard ../../src/pdcodegen/*.py ../../src/pdcodegen/emit/*.py ../../templates/c/*)
+$(BUILD)/gen/$(ROBOT)/$(ROBOT).c $(BUILD)/gen/$(ROBOT)/$(ROBOT).h &: $(SPEC) $(GENERATOR)
 	$(PYTHON) -m pdcodegen derive $(SPEC) --precision float -o $(BUILD)/gen
 
 $(BUILD)/obj/%.o: %.c $(GEN)/$(ROBOT).h $(wildcard *.h) | $(BUILD)/obj
