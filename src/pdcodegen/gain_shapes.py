@@ -24,17 +24,6 @@ class GainShape:
     def gain(self, x: sp.Expr, gain: sp.Expr, a: sp.Expr) -> sp.Expr:
         return gain * self.factor(x, a)
 
-    def potential(self, x: sp.Expr, gain: sp.Expr, a: sp.Expr) -> sp.Expr:
-        """The integral term of V, eq. (14): int_0^x sigma k(sigma) d sigma, in closed form.
-
-        Integrated separately over sigma > 0 and sigma < 0 so that |sigma| resolves exactly.
-        """
-        u = sp.Symbol("u", positive=True)
-        r = sp.Symbol("r", positive=True)
-        right = sp.integrate(u * self.gain(u, gain, a), (u, 0, r))  # x = r > 0
-        left = sp.integrate(u * self.gain(-u, gain, a), (u, 0, r))  # x = -r < 0
-        return sp.Piecewise((right.subs(r, x), x >= 0), (left.subs(r, -x), True))
-
 
 GAIN_SHAPES: dict[str, GainShape] = {
     "constant": GainShape(

@@ -24,9 +24,9 @@ import numpy as np
 import sympy as sp
 from scipy.integrate import solve_ivp
 
+from . import shape_proofs
 from .control_laws import ControlLaws
 from .errors import PdcodegenError, SpecError
-from .gain_shapes import GAIN_SHAPES
 
 SETTLING_THRESHOLD = 1e-3  # rad (or m): the issue's definition of "converged"
 CONTROLLERS = ("linear", "nonlinear")
@@ -280,27 +280,26 @@ def simulate_c(
     return Run("c" if hold else "c_continuous", out[:, 0].copy(), *cols)
 
 
-def lyapunov_function(laws: ControlLaws, controller: str, gains: Gains):
-    """V(e, de, q) = 1/2 de^T M(q) de + sum_i int_0^{e_i} s k_i(s) ds, eq. (13)-(14).
+def lyapunov_integral_terms(laws: ControlLaws, controller: str, gains: Gains):
+    """The integral terms of V, eq. (13)-(14), as numeric functions of e_i.
 
-    For the linear law the integral is 1/2 kp_i e_i^2. Built from the law's gain shape.
+    They are the closed forms the proof stage checks (`shape_proofs.integral`), so the V(t)
+    plotted is the V proven non-increasing; for the linear law each is 1/2 kp_i e_i^2.
     """
-    law = getattr(laws, controller)
-    shape = law.kp_shape if controller == "nonlinear" else GAIN_SHAPES["constant"]
+    closed = shape_proofs.integral(getattr(laws, controller).kp_shape)
     x = sp.Symbol("x", real=True)
-    terms = [
+    return [
         sp.lambdify(
-            x, shape.potential(x, sp.Float(gains.kp[i], 17), sp.Float(gains.alpha[i], 17)), "math"
+            x, closed.at(x, sp.Float(gains.kp[i], 17), sp.Float(gains.alpha[i], 17)), "math"
         )
         for i in range(laws.dynamics.ndof)
     ]
-    return terms
 
 
 def attach_derived(run: Run, code: GeneratedCode, laws: ControlLaws, controller: str, gains: Gains):
     """Feedback torque (tau minus model feed-forward) and V(t) along a run, from generated code."""
     m = code.module
-    potential = lyapunov_function(laws, controller, gains)
+    potential = lyapunov_integral_terms(laws, controller, gains)
     zeros = np.zeros(code.ndof)
     feedback = np.empty_like(run.tau)
     lyap = np.empty(len(run.t))
