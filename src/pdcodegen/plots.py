@@ -44,41 +44,59 @@ def _to_png(fig) -> bytes:
     return buffer.getvalue()
 
 
-def scenario_figures(result: SimulationResult, joint_types: tuple[str, ...]) -> dict[str, bytes]:
-    """PNG bytes per figure name; the Python (continuous) run is drawn, the C run dashed."""
-    runs = result.runs
-    ref = runs.get("python") or runs["c"]
-    title = f"{result.name}, {result.controller} PD+"
+def _joint_figure(result: SimulationResult, title: str, ylabel, draw, log: bool = False) -> bytes:
+    """One panel per joint: `draw(ax, i)` plots, `ylabel(i)` names the axis with its unit."""
     n = len(result.joint_names)
-    out = {}
-
-    for figure, value, desired, label, derivative in (
-        ("position", "q", "q_d", "position", 0),
-        ("velocity", "dq", "dq_d", "velocity", 1),
-    ):
-        fig, axes = _panels(n)
-        for i, ax in enumerate(axes):
-            ax.plot(ref.t, getattr(ref, desired)[:, i], "k--", lw=1.2, label="desired")
-            ax.plot(ref.t, getattr(ref, value)[:, i], "C0", lw=1.2, label=f"actual ({ref.path})")
-            if "c" in runs and ref.path != "c":
-                ax.plot(
-                    runs["c"].t,
-                    getattr(runs["c"], value)[:, i],
-                    "C1:",
-                    lw=1.0,
-                    label="actual (C, 1 kHz RK4)",
-                )
-            ax.set_title(f"joint {i + 1} ({result.joint_names[i]})")
-            ax.set_ylabel(f"{label} [{_unit(joint_types[i], derivative)}]")
-            ax.grid(alpha=0.3)
-            ax.legend(loc="upper right", fontsize=8)
-        for ax in axes[-2:] if n > 1 else axes:
-            ax.set_xlabel("time [s]")
-        fig.suptitle(f"{title}: {label} tracking")
-        out[figure] = _to_png(fig)
-
     fig, axes = _panels(n)
     for i, ax in enumerate(axes):
+        draw(ax, i)
+        ax.set_title(f"joint {i + 1} ({result.joint_names[i]})")
+        ax.set_ylabel(ylabel(i))
+        ax.grid(alpha=0.3, which="both" if log else "major")
+        ax.legend(loc="best", fontsize=7, framealpha=0.7)
+    for ax in axes[-2:] if n > 1 else axes:
+        ax.set_xlabel("time [s]")
+    fig.suptitle(f"{result.name}, {result.controller} PD+: {title}")
+    return _to_png(fig)
+
+
+def scenario_figures(result: SimulationResult, joint_types: tuple[str, ...]) -> dict[str, bytes]:
+    """PNG bytes per figure name; the Python (continuous) run is drawn, the C run dotted."""
+    runs = result.runs
+    ref = runs.get("python") or runs["c"]
+    sampled = runs["c"] if "c" in runs and ref.path != "c" else None
+    sampled_label = f"C, {result.rate_hz:g} Hz RK4, zero-order hold"
+    out = {}
+
+    def tracking(value: str, desired: str):
+        def draw(ax, i):
+            ax.plot(ref.t, getattr(ref, desired)[:, i], "k--", lw=1.2, label="desired")
+            ax.plot(ref.t, getattr(ref, value)[:, i], "C0", lw=1.2, label=f"actual ({ref.path})")
+            if sampled is not None:
+                ax.plot(
+                    sampled.t,
+                    getattr(sampled, value)[:, i],
+                    "C1:",
+                    lw=1.0,
+                    label=f"actual ({sampled_label})",
+                )
+
+        return draw
+
+    out["position"] = _joint_figure(
+        result,
+        "position tracking",
+        lambda i: f"position [{_unit(joint_types[i], 0)}]",
+        tracking("q", "q_d"),
+    )
+    out["velocity"] = _joint_figure(
+        result,
+        "velocity tracking",
+        lambda i: f"velocity [{_unit(joint_types[i], 1)}]",
+        tracking("dq", "dq_d"),
+    )
+
+    def error(ax, i):
         ax.plot(ref.t, ref.e[:, i], "C3", lw=1.2, label="e = q - q_d")
         ax.axhline(SETTLING_THRESHOLD, color="grey", lw=0.8, ls=":")
         ax.axhline(
@@ -86,65 +104,56 @@ def scenario_figures(result: SimulationResult, joint_types: tuple[str, ...]) -> 
         )
         settle = result.metrics["joints"][i]["settling_time"]
         ax.axvline(settle, color="C2", lw=1.0, ls="--", label=f"settled at {settle:.2f} s")
-        ax.set_title(f"joint {i + 1} ({result.joint_names[i]})")
-        ax.set_ylabel(f"tracking error [{_unit(joint_types[i], 0)}]")
-        ax.grid(alpha=0.3)
-        ax.legend(loc="upper right", fontsize=8)
-    for ax in axes[-2:] if n > 1 else axes:
-        ax.set_xlabel("time [s]")
-    fig.suptitle(f"{title}: tracking error")
-    out["error"] = _to_png(fig)
+
+    out["error"] = _joint_figure(
+        result, "tracking error", lambda i: f"tracking error [{_unit(joint_types[i], 0)}]", error
+    )
 
     # the same errors on a log scale, where convergence below the threshold is visible
-    fig, axes = _panels(n)
-    for i, ax in enumerate(axes):
-        floor = 1e-16
+    def error_log(ax, i, floor=1e-16):
         ax.semilogy(
             ref.t, np.maximum(np.abs(ref.e[:, i]), floor), "C3", lw=1.2, label=f"|e| ({ref.path})"
         )
-        if "c" in runs and ref.path != "c":
+        if sampled is not None:
             ax.semilogy(
-                runs["c"].t,
-                np.maximum(np.abs(runs["c"].e[:, i]), floor),
+                sampled.t,
+                np.maximum(np.abs(sampled.e[:, i]), floor),
                 "C1:",
                 lw=1.0,
-                label="|e| (C, zero-order hold)",
+                label=f"|e| ({sampled_label})",
             )
         ax.axhline(
             SETTLING_THRESHOLD, color="grey", lw=0.8, ls=":", label=f"{SETTLING_THRESHOLD:g}"
         )
-        ax.set_title(f"joint {i + 1} ({result.joint_names[i]})")
-        ax.set_ylabel(f"|tracking error| [{_unit(joint_types[i], 0)}]")
-        ax.grid(alpha=0.3, which="both")
-        ax.legend(loc="upper right", fontsize=8)
-    for ax in axes[-2:] if n > 1 else axes:
-        ax.set_xlabel("time [s]")
-    fig.suptitle(f"{title}: tracking error, log scale")
-    out["error_log"] = _to_png(fig)
 
-    fig, axes = _panels(n)
-    for i, ax in enumerate(axes):
-        force = "N·m" if joint_types[i] == "revolute" else "N"
+    out["error_log"] = _joint_figure(
+        result,
+        "tracking error, log scale",
+        lambda i: f"|tracking error| [{_unit(joint_types[i], 0)}]",
+        error_log,
+        log=True,
+    )
+
+    def torque(ax, i):
         ax.plot(ref.t, ref.tau[:, i], "C0", lw=1.2, label="total torque τ")
         ax.plot(ref.t, ref.feedback[:, i], "C3", lw=1.0, label="feedback -Kp e - Kv ė")
-        ax.set_title(f"joint {i + 1} ({result.joint_names[i]})")
-        ax.set_ylabel(f"torque [{force}]")
-        ax.grid(alpha=0.3)
-        ax.legend(loc="upper right", fontsize=8)
-    for ax in axes[-2:] if n > 1 else axes:
-        ax.set_xlabel("time [s]")
-    fig.suptitle(f"{title}: joint torques")
-    out["torque"] = _to_png(fig)
+
+    out["torque"] = _joint_figure(
+        result,
+        "joint torques",
+        lambda i: "torque [N·m]" if joint_types[i] == "revolute" else "force [N]",
+        torque,
+    )
 
     fig, ax = plt.subplots(figsize=(6.4, 3.6))
     ax.semilogy(ref.t, ref.lyapunov, "C4", lw=1.4, label=f"V(t) ({ref.path})")
-    if "c" in runs and ref.path != "c":
-        ax.semilogy(runs["c"].t, runs["c"].lyapunov, "C1:", lw=1.0, label="V(t) (C, 1 kHz RK4)")
+    if sampled is not None:
+        ax.semilogy(sampled.t, sampled.lyapunov, "C1:", lw=1.0, label=f"V(t) ({sampled_label})")
     ax.set_xlabel("time [s]")
     ax.set_ylabel("Lyapunov function V [J]")
     ax.grid(alpha=0.3, which="both")
-    ax.legend(loc="upper right", fontsize=8)
+    ax.legend(loc="best", fontsize=7, framealpha=0.7)
     verdict = "never increases" if result.metrics["lyapunov_nonincreasing"] else "INCREASES"
-    ax.set_title(f"{title}: V(t) {verdict}")
+    ax.set_title(f"{result.name}, {result.controller} PD+: V(t) {verdict}")
     out["lyapunov"] = _to_png(fig)
     return out
