@@ -14,7 +14,7 @@ ROBOT    ?= twolink
 BUILD    ?= build
 GEN_DIR  ?= $(BUILD)/gen
 TIMEOUT  ?= 120
-OPT      ?= -O2
+OPT      ?= -O2   # objects do not depend on it: use one BUILD folder per OPT
 
 CC       := arm-none-eabi-gcc
 SIZE     := arm-none-eabi-size

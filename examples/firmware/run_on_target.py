@@ -268,7 +268,7 @@ from q(0) = 0 towards q_d(0) = (1, 0)).
 
 Mean instructions per call, over the whole run, from SysTick under `qemu-system-arm -icount
 shift=0` (one instruction per virtual nanosecond), calibrated on a loop of known length, with
-the measurement's own overhead subtracted (see `main.c`). They include newlib's `sinf`/`cosf`.
+the measurement's own overhead subtracted (see `measure.c`). They include newlib's `sinf`/`cosf`.
 They count instructions, not cycles: QEMU does not model the Cortex-M4's pipeline, flash wait
 states or FPU latencies, so no time on silicon is claimed.
 
