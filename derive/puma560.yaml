@@ -23,13 +23,17 @@ links:
   - {name: wrist_yaw, joint: revolute, a: 0, alpha: 0, d: 0, mass: 0.09,
      com: [0, 0, 0.032], inertia: {xx: 0.15e-3, yy: 0.15e-3, zz: 0.04e-3}}
 controller:
-  # Not from the paper: gains chosen for this arm, same structure as section 4.
+  # Not from the paper. Rigid-body inertia only (no motor armature), so the wrist joints are very
+  # light (M66 = 4e-5 kg m^2): gains are set per joint from the largest diagonal inertia M_ii over
+  # the workspace for a critically damped omega = 8 rad/s (kp = omega^2 M_ii, kv = 2 omega M_ii),
+  # which keeps kv_i h / M_ii far below 1 at the 1 kHz step (the paper's gains would be unstable
+  # there for the wrist).
   linear:
-    kp: [100, 100, 100, 20, 20, 20]
-    kv: [20, 20, 20, 4, 4, 4]
+    kp: [250, 180, 25, 0.12, 0.04, 0.0025]
+    kv: [60, 45, 6, 0.03, 0.01, 0.0006]
   nonlinear:
-    kp: [100, 100, 100, 20, 20, 20]
-    kv: [20, 20, 20, 4, 4, 4]
+    kp: [250, 180, 25, 0.12, 0.04, 0.0025]
+    kv: [60, 45, 6, 0.03, 0.01, 0.0006]
     alpha: [1, 1, 1, 1, 1, 1]
     beta: [1, 1, 1, 1, 1, 1]
 trajectory:

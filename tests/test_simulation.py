@@ -208,3 +208,33 @@ def test_cli_simulate_missing_controller_is_bad_input(tmp_path):
     assert "controller.nonlinear" in done.stderr
     assert "Traceback" not in done.stderr
     assert not (tmp_path / "o").exists()
+
+
+def test_gains_too_high_for_the_step_rate_are_reported_not_crashed(tmp_path):
+    """kv h / m = 1e4 * 1e-3 / 0.125 >> 1: the 1 kHz zero-order-hold loop must diverge, and say so."""
+    text = (ROOT / "derive" / "onelink.yaml").read_text()
+    spec = tmp_path / "stiff.yaml"
+    spec.write_text(
+        text.replace("linear: {kp: [2.5], kv: [6.25]}", "linear: {kp: [2.5], kv: [1e4]}")
+    )
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pdcodegen",
+            "simulate",
+            str(spec),
+            "--controller",
+            "linear",
+            "--path",
+            "c",
+            "-o",
+            str(tmp_path / "o"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 2
+    assert "diverged" in done.stderr and "Traceback" not in done.stderr
+    assert not (tmp_path / "o").exists()

@@ -34,6 +34,9 @@ RTOL, ATOL = 1e-10, 1e-12
 # V may rise by this much (relative to V(0)) between samples and still count as non-increasing:
 # the integrator's own error, a few orders above RTOL, not a physical increase.
 LYAPUNOV_TOLERANCE = 1e-7
+# A non-stiff closed loop needs a few right-hand sides per output sample (twolink: about 3.5);
+# far more means the gains make the loop stiff, where an explicit integrator would take hours.
+MAX_RHS_PER_SAMPLE = 50
 
 
 class SimulationError(PdcodegenError):
@@ -213,11 +216,18 @@ def simulate_python(
         gain_args.update(alpha=gains.alpha, beta=gains.beta)
     t_final = float(t_grid[-1])
     milestone = [max(t_final / 4, 1e-9)]
+    budget = [MAX_RHS_PER_SAMPLE * len(t_grid)]
 
     def rhs(t, x):
         if t >= milestone[0]:
             log(f"simulate: python  t = {t:6.2f} / {t_final:g} s")
             milestone[0] += t_final / 4
+        budget[0] -= 1
+        if budget[0] < 0 or not np.all(np.isfinite(x)):
+            raise SimulationError(
+                f"the continuous closed loop is too stiff or diverges (stopped at t = {t:.4g} s): "
+                "gains far above what the link inertias support (see kv_i / M_ii)"
+            )
         return m.closed_loop_rhs(t, x, controller=controller, gains=gain_args)
 
     sol = solve_ivp(rhs, (0.0, t_final), x0, method="DOP853", t_eval=t_grid, rtol=RTOL, atol=ATOL)
@@ -276,6 +286,14 @@ def simulate_c(
     )
     if written != rows:
         raise SimulationError(f"C closed loop wrote {written} rows, expected {rows}")
+    bad = np.nonzero(~np.all(np.isfinite(out), axis=1))[0]
+    if len(bad):
+        last_finite = out[bad[0] - 1, 0] if bad[0] else 0.0
+        raise SimulationError(
+            f"the sampled closed loop diverged after t = {last_finite:.4g} s "
+            f"at {rate_hz:g} Hz: a gain is too high for the step (kv_i h / M_ii must stay well "
+            "below 1); lower the gains or raise simulation.rate_hz"
+        )
     cols = [out[:, 1 + k * n : 1 + (k + 1) * n] for k in range(5)]
     return Run("c" if hold else "c_continuous", out[:, 0].copy(), *cols)
 
