@@ -21,7 +21,6 @@ PRECISIONS = ("float", "double")
 
 # Each is explained, with the template fix that would remove it, in STATIC_ANALYSIS.md.
 DOCUMENTED = {
-    "misra-c2012-12.3",  # several variables in one declaration (CasADi's kernel preamble)
     "misra-c2012-2.5",  # feature macros of the header, for the including firmware
     "misra-c2012-2.2",  # NDOF * NDOF with NDOF = 1 (onelink) is an operation without effect
 }

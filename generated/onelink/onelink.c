@@ -41,7 +41,8 @@ static void onelink_coriolis_matrix_kernel(const double **arg, double **res)
 
 static void onelink_gravity_kernel(const double **arg, double **res)
 {
-  double a0, a1;
+  double a0;
+  double a1;
   a0=4.9000000000000004e+00;
   a1=arg[0][0];
   a1=cos(a1);
@@ -51,7 +52,9 @@ static void onelink_gravity_kernel(const double **arg, double **res)
 
 static void onelink_forward_dynamics_kernel(const double **arg, double **res)
 {
-  double a0, a1, a2;
+  double a0;
+  double a1;
+  double a2;
   a0=arg[2][0];
   a1=4.9000000000000004e+00;
   a2=arg[0][0];
@@ -65,7 +68,11 @@ static void onelink_forward_dynamics_kernel(const double **arg, double **res)
 
 static void onelink_pdplus_linear_kernel(const double **arg, double **res)
 {
-  double a0, a1, a2, a3, a4;
+  double a0;
+  double a1;
+  double a2;
+  double a3;
+  double a4;
   a0=4.9000000000000004e+00;
   a1=arg[0][0];
   a2=cos(a1);
@@ -90,7 +97,12 @@ static void onelink_pdplus_linear_kernel(const double **arg, double **res)
 
 static void onelink_pdplus_nonlinear_kernel(const double **arg, double **res)
 {
-  double a0, a1, a2, a3, a4, a5;
+  double a0;
+  double a1;
+  double a2;
+  double a3;
+  double a4;
+  double a5;
   a0=4.9000000000000004e+00;
   a1=arg[0][0];
   a2=cos(a1);
@@ -123,7 +135,9 @@ static void onelink_pdplus_nonlinear_kernel(const double **arg, double **res)
 
 static void onelink_desired_trajectory_kernel(const double **arg, double **res)
 {
-  double a0, a1, a2;
+  double a0;
+  double a1;
+  double a2;
   a0=6.2831853071795862e+00;
   a1=arg[0][0];
   a1=(a0*a1);

@@ -33,7 +33,10 @@ static double casadi_fabs(double x) {
 
 static void twolink_mass_matrix_kernel(const double **arg, double **res)
 {
-  double a0, a1, a2, a3;
+  double a0;
+  double a1;
+  double a2;
+  double a3;
   a0=3.3399999999999999e+00;
   a1=1.2000000000000000e+00;
   a2=arg[0][1];
@@ -59,7 +62,13 @@ static void twolink_mass_matrix_kernel(const double **arg, double **res)
 
 static void twolink_coriolis_matrix_kernel(const double **arg, double **res)
 {
-  double a0, a1, a2, a3, a4, a5, a6;
+  double a0;
+  double a1;
+  double a2;
+  double a3;
+  double a4;
+  double a5;
+  double a6;
   a0=5.9999999999999998e-01;
   a1=arg[0][1];
   a2=cos(a1);
@@ -93,7 +102,14 @@ static void twolink_coriolis_matrix_kernel(const double **arg, double **res)
 
 static void twolink_gravity_kernel(const double **arg, double **res)
 {
-  double a0, a1, a2, a3, a4, a5, a6, a7;
+  double a0;
+  double a1;
+  double a2;
+  double a3;
+  double a4;
+  double a5;
+  double a6;
+  double a7;
   a0=2.4500000000000000e+01;
   a1=arg[0][0];
   a2=cos(a1);
@@ -126,8 +142,22 @@ static void twolink_gravity_kernel(const double **arg, double **res)
 
 static void twolink_forward_dynamics_kernel(const double **arg, double **res)
 {
-  double a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
-  double a12, a13, a14, a15;
+  double a00;
+  double a01;
+  double a02;
+  double a03;
+  double a04;
+  double a05;
+  double a06;
+  double a07;
+  double a08;
+  double a09;
+  double a10;
+  double a11;
+  double a12;
+  double a13;
+  double a14;
+  double a15;
   a00=arg[2][0];
   a01=2.4500000000000000e+01;
   a02=arg[0][0];
@@ -212,8 +242,28 @@ static void twolink_forward_dynamics_kernel(const double **arg, double **res)
 
 static void twolink_pdplus_linear_kernel(const double **arg, double **res)
 {
-  double a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
-  double a12, a13, a14, a15, a16, a17, a18, a19, a20, a21;
+  double a00;
+  double a01;
+  double a02;
+  double a03;
+  double a04;
+  double a05;
+  double a06;
+  double a07;
+  double a08;
+  double a09;
+  double a10;
+  double a11;
+  double a12;
+  double a13;
+  double a14;
+  double a15;
+  double a16;
+  double a17;
+  double a18;
+  double a19;
+  double a20;
+  double a21;
   a00=2.4500000000000000e+01;
   a01=arg[0][0];
   a02=cos(a01);
@@ -315,8 +365,28 @@ static void twolink_pdplus_linear_kernel(const double **arg, double **res)
 
 static void twolink_pdplus_nonlinear_kernel(const double **arg, double **res)
 {
-  double a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
-  double a12, a13, a14, a15, a16, a17, a18, a19, a20, a21;
+  double a00;
+  double a01;
+  double a02;
+  double a03;
+  double a04;
+  double a05;
+  double a06;
+  double a07;
+  double a08;
+  double a09;
+  double a10;
+  double a11;
+  double a12;
+  double a13;
+  double a14;
+  double a15;
+  double a16;
+  double a17;
+  double a18;
+  double a19;
+  double a20;
+  double a21;
   a00=2.4500000000000000e+01;
   a01=arg[0][0];
   a02=cos(a01);
@@ -434,7 +504,10 @@ static void twolink_pdplus_nonlinear_kernel(const double **arg, double **res)
 
 static void twolink_desired_trajectory_kernel(const double **arg, double **res)
 {
-  double a0, a1, a2, a3;
+  double a0;
+  double a1;
+  double a2;
+  double a3;
   a0=3.1415926535897931e+00;
   a1=arg[0][0];
   a1=(a0*a1);

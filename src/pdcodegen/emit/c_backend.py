@@ -39,6 +39,7 @@ _HELPER_RE = re.compile(
     r"^static casadi_real casadi_\w+\(casadi_real x\) \{(?: .*\}\n|\n(?:.*\n)*?\}\n)", re.MULTILINE)
 # CasADi lets a caller pass null for an input (read as zeros) or an output (skipped); the C API
 # takes every array, so the per-element tests only cost branches in the control loop
+_DECLARATIONS_RE = re.compile(r"^(\s*)casadi_real (a\w+(?:, a\w+)+);$", re.MULTILINE)
 _NULL_INPUT_RE = re.compile(r"arg\[(\d+)\]\? (arg\[\1\]\[\d+\]) : 0")
 _NULL_OUTPUT_RE = re.compile(r"if \(res\[(\d+)\]!=0\) (res\[\1\])")
 _LITERAL_RE = re.compile(r"(?<![\w.])(\d+\.\d*(?:e[+-]?\d+)?|\d+e[+-]?\d+)(?![\w.])")
@@ -76,7 +77,7 @@ def casadi_c(kernels: tuple[Kernel, ...], prefix: str, real: str) -> CasadiC:
     helpers = "\n".join(m.group(0) for m in _HELPER_RE.finditer(text)).rstrip("\n")
     bodies = {
         name: (f"static void {prefix}_{name}_kernel(const casadi_real **arg, casadi_real **res)\n"
-               f"{{\n{_mark_unused_arguments(_without_null_tests(m['body']))}}}")
+               f"{{\n{_mark_unused_arguments(_one_per_line(_without_null_tests(m['body'])))}}}")
         for name, m in found.items()
     }
     return CasadiC(helpers=_to_precision(helpers, real),
@@ -85,6 +86,12 @@ def casadi_c(kernels: tuple[Kernel, ...], prefix: str, real: str) -> CasadiC:
 
 def _without_null_tests(body: str) -> str:
     return _NULL_OUTPUT_RE.sub(r"\2", _NULL_INPUT_RE.sub(r"\2", body))
+
+
+def _one_per_line(body: str) -> str:
+    """One variable per declaration (MISRA C:2012 rule 12.3 reads a list as comma operators)."""
+    return _DECLARATIONS_RE.sub(
+        lambda m: "\n".join(f"{m[1]}casadi_real {name};" for name in m[2].split(", ")), body)
 
 
 def _mark_unused_arguments(body: str) -> str:
