@@ -293,3 +293,34 @@ def test_puma560_report_is_honest_about_what_is_sampled(derived):
     assert "too costly symbolically" in pd.detail
     assert {o.status for o in r.obligations if o.id != "M-positive-definite"} == {"proven"}
     assert not r.refuted
+
+
+PRISMATIC_ARM = """
+name: prarm
+kinematics: planar
+gravity: [0, -9.81, 0]
+links:
+  - {joint: revolute, length: 0, mass: 1.5, com: {distance: 0.15}, inertia: 0.02}
+  - {joint: prismatic, length: 0.2, mass: 0.8, com: {distance: 0.1}, inertia: 0.005}
+"""
+
+
+def test_m_positive_definite_is_proven_for_a_prismatic_coordinate():
+    """Minors polynomial in one prismatic q: Sturm count on the real line, no half-angle."""
+    dyn = derive(parse_spec(PRISMATIC_ARM, "prarm.yaml"))
+    ob = m_positive_definite(dyn)
+    assert ob.status == "proven", ob.detail
+    assert "prismatic q2" in ob.detail
+
+
+def test_a_prismatic_minor_with_a_real_root_is_refuted():
+    """A zero-mass slider with no inertia: Delta_2 = m2 * (..) can vanish, and must be caught."""
+    text = PRISMATIC_ARM.replace(
+        "mass: 0.8, com: {distance: 0.1}, inertia: 0.005",
+        "mass: 0.8, com: {distance: -0.2}, inertia: 0",
+    )
+    text = text.replace(
+        "mass: 1.5, com: {distance: 0.15}, inertia: 0.02", "mass: 0, com: {distance: 0}, inertia: 0"
+    )
+    ob = m_positive_definite(derive(parse_spec(text, "degenerate.yaml")))
+    assert ob.status == "refuted", ob.detail

@@ -211,7 +211,7 @@ def test_cli_simulate_missing_controller_is_bad_input(tmp_path):
 
 
 def test_gains_too_high_for_the_step_rate_are_reported_not_crashed(tmp_path):
-    """kv h / m = 1e4 * 1e-3 / 0.125 >> 1: the 1 kHz zero-order-hold loop must diverge, and say so."""
+    """kv h / m = 1e4 * 1e-3 / 0.125 >> 1: the 1 kHz zero-order-hold loop diverges, and says so."""
     text = (ROOT / "derive" / "onelink.yaml").read_text()
     spec = tmp_path / "stiff.yaml"
     spec.write_text(

@@ -26,6 +26,7 @@ def derive_controller(
 ) -> DeriveResult:
     """Run every stage for one spec and write OUTDIR/<name>/ in one atomic move."""
     spec = load_spec(spec_path)  # first: a bad spec is reported before anything heavy loads
+    spec.require_values("code generation")
 
     from .emit import emit_code  # imported here: the emit stage pulls in CasADi
     from .proofs import prove

@@ -237,10 +237,36 @@ def m_positive_definite(dyn: Dynamics) -> Obligation:
     for k in range(1, dyn.ndof + 1):
         block = m[:k, :k]
         angles = [(i, s, c) for i, s, c in tv.trig_pairs if block.has(s) or block.has(c)]
-        if len(angles) > 1 or any(block.has(tv.q[i]) for i in range(tv.n) if not tv.revolute[i]):
+        slides = [i for i in range(tv.n) if not tv.revolute[i] and block.has(tv.q[i])]
+        if len(angles) + len(slides) > 1:
             return _positive_definite_sampled(dyn, fields, k, notes)
         minor = tv.normal_form(block.det(method="berkowitz"))
         label = f"Delta_{k} = {sp.sstr(dyn.in_q(minor))}"
+        if slides and minor.has(tv.q[slides[0]]):
+            # a polynomial in one prismatic coordinate: positive on all of R iff it has no real
+            # root and is positive somewhere (q = 0)
+            x = tv.q[slides[0]]
+            try:
+                roots, counted = _real_root_count(sp.Poly(minor, x, extension=True))
+            except (sp.PolynomialError, NotImplementedError, sp.DomainError):
+                return _positive_definite_sampled(dyn, fields, k, notes)
+            used_roots = True
+            at_zero = minor.xreplace({x: 0})
+            if roots or not at_zero > 0:
+                return Obligation(
+                    method=ROOTS,
+                    status=REFUTED,
+                    **fields,
+                    residual=f"{label}: {roots} real zero(s) in {x}; value at {x} = 0: "
+                    f"{sp.N(at_zero, 6)}",
+                    detail="A leading minor vanishes or is negative for some q.",
+                )
+            notes.append(
+                f"{label} is a polynomial in the prismatic {x} with {roots} real roots "
+                f"({counted}) and Delta_{k}({x} = 0) = {sp.sstr(at_zero)} > 0, so Delta_{k} > 0 "
+                f"for every real {x}"
+            )
+            continue
         if not angles or not (minor.has(angles[0][1]) or minor.has(angles[0][2])):
             if not minor > 0:
                 return Obligation(
@@ -310,11 +336,14 @@ def _positive_definite_sampled(dyn: Dynamics, fields: dict, k: int, notes: list[
             for i, s, c in tv.trig_pairs
             if dyn.mass_matrix.has(s) or dyn.mass_matrix.has(c)
         }
+        | {str(x) for x in prismatic if dyn.mass_matrix.has(x)}
     )
+    metres = " (prismatic coordinates in metres over the same interval)" if prismatic else ""
     detail = (
-        f"Leading minor {k} depends on several joint angles ({', '.join(varies)} appear in M), "
-        "so the one-variable Sturm argument does not apply and the multivariate problem is too "
-        f"costly symbolically. Sampled instead: {SAMPLES} configurations q uniform in [-pi, pi)^n "
+        f"Leading minor {k} depends on several joint coordinates ({', '.join(varies)} appear in "
+        "M), so the one-variable Sturm argument does not apply and the multivariate problem is "
+        f"too costly symbolically. Sampled instead: {SAMPLES} configurations q uniform in "
+        f"[-pi, pi)^n{metres} "
         f"(numpy seed {SEED}); smallest eigenvalue of M found {smallest[worst]:.6g} "
         f"at q = ({where}); "
         f"largest eigenvalue found {eigenvalues[:, -1].max():.6g}. M is positive semi-definite by "

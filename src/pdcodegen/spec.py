@@ -158,6 +158,16 @@ class RobotSpec:
     def free_parameters(self) -> tuple[sp.Symbol, ...]:
         return tuple(s for s, v in self.parameters.items() if v is None)
 
+    def require_values(self, purpose: str) -> None:
+        """Raise a SpecError naming the first parameter left symbolic (null): `purpose` needs it."""
+        for symbol in self.free_parameters:
+            raise SpecError(
+                self.path,
+                f"parameters.{symbol.name}",
+                f"has no value (null), but {purpose} needs a number "
+                "(`pdcodegen prove` works with symbolic parameters)",
+            )
+
 
 class _Reader:
     """Walks the YAML tree, keeping the dotted field path for error messages."""

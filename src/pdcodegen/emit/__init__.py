@@ -14,6 +14,7 @@ from .python_backend import emit_python
 
 def emit_code(laws: ControlLaws, precision: str = "double") -> dict[str, str]:
     """`{"<name>.h", "<name>.c", "<name>.py"}`: pure and deterministic; precision affects only C."""
+    laws.dynamics.spec.require_values("code generation")
     kernels = build_kernels(laws)
     files = emit_c(laws, kernels, precision)
     files.update(emit_python(laws, kernels))
