@@ -238,3 +238,22 @@ def test_gains_too_high_for_the_step_rate_are_reported_not_crashed(tmp_path):
     assert done.returncode == 2
     assert "diverged" in done.stderr and "Traceback" not in done.stderr
     assert not (tmp_path / "o").exists()
+
+
+def test_torque_limits_are_reported_against(laws, tmp_path):
+    """The spec's torque limits are checked in metrics (not applied: the analysis has none)."""
+    quiet = lambda *a, **k: None  # noqa: E731
+    text = (
+        (ROOT / "derive" / "onelink.yaml")
+        .read_text()
+        .replace("simulation:", "torque_limits: [20]\nsimulation:")
+    )
+    spec_path = tmp_path / "limited.yaml"
+    spec_path.write_text(text)
+    result = simulate(
+        build_control_laws(derive(load_spec(spec_path))), "linear", log=quiet, paths=("python",)
+    )
+    joint = result.metrics["joints"][0]
+    assert joint["torque_limit"] == 20.0
+    assert joint["torque_limit_exceeded"] == (joint["peak_torque"] > 20.0)
+    assert joint["torque_limit_exceeded"]  # the paper's one-link run peaks at about 44 N m

@@ -77,7 +77,7 @@ def cmd_simulate(args) -> int:
     log(
         f"simulate: V(t) non-increasing: {m['lyapunov_nonincreasing']}"
         + (
-            f"; python vs C max |dq| {m['python_c_max_difference']:.3g} rad"
+            f"; python vs C (zero-order hold) max |q diff| {m['python_c_max_difference']:.3g} rad"
             if "python_c_max_difference" in m
             else ""
         )

@@ -349,7 +349,9 @@ def compute_metrics(
     t_final: float,
     rate_hz: float,
     kv_argument: str,
+    torque_limits: tuple[float, ...] | None = None,
 ) -> dict:
+    """The metrics.json contract; torque limits are reported against, not applied."""
     ref = result_runs.get("python") or result_runs["c"]
     joints = []
     for i, name in enumerate(joint_names):
@@ -367,6 +369,9 @@ def compute_metrics(
                 "peak_feedback_torque": float(np.max(np.abs(ref.feedback[:, i]))),
             }
         )
+        if torque_limits is not None:
+            joints[-1]["torque_limit"] = torque_limits[i]
+            joints[-1]["torque_limit_exceeded"] = bool(joints[-1]["peak_torque"] > torque_limits[i])
         if "c" in result_runs and ref.path != "c":
             c_error = result_runs["c"].e[:, i]
             joints[-1]["c_settling_time"] = settling_time(result_runs["c"].t, c_error)
@@ -451,7 +456,15 @@ def simulate(
         sys.modules.pop(f"pdcodegen_generated_{spec.name}", None)
     names = tuple(link.name for link in spec.links)
     kv_argument = laws.nonlinear.kv_argument
-    metrics = compute_metrics(runs, names, controller, spec.name, t_final, rate_hz, kv_argument)
+    limits = None
+    if spec.torque_limits is not None:
+        limits = tuple(
+            _float(v.xreplace(values), f"torque_limits[{i}]", spec.path)
+            for i, v in enumerate(spec.torque_limits)
+        )
+    metrics = compute_metrics(
+        runs, names, controller, spec.name, t_final, rate_hz, kv_argument, limits
+    )
     return SimulationResult(
         spec.name, controller, kv_argument, names, t_final, rate_hz, runs, metrics
     )
