@@ -324,3 +324,53 @@ def test_a_prismatic_minor_with_a_real_root_is_refuted():
     )
     ob = m_positive_definite(derive(parse_spec(text, "degenerate.yaml")))
     assert ob.status == "refuted", ob.detail
+
+
+SHAPED_ARM = """
+name: shaped
+kinematics: planar
+gravity: [0, -9.81, 0]
+gain_shapes:
+  soft: {{factor: "{factor}", description: "a user's shape"}}
+links:
+  - {{joint: revolute, length: 0.5, mass: 1, com: {{distance: 0.5}}, inertia: 0.01}}
+controller:
+  nonlinear: {{kp: [10], kv: [5], alpha: [0.5], beta: [1], kp_shape: soft, kv_shape: soft}}
+"""
+
+
+def _spec_shape_run(tmp_path, factor):
+    spec = tmp_path / "shaped.yaml"
+    spec.write_text(SHAPED_ARM.format(factor=factor))
+    out = tmp_path / "out"
+    done = subprocess.run(
+        [sys.executable, "-m", "pdcodegen", "prove", str(spec), "-o", str(out), "--quiet"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    records = json.loads((out / "proof.json").read_text()) if out.exists() else None
+    return done, records
+
+
+def test_a_shape_defined_in_the_spec_is_checked_by_the_same_obligations(tmp_path):
+    done, records = _spec_shape_run(tmp_path, "1/sqrt(a**2 + x**2)")
+    assert done.returncode == 0, done.stderr
+    status = {r["id"]: r["status"] for r in records["obligations"]}
+    assert status["lemma1-soft"] == "proven"
+    assert status["lyapunov-nonlinear"] == "proven"
+    assert status["Kv-positive-definite-nonlinear"] == "proven"
+
+
+def test_a_spec_shape_violating_lemma_1_is_refuted_and_exits_1(tmp_path):
+    done, records = _spec_shape_run(tmp_path, "1/(a + x**2)**2")  # integral stays bounded
+    assert done.returncode == 1
+    status = {r["id"]: r["status"] for r in records["obligations"]}
+    assert status["lemma1-soft"] == "refuted"
+
+
+def test_a_spec_shape_with_an_unknown_name_is_bad_input(tmp_path):
+    done, records = _spec_shape_run(tmp_path, "1/(b + abs(x))")
+    assert done.returncode == 2
+    assert "gain_shapes.soft.factor" in done.stderr and "'b'" in done.stderr
+    assert records is None

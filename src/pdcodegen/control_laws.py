@@ -169,8 +169,8 @@ def build_control_laws(dyn: Dynamics) -> ControlLaws:
         dyn,
         sym,
         "nonlinear",
-        GAIN_SHAPES[shapes[0]],
-        GAIN_SHAPES[shapes[1]],
+        dyn.spec.gain_shape(shapes[0]),
+        dyn.spec.gain_shape(shapes[1]),
         shapes[2],
         nonlinear_gains,
     )

@@ -23,7 +23,7 @@ import yaml
 from sympy.parsing.sympy_parser import parse_expr, standard_transformations
 
 from .errors import SpecError
-from .gain_shapes import GAIN_SHAPES
+from .gain_shapes import GAIN_SHAPES, GainShape
 
 KINEMATICS = ("planar", "dh")
 JOINT_TYPES = ("revolute", "prismatic")
@@ -31,6 +31,9 @@ KV_ARGUMENTS = ("de", "e")  # eq. (29) uses de; eq. (28) prints B_v(e)
 CLAIM_KINDS = ("settling", "convergence", "saturation")
 
 TIME = sp.Symbol("t", real=True)
+# the variables of a gain shape written in a spec: k(x) = K * factor(x, a), a = alpha or beta
+SHAPE_X = sp.Symbol("x", real=True)
+SHAPE_A = sp.Symbol("a", positive=True)
 
 _NAME_RE = re.compile(r"^[a-z][a-z0-9_]*$")
 _PARAM_RE = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
@@ -51,6 +54,7 @@ _FUNCTIONS = {
     "sqrt": sp.sqrt,
     "pi": sp.pi,
     "Abs": sp.Abs,
+    "abs": sp.Abs,
     "tanh": sp.tanh,
     "atan": sp.atan,
 }
@@ -141,6 +145,11 @@ class RobotSpec:
     simulation: SimulationSpec | None = None
     torque_limits: tuple[sp.Expr, ...] | None = None
     references: tuple[ReferenceSpec, ...] = ()
+    gain_shapes: dict[str, GainShape] = field(default_factory=dict)  # defined in the spec
+
+    def gain_shape(self, name: str) -> GainShape:
+        """A shape defined in the spec's `gain_shapes`, else a registered one."""
+        return self.gain_shapes.get(name) or GAIN_SHAPES[name]
 
     @property
     def ndof(self) -> int:
@@ -419,6 +428,7 @@ def parse_spec(text: str, path: str = "<spec>") -> RobotSpec:
         "torque_limits",
         "reference",
         "references",
+        "gain_shapes",
     }
     bootstrap = _Reader(path, {})
     bootstrap.mapping(tree, "", top_required, top_optional)
@@ -445,7 +455,11 @@ def parse_spec(text: str, path: str = "<spec>") -> RobotSpec:
         raise r.fail("links", f"link names must be unique, got {names}")
     n = len(links)
 
-    controllers = _read_controller(r, tree.get("controller"), n) if "controller" in tree else {}
+    gain_shapes = _read_gain_shapes(path, tree.get("gain_shapes", {}))
+    shape_names = tuple(sorted(set(GAIN_SHAPES) | set(gain_shapes)))
+    controllers = (
+        _read_controller(r, tree.get("controller"), n, shape_names) if "controller" in tree else {}
+    )
     trajectory = None
     if "trajectory" in tree:
         traj = r.mapping(tree["trajectory"], "trajectory", {"q_d"}, set())
@@ -470,6 +484,7 @@ def parse_spec(text: str, path: str = "<spec>") -> RobotSpec:
         simulation=simulation,
         torque_limits=torque_limits,
         references=references,
+        gain_shapes=gain_shapes,
     )
 
 
@@ -588,7 +603,41 @@ def _read_inertia_tensor(r: _Reader, node: Any, where: str) -> sp.Matrix:
     return tensor
 
 
-def _read_gains(r: _Reader, node: Any, where: str, n: int, nonlinear: bool) -> GainSpec:
+def _read_gain_shapes(path: str, node: Any) -> dict[str, GainShape]:
+    """Shapes k(x) = K * factor(x, a) written in the spec; the proof stage checks them all."""
+    r = _Reader(path, {"x": SHAPE_X, "a": SHAPE_A})
+    if not isinstance(node, dict):
+        raise r.fail("gain_shapes", f"expected a mapping of name: shape, got {_kind(node)}")
+    shapes = {}
+    for name, body in node.items():
+        where = f"gain_shapes.{name}"
+        if not isinstance(name, str) or not _PARAM_RE.match(name) or name in GAIN_SHAPES:
+            raise r.fail(
+                where,
+                "expected a new shape name (an identifier, not a built-in shape: "
+                f"{', '.join(sorted(GAIN_SHAPES))})",
+            )
+        body = r.mapping(body, where, {"factor"}, {"description"})
+        if not isinstance(body["factor"], str):
+            raise r.fail(
+                f"{where}.factor", "expected an expression of x and a, e.g. '1/(a + x**2)'"
+            )
+        factor = r.scalar(body["factor"], f"{where}.factor")
+        description = r.text(
+            body.get("description", f"k(x) = K * ({factor})"), f"{where}.description"
+        )
+        shapes[name] = GainShape(
+            name=name,
+            description=description,
+            factor=lambda x, a, f=factor: f.xreplace({SHAPE_X: x, SHAPE_A: a}),
+            uses_parameter=factor.has(SHAPE_A),
+        )
+    return shapes
+
+
+def _read_gains(
+    r: _Reader, node: Any, where: str, n: int, nonlinear: bool, shapes: tuple[str, ...]
+) -> GainSpec:
     if nonlinear:
         node = r.mapping(
             node, where, {"kp", "kv", "alpha", "beta"}, {"kp_shape", "kv_shape", "kv_argument"}
@@ -599,7 +648,6 @@ def _read_gains(r: _Reader, node: Any, where: str, n: int, nonlinear: bool) -> G
     kv = r.vector(node["kv"], f"{where}.kv", n, positive=True)
     if not nonlinear:
         return GainSpec(kp=kp, kv=kv)
-    shapes = tuple(sorted(GAIN_SHAPES))
     return GainSpec(
         kp=kp,
         kv=kv,
@@ -611,14 +659,14 @@ def _read_gains(r: _Reader, node: Any, where: str, n: int, nonlinear: bool) -> G
     )
 
 
-def _read_controller(r: _Reader, node: Any, n: int) -> dict[str, GainSpec]:
+def _read_controller(r: _Reader, node: Any, n: int, shapes: tuple[str, ...]) -> dict[str, GainSpec]:
     node = r.mapping(node, "controller", set(), {"linear", "nonlinear"})
     out: dict[str, GainSpec] = {}
     if "linear" in node:
-        out["linear"] = _read_gains(r, node["linear"], "controller.linear", n, nonlinear=False)
+        out["linear"] = _read_gains(r, node["linear"], "controller.linear", n, False, shapes)
     if "nonlinear" in node:
         out["nonlinear"] = _read_gains(
-            r, node["nonlinear"], "controller.nonlinear", n, nonlinear=True
+            r, node["nonlinear"], "controller.nonlinear", n, True, shapes
         )
     return out
 
