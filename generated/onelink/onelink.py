@@ -8,14 +8,8 @@ Dynamics and PD+ controllers as plain scalar arithmetic; needs only numpy. Same 
 the generated C API (onelink.h); matrices are numpy arrays of shape (NDOF, NDOF).
 """
 
-from math import atan as _atan
 from math import cos as _cos
-from math import exp as _exp
-from math import pow as _pow
 from math import sin as _sin
-from math import sqrt as _sqrt
-from math import tan as _tan
-from math import tanh as _tanh
 
 import numpy as _np
 

@@ -24,8 +24,16 @@ from .casadi_kernels import Kernel, Port
 _MAX_DEPTH = 24  # nesting of folded expressions; CPython's parser refuses about 200
 
 _BINARY = {ca.OP_ADD: "+", ca.OP_SUB: "-", ca.OP_MUL: "*", ca.OP_DIV: "/"}
-_CALLS = {ca.OP_SIN: "_sin", ca.OP_COS: "_cos", ca.OP_TAN: "_tan", ca.OP_EXP: "_exp",
-          ca.OP_TANH: "_tanh", ca.OP_ATAN: "_atan", ca.OP_SQRT: "_sqrt", ca.OP_FABS: "abs"}
+_CALLS = {
+    ca.OP_SIN: "_sin",
+    ca.OP_COS: "_cos",
+    ca.OP_TAN: "_tan",
+    ca.OP_EXP: "_exp",
+    ca.OP_TANH: "_tanh",
+    ca.OP_ATAN: "_atan",
+    ca.OP_SQRT: "_sqrt",
+    ca.OP_FABS: "abs",
+}
 _POWERS = (ca.OP_POW, ca.OP_CONSTPOW)
 
 
@@ -80,8 +88,13 @@ def _template(op: int) -> str:
         return _CALLS[op] + "({0})"
     if op in _POWERS:
         return "_pow({0}, {1})"
-    simple = {ca.OP_NEG: "(-{0})", ca.OP_SQ: "({0} * {0})", ca.OP_TWICE: "(2.0 * {0})",
-              ca.OP_INV: "(1.0 / {0})", ca.OP_ASSIGN: "{0}"}
+    simple = {
+        ca.OP_NEG: "(-{0})",
+        ca.OP_SQ: "({0} * {0})",
+        ca.OP_TWICE: "(2.0 * {0})",
+        ca.OP_INV: "(1.0 / {0})",
+        ca.OP_ASSIGN: "{0}",
+    }
     if op not in simple:
         raise ValueError(f"no Python printing for CasADi operation {op}")
     return simple[op]
@@ -107,8 +120,10 @@ def python_function_body(kernel: Kernel) -> tuple[list[str], list[list[str]]]:
             counter += 1
             lines.append(f"{node.name} = {_strip(node.text)}")
             node.depth = 0
-    results = [[_strip(text(outputs[(o, nz)])) for nz in range(port.size)]
-               for o, port in enumerate(kernel.outputs)]
+    results = [
+        [_strip(text(outputs[(o, nz)])) for nz in range(port.size)]
+        for o, port in enumerate(kernel.outputs)
+    ]
     return lines, results
 
 
@@ -128,7 +143,9 @@ def _strip(expr: str) -> str:
 def _return_value(port: Port, entries: list[str]) -> str:
     if not port.matrix:
         return f"_np.array([{', '.join(entries)}])"
-    rows = [f"[{', '.join(entries[r * port.cols:(r + 1) * port.cols])}]" for r in range(port.rows)]
+    rows = [
+        f"[{', '.join(entries[r * port.cols : (r + 1) * port.cols])}]" for r in range(port.rows)
+    ]
     return f"_np.array([{', '.join(rows)}])"
 
 
@@ -149,8 +166,14 @@ def _function_data(kernel: Kernel) -> dict:
         "doc": kernel.doc,
         "args": [p.name for p in kernel.inputs],
         "params": [{"name": p.name, "doc": p.doc} for p in kernel.inputs],
-        "results": [{"name": p.name, "doc": p.doc, "shape": f"({p.rows}, {p.cols})" if p.matrix
-                     else f"({p.rows},)"} for p in kernel.outputs],
+        "results": [
+            {
+                "name": p.name,
+                "doc": p.doc,
+                "shape": f"({p.rows}, {p.cols})" if p.matrix else f"({p.rows},)",
+            }
+            for p in kernel.outputs
+        ],
         "unpack": [_unpack(p) for p in kernel.inputs],
         "body": lines,
         "returns": ", ".join(returns),
@@ -173,11 +196,24 @@ def emit_python(laws: ControlLaws, kernels: tuple[Kernel, ...]) -> dict[str, str
     """`<name>.py`: importable with only numpy; same functions as the C API, snake_case."""
     spec = laws.dynamics.spec
     limits = spec.torque_limits
+    functions = [_function_data(k) for k in kernels]
+    code = "\n".join(
+        [line for f in functions for line in f["body"]] + [f["returns"] for f in functions]
+    )
+    # import only the math functions the bodies call: the module is a product, lint-clean
+    used = sorted(
+        {
+            name
+            for name in set(_CALLS.values()) | {"_pow"}
+            if name.startswith("_") and f"{name}(" in code
+        }
+    )
     data = {
         "name": spec.name,
         "description": spec.description,
         "ndof": laws.dynamics.ndof,
-        "functions": [_function_data(k) for k in kernels],
+        "math_imports": [name[1:] for name in used],
+        "functions": functions,
         "has_trajectory": laws.trajectory is not None,
         "linear_gains": _gains(laws.linear),
         "nonlinear_gains": _gains(laws.nonlinear),
