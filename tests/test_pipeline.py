@@ -104,3 +104,20 @@ def test_atomic_write_replaces_the_whole_folder(tmp_path):
     write_directory_atomically(target, {"c.txt": "3"})
     assert sorted(str(p.relative_to(target)) for p in target.rglob("*")) == ["c.txt"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["robot"]
+
+
+@pytest.mark.parametrize(
+    "module", sorted((ROOT / "generated").glob("*/*.py")), ids=lambda p: p.stem
+)
+def test_generated_python_imports_only_what_it_uses(module):
+    import ast
+
+    tree = ast.parse(module.read_text())
+    imported = {
+        alias.asname or alias.name
+        for node in ast.walk(tree)
+        if isinstance(node, ast.Import | ast.ImportFrom)
+        for alias in node.names
+    }
+    used = {node.id for node in ast.walk(tree) if isinstance(node, ast.Name)}
+    assert imported <= used, imported - used
