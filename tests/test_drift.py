@@ -11,7 +11,7 @@ from pdcodegen.pipeline import derive_controller
 
 ROOT = Path(__file__).resolve().parents[1]
 SPECS = sorted((ROOT / "derive").glob("*.yaml"))
-REFRESH = "for s in derive/*.yaml; do pdcodegen derive \"$s\"; done"
+REFRESH = "pdcodegen derive derive/*.yaml"
 
 
 def _tree(folder: Path) -> dict[str, bytes]:

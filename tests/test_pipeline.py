@@ -121,3 +121,19 @@ def test_generated_python_imports_only_what_it_uses(module):
     }
     used = {node.id for node in ast.walk(tree) if isinstance(node, ast.Name)}
     assert imported <= used, imported - used
+
+
+def test_derive_of_several_specs_checks_them_all_before_writing(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text((ROOT / "derive" / "onelink.yaml").read_text().replace("mass: m", "mass: -1"))
+    done = _run(
+        "derive", str(ROOT / "derive" / "onelink.yaml"), str(bad), "-o", str(tmp_path / "o")
+    )
+    assert done.returncode == 2
+    assert "bad.yaml: links[0].mass" in done.stderr
+    assert not (tmp_path / "o").exists()  # not even the good spec's folder
+
+
+def test_version():
+    done = _run("--version")
+    assert done.returncode == 0 and done.stdout.startswith("pdcodegen ")

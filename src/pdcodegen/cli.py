@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from . import __version__
 from .errors import PdcodegenError
 
 
@@ -15,17 +16,22 @@ def _log(quiet: bool):
 
 def cmd_derive(args) -> int:
     from .pipeline import derive_controller
+    from .spec import load_spec
 
-    result = derive_controller(
-        args.spec, args.output, precision=args.precision, log=_log(args.quiet)
-    )
-    if result.report.refuted:
-        print(
-            f"pdcodegen: {result.report.summary_line()}: see {result.directory}/proof.md",
-            file=sys.stderr,
+    for spec in args.spec:  # every spec is checked before anything is written
+        load_spec(spec).require_values("code generation")
+    status = 0
+    for spec in args.spec:
+        result = derive_controller(
+            spec, args.output, precision=args.precision, log=_log(args.quiet)
         )
-        return 1
-    return 0
+        if result.report.refuted:
+            print(
+                f"pdcodegen: {result.report.summary_line()}: see {result.directory}/proof.md",
+                file=sys.stderr,
+            )
+            status = 1
+    return status
 
 
 def cmd_prove(args) -> int:
@@ -103,10 +109,11 @@ def build_parser() -> argparse.ArgumentParser:
         prog="pdcodegen",
         description="Derive, prove and generate PD+ trajectory-tracking controllers.",
     )
+    parser.add_argument("--version", action="version", version=f"pdcodegen {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("derive", help="derive, prove and emit C + Python code for a robot spec")
-    p.add_argument("spec", help="robot spec (YAML), e.g. derive/twolink.yaml")
+    p.add_argument("spec", nargs="+", help="robot spec(s) (YAML), e.g. derive/twolink.yaml")
     p.add_argument(
         "-o", "--output", default="generated", help="output folder (default: generated/)"
     )
