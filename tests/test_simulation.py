@@ -130,6 +130,8 @@ def test_metrics_contract(results):
     for joint in metrics["joints"]:
         for key in ("settling_time", "peak_error", "rms_error", "peak_torque"):
             assert isinstance(joint[key], float)
+    for key in ("settling_time", "peak_error", "rms_error", "peak_torque"):
+        assert metrics[key] == [joint[key] for joint in metrics["joints"]]
     json.dumps(metrics, allow_nan=False)
 
 

@@ -37,6 +37,7 @@ LYAPUNOV_TOLERANCE = 1e-7
 # A non-stiff closed loop needs a few right-hand sides per output sample (twolink: about 3.5);
 # far more means the gains make the loop stiff, where an explicit integrator would take hours.
 MAX_RHS_PER_SAMPLE = 50
+PER_JOINT_KEYS = ("settling_time", "peak_error", "rms_error", "peak_torque")
 
 
 class SimulationError(PdcodegenError):
@@ -387,6 +388,9 @@ def compute_metrics(
         "rate_hz": rate_hz,
         "settling_threshold": SETTLING_THRESHOLD,
         "joints": joints,
+        # the same per-joint numbers as lists in joint order, under the exact names,
+        # for tools that read metrics.json by key
+        **{key: [j[key] for j in joints] for key in PER_JOINT_KEYS},
         "lyapunov_initial": float(v[0]),
         "lyapunov_final": float(v[-1]),
         "lyapunov_max_increase": max(increase, 0.0),
