@@ -37,6 +37,9 @@ class Printed:
     latex: str | None
 
 
+_RECORD_FIELDS = ("id", "claim", "equation", "method", "status", "residual", "detail")
+
+
 @dataclass(frozen=True)
 class Obligation:
     """One property the stability argument rests on, with how it was checked and the outcome."""
@@ -53,15 +56,8 @@ class Obligation:
     residual_latex: str | None = None
 
     def record(self) -> dict:
-        return {
-            "id": self.id,
-            "claim": self.claim,
-            "equation": self.equation,
-            "method": self.method,
-            "status": self.status,
-            "residual": self.residual,
-            "detail": self.detail,
-        }
+        """One proof.json record (the issue's keys id, claim, method, status, residual, ...)."""
+        return {key: getattr(self, key) for key in _RECORD_FIELDS}
 
 
 @dataclass(frozen=True)
@@ -105,15 +101,7 @@ class Finding:
     entries: tuple[ReferenceEntry, ...] = field(default=())
 
     def record(self) -> dict:
-        out = {
-            "id": self.id,
-            "claim": self.claim,
-            "equation": self.equation,
-            "method": self.method,
-            "status": self.status,
-            "residual": self.residual,
-            "detail": self.detail,
-        }
+        out = {key: getattr(self, key) for key in _RECORD_FIELDS}
         if self.entries:
             out["entries"] = [e.record() for e in self.entries]
         return out
