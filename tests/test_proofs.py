@@ -374,3 +374,29 @@ def test_a_spec_shape_with_an_unknown_name_is_bad_input(tmp_path):
     assert done.returncode == 2
     assert "gain_shapes.soft.factor" in done.stderr and "'b'" in done.stderr
     assert records is None
+
+
+THREE_LINK = """
+name: three
+kinematics: planar
+gravity: [0, -9.81, 0]
+links:
+  - {joint: revolute, length: 0.4, mass: 1.2, com: {distance: 0.2}, inertia: 0.016}
+  - {joint: revolute, length: 0.3, mass: 0.9, com: {distance: 0.15}, inertia: 0.007}
+  - {joint: revolute, length: 0.2, mass: 0.4, com: {distance: 0.1}, inertia: INERTIA}
+"""
+
+
+def test_m_positive_definite_of_a_three_link_arm_by_a_constant_lower_bound():
+    """Minors depend on q2 and q3 (no one-angle Sturm argument), but M >= K > 0 exactly."""
+    ob = m_positive_definite(derive(parse_spec(THREE_LINK.replace("INERTIA", "0.0013"), "t.yaml")))
+    assert ob.status == "proven", ob.detail
+    assert ob.method == "symbolic bound"
+
+
+def test_without_the_bound_a_three_link_arm_is_only_sampled():
+    """A point-mass last link makes K singular: the bound does not apply, and sampling is not
+    reported as a proof."""
+    ob = m_positive_definite(derive(parse_spec(THREE_LINK.replace("INERTIA", "0"), "t.yaml")))
+    assert ob.status == "not proven", ob.detail
+    assert ob.method.startswith("sampled numerically")

@@ -21,6 +21,7 @@ from . import shape_proofs
 from .control_laws import ControlLaw, ControlLaws
 from .dynamics import Dynamics, christoffel_symbols, coriolis_matrix
 from .gain_shapes import GAIN_SHAPES, GainShape
+from .kinematics import substituted_links
 from .paper_findings import paper_findings
 from .proof_records import (
     BOUND,
@@ -239,7 +240,7 @@ def m_positive_definite(dyn: Dynamics) -> Obligation:
         angles = [(i, s, c) for i, s, c in tv.trig_pairs if block.has(s) or block.has(c)]
         slides = [i for i in range(tv.n) if not tv.revolute[i] and block.has(tv.q[i])]
         if len(angles) + len(slides) > 1:
-            return _positive_definite_sampled(dyn, fields, k, notes)
+            return _positive_definite_otherwise(dyn, fields, k, notes)
         minor = tv.normal_form(block.det(method="berkowitz"))
         label = f"Delta_{k} = {sp.sstr(dyn.in_q(minor))}"
         if slides and minor.has(tv.q[slides[0]]):
@@ -249,7 +250,7 @@ def m_positive_definite(dyn: Dynamics) -> Obligation:
             try:
                 roots, counted = _real_root_count(sp.Poly(minor, x, extension=True))
             except (sp.PolynomialError, NotImplementedError, sp.DomainError):
-                return _positive_definite_sampled(dyn, fields, k, notes)
+                return _positive_definite_otherwise(dyn, fields, k, notes)
             used_roots = True
             at_zero = minor.xreplace({x: 0})
             if roots or not at_zero > 0:
@@ -283,7 +284,7 @@ def m_positive_definite(dyn: Dynamics) -> Obligation:
             poly, degree = _half_angle_polynomial(minor, s, c, t)
             roots, counted = _real_root_count(poly)
         except (sp.PolynomialError, NotImplementedError, sp.DomainError):
-            return _positive_definite_sampled(dyn, fields, k, notes)
+            return _positive_definite_otherwise(dyn, fields, k, notes)
         used_roots = True
         at_zero, at_pi = minor.xreplace({s: 0, c: 1}), minor.xreplace({s: 0, c: -1})
         if roots or not (at_zero > 0 and at_pi > 0):
@@ -306,6 +307,47 @@ def m_positive_definite(dyn: Dynamics) -> Obligation:
         status=PROVEN,
         **fields,
         detail="Sylvester's criterion on the leading principal minors: " + "; ".join(notes) + ".",
+    )
+
+
+def _positive_definite_otherwise(
+    dyn: Dynamics, fields: dict, k: int, notes: list[str]
+) -> Obligation:
+    """When a minor depends on several coordinates: a constant lower bound, else sampling."""
+    bound = _constant_lower_bound(dyn)
+    if bound is not None:
+        return Obligation(method=BOUND, status=PROVEN, **fields, detail=bound)
+    return _positive_definite_sampled(dyn, fields, k, notes)
+
+
+def _constant_lower_bound(dyn: Dynamics) -> str | None:
+    """M = K + sum_i m_i Jv_i^T Jv_i with K = sum_i Jw_i^T I_i Jw_i (rotational part).
+
+    The translational part is a sum of Gram matrices with m_i >= 0, so M >= K; if K does not
+    depend on q and is positive definite (planar arms whose links all have inertia), M > 0 for
+    every q. The decomposition itself is checked exactly, so this rests on nothing unproven.
+    """
+    tv = dyn.variables
+    masses = [link.mass for link in substituted_links(dyn.spec, dyn.symbolic)]
+    if not all(m.is_number and m >= 0 for m in masses):
+        return None
+    n = dyn.ndof
+    rotational, translational = sp.zeros(n, n), sp.zeros(n, n)
+    for link, mass in zip(dyn.links, masses, strict=True):
+        jw, jv = link.angular_jacobian, link.com_jacobian
+        rotational += jw.T * link.inertia_world * jw
+        translational += mass * (jv.T * jv)
+    rotational = tv.normal_form(rotational)
+    if rotational.free_symbols or not tv.is_zero(dyn.mass_matrix - rotational - translational):
+        return None
+    minors = [rotational[:k, :k].det() for k in range(1, n + 1)]
+    if not all(m > 0 for m in minors):
+        return None
+    return (
+        "M = K + sum_i m_i Jv_i^T Jv_i exactly, with K = sum_i Jw_i^T I_i Jw_i = "
+        f"{sp.sstr(rotational.tolist())} independent of q; the second term is a sum of Gram "
+        "matrices with masses m_i >= 0, so M >= K, and K > 0 by Sylvester's criterion (leading "
+        f"minors {', '.join(sp.sstr(m) for m in minors)}): M > 0 for all q."
     )
 
 
