@@ -18,6 +18,23 @@ from pdcodegen.spec import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = [("onelink", "linear"), ("twolink", "linear"), ("twolink", "nonlinear")]
+ONELINK = ROOT / "derive" / "onelink.yaml"
+
+
+def _simulate_cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "pdcodegen", "simulate", *args],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+
+
+def _onelink_variant(tmp_path, name: str, old: str = "", new: str = ""):
+    """The one-link spec with one piece of text replaced, written to tmp_path/name."""
+    spec = tmp_path / name
+    spec.write_text(ONELINK.read_text().replace(old, new) if old else ONELINK.read_text())
+    return spec
 
 
 @pytest.fixture(scope="module")
@@ -148,23 +165,7 @@ def test_report_verdicts(results, laws):
 
 def test_cli_simulate_writes_outputs(tmp_path):
     out = tmp_path / "sim"
-    done = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "pdcodegen",
-            "simulate",
-            str(ROOT / "derive" / "onelink.yaml"),
-            "--controller",
-            "linear",
-            "-o",
-            str(out),
-            "--quiet",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
+    done = _simulate_cli(str(ONELINK), "--controller", "linear", "-o", str(out), "--quiet")
     assert done.returncode == 0, done.stderr
     assert done.stderr == ""
     names = {p.name for p in out.iterdir()}
@@ -187,25 +188,8 @@ def test_cli_simulate_writes_outputs(tmp_path):
 
 
 def test_cli_simulate_missing_controller_is_bad_input(tmp_path):
-    spec = tmp_path / "r.yaml"
-    text = (ROOT / "derive" / "onelink.yaml").read_text()
-    spec.write_text(text)
-    done = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "pdcodegen",
-            "simulate",
-            str(spec),
-            "--controller",
-            "nonlinear",
-            "-o",
-            str(tmp_path / "o"),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
+    spec = _onelink_variant(tmp_path, "r.yaml")
+    done = _simulate_cli(str(spec), "--controller", "nonlinear", "-o", str(tmp_path / "o"))
     assert done.returncode == 2
     assert "controller.nonlinear" in done.stderr
     assert "Traceback" not in done.stderr
@@ -214,28 +198,11 @@ def test_cli_simulate_missing_controller_is_bad_input(tmp_path):
 
 def test_gains_too_high_for_the_step_rate_are_reported_not_crashed(tmp_path):
     """kv h / m = 1e4 * 1e-3 / 0.125 >> 1: the 1 kHz zero-order-hold loop diverges, and says so."""
-    text = (ROOT / "derive" / "onelink.yaml").read_text()
-    spec = tmp_path / "stiff.yaml"
-    spec.write_text(
-        text.replace("linear: {kp: [2.5], kv: [6.25]}", "linear: {kp: [2.5], kv: [1e4]}")
+    spec = _onelink_variant(
+        tmp_path, "stiff.yaml", "linear: {kp: [2.5], kv: [6.25]}", "linear: {kp: [2.5], kv: [1e4]}"
     )
-    done = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "pdcodegen",
-            "simulate",
-            str(spec),
-            "--controller",
-            "linear",
-            "--path",
-            "c",
-            "-o",
-            str(tmp_path / "o"),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=300,
+    done = _simulate_cli(
+        str(spec), "--controller", "linear", "--path", "c", "-o", str(tmp_path / "o")
     )
     assert done.returncode == 2
     assert "diverged" in done.stderr and "Traceback" not in done.stderr
@@ -245,13 +212,9 @@ def test_gains_too_high_for_the_step_rate_are_reported_not_crashed(tmp_path):
 def test_torque_limits_are_reported_against(laws, tmp_path):
     """The spec's torque limits are checked in metrics (not applied: the analysis has none)."""
     quiet = lambda *a, **k: None  # noqa: E731
-    text = (
-        (ROOT / "derive" / "onelink.yaml")
-        .read_text()
-        .replace("simulation:", "torque_limits: [20]\nsimulation:")
+    spec_path = _onelink_variant(
+        tmp_path, "limited.yaml", "simulation:", "torque_limits: [20]\nsimulation:"
     )
-    spec_path = tmp_path / "limited.yaml"
-    spec_path.write_text(text)
     result = simulate(
         build_control_laws(derive(load_spec(spec_path))), "linear", log=quiet, paths=("python",)
     )
