@@ -71,3 +71,38 @@ def pinocchio_model(spec: RobotSpec) -> pin.Model:
         model.appendBodyToJoint(parent, inertia, pin.SE3.Identity())
         before = fixed
     return model
+
+
+def pinocchio_model_from_urdf(
+    text: str, joints: list[str] | None = None, gravity=None
+) -> pin.Model:
+    """Pinocchio's own model of a URDF (its URDF loader, nothing of pdcodegen's).
+
+    The loader merges fixed joints into the parent body (mass, COM and inertia combined, the
+    fixed links becoming frames), normalises every joint axis, makes a continuous joint a
+    RevoluteUnbounded one (nq = 2: cos, sin; nv = 1) and numbers the joints depth-first from the
+    root link, which for a serial chain is chain order. `joints`: the moving joints' names in
+    the chain order the test expects (checked); `gravity`: instead of Pinocchio's (and URDF's
+    usual) default [0, 0, -9.81].
+    """
+    model = pin.buildModelFromXML(text)
+    if joints is not None:
+        assert list(model.names)[1:] == list(joints), (list(model.names), joints)
+        assert model.nv == len(joints), (model.nv, joints)
+    if gravity is not None:
+        model.gravity.linear = np.asarray(gravity, dtype=float)
+    return model
+
+
+def pinocchio_configuration(model: pin.Model, q: np.ndarray) -> np.ndarray:
+    """Joint positions q (nv,), one angle or length per joint, as Pinocchio's configuration
+    vector (nq,): a continuous (RevoluteUnbounded) joint's angle becomes (cos q, sin q)."""
+    q = np.asarray(q, dtype=float)
+    out = np.empty(model.nq)
+    for joint in model.joints[1:]:
+        value = q[joint.idx_v]
+        if joint.nq == 2:  # RevoluteUnbounded: (cos, sin)
+            out[joint.idx_q : joint.idx_q + 2] = np.cos(value), np.sin(value)
+        else:
+            out[joint.idx_q] = value
+    return out

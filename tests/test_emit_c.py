@@ -41,8 +41,8 @@ from pdcodegen.templating import preamble
 ROOT = Path(__file__).resolve().parents[1]
 TOLERANCE = {"double": 1e-12, "float": 1e-5}
 # what only <math.h> may leave undefined (sincos: GCC merges sin and cos of one angle)
-LIBM = {f + suffix for f in ("sin", "cos", "sincos", "tan", "exp", "tanh", "atan", "sqrt", "fabs", "fmax",
-                             "pow") for suffix in ("", "f")}
+_MATH = ("sin", "cos", "sincos", "tan", "exp", "tanh", "atan", "sqrt", "fabs", "fmax", "pow")
+LIBM = {f + suffix for f in _MATH for suffix in ("", "f")}
 CASES = [(name, precision) for name in SPECS for precision in ("double", "float")]
 
 

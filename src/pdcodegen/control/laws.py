@@ -6,9 +6,10 @@ proof stage reasons about every positive value at once. The spec's numbers trave
 
 A law is its feedback -Kp(e) e - Kv(.) de plus the model feed-forward M(q) ddq_d + C(q, dq) dq_d
 + G(q), and, for joints with friction, F(dq_d) unless the spec turns it off
-(`controller.friction_feedforward: false`). The feedback is symbolic here; the feed-forward is the robot's: the generated kernels
-compute it by a Newton-Euler pass (`model.recursive`), and `ControlLaws.torque` gives it in
-closed form for the proofs and tests that want it (only where the closed form is affordable).
+(`controller.friction_feedforward: false`). The feedback is symbolic here; the feed-forward is
+the robot's: the generated kernels compute it by a Newton-Euler pass (`model.recursive`), and
+`ControlLaws.torque` gives it in closed form for the proofs and tests that want it (only where
+the closed form is affordable).
 """
 
 from __future__ import annotations

@@ -306,7 +306,9 @@ def build_kernels(laws: ControlLaws) -> tuple[Kernel, ...]:
     )
     bias_kernel = _kernel(
         "bias",
-        f"{b_doc}: one Newton-Euler pass" + (", plus the friction" if chain.has_friction else "") + ".",
+        f"{b_doc}: one Newton-Euler pass"
+        + (", plus the friction" if chain.has_friction else "")
+        + ".",
         [port("q"), port("dq")],
         [(b_port, _dense(bias))],
     )

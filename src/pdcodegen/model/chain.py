@@ -15,10 +15,11 @@ conventions map onto this once, here:
     mdh:    (Craig) placement of joint i = Rx(alpha_{i-1}) Tx(a_{i-1}) Rz(theta_i) Tz(d_i), the
             four fields of row i of the table; motion Rz(q_i) or Tz(q_i); frame i is the joint's
             moving frame, in which the spec gives COM and inertia.
-    urdf:   placement = the joint's <origin> after those of the fixed joints since the previous
-            moving joint, each Tr(xyz) Rz(yaw) Ry(pitch) Rx(roll); motion about or along the
-            normalised <axis>; the body = the child link and every link fixed to it, their
-            masses, COMs and inertias (each in its rotated <inertial> frame) combined exactly.
+    urdf:   each moving link gets a frame whose z is its joint's axis (`_UrdfFrames`): the
+            joint's <origin>, after those of the fixed joints since the previous moving joint,
+            becomes a placement Rz(phi) Rx(alpha) plus a translation, the motion Rz(q_i) or
+            Tz(q_i); the body = the child link and every link fixed to it, their masses, COMs
+            and inertias (each in its rotated <inertial> frame) combined in that frame.
 
 Each joint also carries its drive: the motor's reflected inertia (`armature`, added to M_ii)
 and friction F_i(dq_i) = viscous dq_i + coulomb tanh(dq_i / coulomb_velocity).
@@ -55,8 +56,9 @@ class ConstantTable:
     trig_pairs: list[tuple[sp.Symbol, sp.Symbol]] = field(default_factory=list)
     _angles: dict[sp.Expr, tuple[sp.Symbol, sp.Symbol]] = field(default_factory=dict)
 
-    def cos_sin(self, angle: sp.Expr) -> tuple[sp.Expr, sp.Expr]:
-        """(cos angle, sin angle), exact where cheap, else an opaque pair (reused per angle)."""
+    def cos_sin(self, angle: sp.Expr, label: str | None = None) -> tuple[sp.Expr, sp.Expr]:
+        """(cos angle, sin angle), exact where cheap, else an opaque pair (reused per angle),
+        named sin(label), cos(label) (default: the angle as written)."""
         angle = sp.sympify(angle)
         if angle.free_symbols:  # a symbolic parameter (symbolic derivation): leave it to SymPy
             return sp.cos(angle), sp.sin(angle)
@@ -69,7 +71,7 @@ class ConstantTable:
         if -angle in self._angles:
             s, c = self._angles[-angle]
             return c, -s
-        label = sp.sstr(angle)
+        label = label or sp.sstr(angle)
         s = sp.Symbol(f"sin({label})", real=True)
         c = sp.Symbol(f"cos({label})", real=True)
         self.exact[s], self.exact[c] = sp.sin(angle), sp.cos(angle)
@@ -177,68 +179,107 @@ def _rot_z(c, s) -> sp.Matrix:
     return sp.Matrix([[c, -s, 0], [s, c, 0], [0, 0, 1]])
 
 
-def _rpy(table: ConstantTable, rpy) -> sp.Matrix:
-    """URDF's fixed-axis roll, pitch, yaw: R = Rz(yaw) Ry(pitch) Rx(roll)."""
-    roll, pitch, yaw = (table.cos_sin(a) for a in rpy)
-    return _rot_z(*yaw) * _rot_y(*pitch) * _rot_x(*roll)
-
-
-def _origins(table: ConstantTable, origins) -> sp.Matrix:
-    """The product of URDF origins, each Tr(xyz) R(rpy), as one 4x4 transform."""
-    out = sp.eye(4)
-    for origin in origins:
-        out = (out * _transform(_rpy(table, origin.rpy), origin.xyz)).applyfunc(_expand)
-    return out
-
-
-def _unit_axis(table: ConstantTable, axis) -> tuple:
-    """The axis normalised exactly: a coordinate axis or a rational unit vector as it is;
-    otherwise (cos(phi) sin(theta), sin(phi) sin(theta), cos(theta)) with the polar angles as
-    opaque sin/cos pairs, so |axis|^2 = 1 holds exactly under s^2 + c^2 = 1."""
-    axis = tuple(sp.sympify(a) for a in axis)
-    nonzero = [a for a in axis if a != 0]
-    if len(nonzero) == 1:
-        return tuple(sp.sign(a) for a in axis)
-    length = sp.sqrt(sum(a * a for a in axis))
-    if length.is_Rational:
-        return tuple(a / length for a in axis)
-    ct, st = table.cos_sin(sp.acos(axis[2] / length))
-    cp, sp_ = table.cos_sin(sp.atan2(axis[1], axis[0]))
-    return (_expand(cp * st), _expand(sp_ * st), ct)
-
-
 def _combined(parts) -> tuple:
     """Mass, COM and centroidal inertia of rigid parts (mass, com, inertia about own COM)."""
     mass = sum((m for m, _, _ in parts), sp.Integer(0))
     if mass == 0:
-        return mass, (sp.Integer(0),) * 3, sp.zeros(3, 3)
+        return mass, sp.zeros(3, 1), sp.zeros(3, 3)
     com = sum((m * c for m, c, _ in parts), sp.zeros(3, 1)) / mass
     inertia = sp.zeros(3, 3)
     for m, c, tensor in parts:  # parallel-axis theorem about the combined COM
         d = c - com
         inertia += tensor + m * ((d.T * d)[0, 0] * sp.eye(3) - d * d.T)
-    return mass, tuple(_expand(x) for x in com), inertia.applyfunc(_expand)
+    return mass, com.applyfunc(_expand), inertia.applyfunc(_expand)
 
 
-def _urdf_joint(table: ConstantTable, segment) -> tuple:
-    """Placement, unit axis, z_angle and body (mass, com, inertia) of one URDF segment."""
-    placement = _origins(table, segment.placement)
-    rpy_free = all(o.rpy[0] == 0 and o.rpy[1] == 0 for o in segment.placement)
-    z_angle = sum((o.rpy[2] for o in segment.placement), sp.Integer(0)) if rpy_free else None
-    parts = []
-    for part in segment.parts:
-        if part.inertial is None or part.inertial.mass == 0:
-            continue
-        frame = _origins(table, (*part.path, part.inertial.origin))
-        rotation = frame[:3, :3]
-        parts.append(
-            (
-                part.inertial.mass,
-                frame[:3, 3],
-                (rotation * part.inertial.inertia * rotation.T).applyfunc(_expand),
-            )
-        )
-    return placement, _unit_axis(table, segment.axis), z_angle, _combined(parts)
+# an angle within this of a multiple of pi/6 is that multiple: the frames' numbers carry ~38
+# digits, so only an angle that is exactly such a multiple comes this close
+_EXACT_ANGLE = sp.Float("1e-30", 40)
+_DIGITS = 40
+
+
+class _UrdfFrames:
+    """A URDF chain re-expressed in frames whose z is each joint's axis.
+
+    URDF gives each joint a full rpy origin and an axis in any direction, so a direct reading
+    costs five opaque sin/cos pairs a joint and much more when fixed joints stack origins; the
+    closed form then grows with their products. Instead each moving link gets a frame
+    F_i = U_i A_i (U_i: the URDF link frame, A_i constant with A_i z = axis), which turns the
+    joint's motion into Rz(q_i) or Tz(q_i) and its placement in F_{i-1} into Rz(phi) Rx(alpha)
+    plus a translation: two angles a joint, as in modified DH. The bodies and translations in
+    the new frames are constants that take part in no identity, so where they are not exact and
+    cheap (the URDF's angles multiples of 30 degrees, coordinate or rational axes) they are
+    rationals of their 40-digit values: the chain is the URDF's robot to ~1e-38 relative, far
+    below double rounding, and exact in itself.
+    """
+
+    def __init__(self, table: ConstantTable):
+        self.table = table
+        self.scratch = ConstantTable()  # opaque pairs of the URDF's own angles: settled away
+        self.frame = sp.eye(3)  # A_{i-1} (the base frame: A_0 = I, gravity stays as given)
+
+    def settle(self, expr) -> sp.Expr:
+        """`expr` itself when it is exact and cheap (in Q(sqrt(3)), which holds the sin and cos
+        of multiples of 30 degrees), else a rational of its 40-digit value."""
+        expr = _expand(expr)
+        radicals = {p.base for p in expr.atoms(sp.Pow) if not p.exp.is_Integer}
+        if not expr.free_symbols and radicals <= {3}:  # in Q(sqrt(3)): exact and cheap
+            return expr
+        values = {**self.scratch.values, **self.table.values}
+        return sp.Rational(str(sp.N(expr.xreplace(values), _DIGITS)))
+
+    def matrix(self, m: sp.Matrix) -> sp.Matrix:
+        return m.applyfunc(self.settle)
+
+    def origin(self, origin) -> tuple[sp.Matrix, sp.Matrix]:
+        roll, pitch, yaw = (self.scratch.cos_sin(a) for a in origin.rpy)
+        rotation = self.matrix(_rot_z(*yaw) * _rot_y(*pitch) * _rot_x(*roll))
+        return rotation, sp.Matrix(origin.xyz)
+
+    def origins(self, origins) -> tuple[sp.Matrix, sp.Matrix]:
+        """The product of origins, each Tr(xyz) R(rpy): (rotation, translation)."""
+        rotation, translation = sp.eye(3), sp.zeros(3, 1)
+        for origin in origins:
+            r, t = self.origin(origin)
+            translation = self.matrix(translation + rotation * t)
+            rotation = self.matrix(rotation * r)
+        return rotation, translation
+
+    def angle(self, y, x, label: str) -> tuple[sp.Expr, sp.Expr]:
+        """(cos, sin) of atan2(y, x): exact for a multiple of pi/6, else an opaque pair."""
+        value = sp.N(sp.atan2(sp.N(y, _DIGITS + 10), sp.N(x, _DIGITS + 10)), _DIGITS + 10)
+        sixths = sp.Integer(round(float(6 * value / sp.pi)))
+        if abs(sp.N(value - sixths * sp.pi / 6, _DIGITS + 10)) < _EXACT_ANGLE:
+            return self.table.cos_sin(sixths * sp.pi / 6)
+        return self.table.cos_sin(sp.Float(value, _DIGITS), label=label)
+
+    def joint(self, index: int, segment) -> tuple:
+        """Placement (rotation, translation) in F_{i-1} and body (mass, com, inertia) in F_i."""
+        r_p, t_p = self.origins(segment.placement)
+        axis = sp.Matrix(segment.axis)
+        length = sp.sqrt(sum(a * a for a in axis))
+        axis = self.matrix(axis / length)
+        w = self.matrix(self.frame.T * r_p * axis)  # joint i's axis in F_{i-1}
+        cos_a, sin_a = self.angle(sp.sqrt(w[0] ** 2 + w[1] ** 2), w[2], f"alpha_{index}")
+        if sin_a == 0:  # the axes are parallel: no turn needed about z
+            cos_p, sin_p = sp.Integer(1), sp.Integer(0)
+        else:  # w = Rz(phi) Rx(alpha) z = (sin phi sin alpha, -cos phi sin alpha, cos alpha)
+            cos_p, sin_p = self.angle(w[0], -w[1], f"phi_{index}")
+        placement = (_rot_z(cos_p, sin_p) * _rot_x(cos_a, sin_a)).applyfunc(_expand)
+        translation = self.matrix(self.frame.T * t_p)
+        frame = self.matrix(r_p.T * self.frame * placement)  # A_i: F_i in U_i
+        parts = []
+        for part in segment.parts:
+            if part.inertial is None or part.inertial.mass == 0:
+                continue
+            rotation, com = self.origins((*part.path, part.inertial.origin))
+            tensor = self.matrix(rotation * part.inertial.inertia * rotation.T)
+            parts.append((part.inertial.mass, com, tensor))
+        mass, com, inertia = _combined(parts)
+        body = (mass, tuple(self.matrix(frame.T * com)), self.matrix(frame.T * inertia * frame))
+        self.frame = frame
+        z_angle = sp.Integer(0) if cos_a == 1 else None  # then phi = 0 too
+        return placement, translation, z_angle, body
 
 
 def _transform(rotation: sp.Matrix, translation) -> sp.Matrix:
@@ -260,6 +301,7 @@ def build_chain(spec: RobotSpec, symbolic: bool = False) -> Chain:
         return sp.sympify(expr).xreplace(values) if values else sp.sympify(expr)
 
     table = ConstantTable()
+    urdf = _UrdfFrames(table) if spec.kinematics == "urdf" else None
     joints, bodies = [], []
     placement = sp.eye(4)  # fixed part between the previous joint frame and this one
     z_angle: sp.Expr | None = sp.Integer(0)  # of that fixed part, when it is a turn about z
@@ -293,7 +335,8 @@ def build_chain(spec: RobotSpec, symbolic: bool = False) -> Chain:
             mass = put(link.mass)
             after = fixed
         elif spec.kinematics == "mdh":
-            # Rx(alpha) Tx(a) Rz(theta) Tz(d) = [Rx(alpha) Rz(theta), (a, 0, 0) + Rx(alpha) (0, 0, d)]
+            # Rx(alpha) Tx(a) Rz(theta) Tz(d)
+            #   = [Rx(alpha) Rz(theta), (a, 0, 0) + Rx(alpha) (0, 0, d)]
             ct, st = table.cos_sin(put(link.theta))
             ca, sa = table.cos_sin(put(link.alpha))
             d = put(link.d)
@@ -303,7 +346,10 @@ def build_chain(spec: RobotSpec, symbolic: bool = False) -> Chain:
             inertia = link.inertia.applyfunc(put)
             mass = put(link.mass)
         else:  # urdf
-            placement, axis, z_angle, (mass, com, inertia) = _urdf_joint(table, link.segment)
+            rotation, translation, z_angle, (mass, com, inertia) = urdf.joint(
+                len(joints) + 1, link.segment
+            )
+            placement = _transform(rotation, translation)
         joints.append(
             Joint(
                 name=link.name,

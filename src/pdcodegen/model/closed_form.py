@@ -2,8 +2,9 @@
 
 M comes from the kinetic energy (of the links, and of the rotors as the joints' armature on the
 diagonal), C from the Christoffel symbols exactly as eq. (2)-(3), and G as the gradient of the
-potential energy. Friction is not part of M, C, G: the plant adds F(dq) (`Chain.joints`). All entries are exact polynomials in s_i, c_i (see
-`trigpoly`); `Dynamics.in_q` turns any of them into sin/cos of q.
+potential energy. Friction is not part of M, C, G: the plant adds F(dq) (`Chain.joints`).
+All entries are exact polynomials in s_i, c_i (see `trigpoly`); `Dynamics.in_q` turns any of
+them into sin/cos of q.
 """
 
 from __future__ import annotations

@@ -298,8 +298,17 @@ def numeric_checks(laws: ControlLaws, kernels) -> NumericCheck:
     }
     friction = energy.friction(x["dq"])
     bias = np.einsum("kij,kj->ki", c, x["dq"]) + g + friction
-    ddq = np.linalg.solve(m, (x["tau"] - bias)[..., None])[..., 0]
-    out["forward_dynamics"] = residual(kernel("forward_dynamics", "q", "dq", "tau"), ddq)
+    # forward dynamics exists only where M is invertible; a degenerate robot (M singular at
+    # every sampled state) gets a NaN residual, which refutes the kernel
+    invertible = np.linalg.cond(m) < 1e12
+    ddq = np.full_like(x["tau"], np.nan)
+    if invertible.any():
+        rhs = (x["tau"] - bias)[invertible][..., None]
+        ddq[invertible] = np.linalg.solve(m[invertible], rhs)[..., 0]
+    fd = kernel("forward_dynamics", "q", "dq", "tau")
+    out["forward_dynamics"] = (
+        residual(fd[invertible], ddq[invertible]) if invertible.any() else float("nan")
+    )
     if chain.has_friction:
         out["friction"] = residual(kernel("friction", "dq"), friction)
     feedforward = np.einsum("kij,kj->ki", m, x["ddq_d"]) + np.einsum("kij,kj->ki", c, x["dq_d"]) + g

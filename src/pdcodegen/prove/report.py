@@ -104,6 +104,22 @@ def _model_view(laws) -> dict | None:
     return {"M": tex(dyn.mass_matrix), "C": tex(dyn.coriolis_matrix), "G": tex(dyn.gravity_vector)}
 
 
+def _scope_cited(laws) -> list[str]:
+    """SCOPE_CITED, its last line saying which model: rigid bodies, or with the drives."""
+    chain = laws.model.chain
+    if not (chain.has_armature or chain.has_friction):
+        return SCOPE_CITED
+    drives = (("armature", chain.has_armature), ("friction", chain.has_friction))
+    parts = [p for p, on in drives if on]
+    return [
+        *SCOPE_CITED[:-1],
+        "Everything holds for the rigid-body model of eq. (1) with the joints' "
+        f"{' and '.join(parts)} as the spec gives them (the table above): no other friction, "
+        "actuator dynamics or delays; exact arithmetic on the symbolic model, not on the "
+        "generated floating-point code.",
+    ]
+
+
 def _drive_view(laws) -> list[dict]:
     """Armature and friction per joint, when the robot has any."""
     chain = laws.model.chain
@@ -207,7 +223,7 @@ def render_files(report) -> dict[str, str]:
         laws=[_law_view(law) for law in report.laws.laws],
         lyapunov_verdict=_lyapunov_verdict(report),
         scope_checked=_scope_checked(report),
-        scope_cited=SCOPE_CITED,
+        scope_cited=_scope_cited(report.laws),
         inputs=[{"file": f, "sha256": d} for f, d in spec.inputs],
         notes=list(spec.notes),
         drive=_drive_view(report.laws),
@@ -219,7 +235,11 @@ def render_files(report) -> dict[str, str]:
             "file": Path(spec.path).name,
             "name": spec.name,
             "sha256": spec.sha256,
-            **({"inputs": [{"file": f, "sha256": d} for f, d in spec.inputs]} if spec.inputs else {}),
+            **(
+                {"inputs": [{"file": f, "sha256": d} for f, d in spec.inputs]}
+                if spec.inputs
+                else {}
+            ),
             **({"notes": list(spec.notes)} if spec.notes else {}),
         },
         "summary": {
@@ -231,6 +251,9 @@ def render_files(report) -> dict[str, str]:
         },
         "obligations": [o.record() for o in report.obligations],
         "findings": [f.record() for f in report.findings],
-        "scope": {"machine_checked": _scope_checked(report), "cited_not_checked": SCOPE_CITED},
+        "scope": {
+            "machine_checked": _scope_checked(report),
+            "cited_not_checked": _scope_cited(report.laws),
+        },
     }
     return {"proof.md": markdown, "proof.json": json.dumps(body, indent=2, sort_keys=True) + "\n"}

@@ -729,11 +729,15 @@ def _urdf_links(
     by_joint = {segment.joint: segment for segment in chain.segments}
     overlay = {} if overlay is None else overlay
     if not isinstance(overlay, dict):
-        raise r.fail(where, f"expected a mapping of URDF joint name: {{armature, ...}}, got {_kind(overlay)}")
+        raise r.fail(
+            where, f"expected a mapping of URDF joint name: {{armature, ...}}, got {_kind(overlay)}"
+        )
     for key in overlay:
         if key not in by_joint:
             known = ", ".join(visible(j) for j in list(by_joint)[:8])
-            raise r.fail(_join(where, _show(key)), f"no moving joint of that name in the chain ({known})")
+            raise r.fail(
+                _join(where, _show(key)), f"no moving joint of that name in the chain ({known})"
+            )
     links, names = [], set()
     for segment in chain.segments:
         name = urdf.c_identifier(segment.joint) or "joint"

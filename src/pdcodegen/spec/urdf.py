@@ -121,7 +121,8 @@ def _checked_text(path: str, data: bytes) -> str:
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
-        raise _fail(path, "", f"expected UTF-8 text, found an invalid byte at {exc.start}") from None
+        message = f"expected UTF-8 text, found an invalid byte at {exc.start}"
+        raise _fail(path, "", message) from None
     if re.search(r"<!\s*(DOCTYPE|ENTITY)", text, re.IGNORECASE):
         raise _fail(
             path,
@@ -249,7 +250,8 @@ def read_urdf(
         child = child_el.get("link") if child_el is not None else None
         for role, link in (("parent", parent), ("child", child)):
             if link not in links:
-                raise _fail(path, where, f"its {role} link {visible(str(link))[:60]!r} does not exist")
+                shown = visible(str(link))[:60]
+                raise _fail(path, where, f"its {role} link {shown!r} does not exist")
         if child in parent_joint:
             raise _fail(path, where, f"link '{visible(child)}' has two parent joints")
         joints[joint.get("name")] = joint
@@ -278,7 +280,8 @@ def read_urdf(
     _SNAP.set(snap)
     segments = _segments(path, chain, links, children, notes)
     if not segments:
-        raise _fail(path, "<robot>", f"no moving joint between '{visible(base)}' and '{visible(tip)}'")
+        between = f"'{visible(base)}' and '{visible(tip)}'"
+        raise _fail(path, "<robot>", f"no moving joint between {between}")
     return UrdfChain(path, root.get("name", ""), base, tip, tuple(segments), tuple(notes))
 
 
@@ -294,7 +297,8 @@ def _parse_with_urdf_parser_py(path: str, text: str) -> None:
         with contextlib.redirect_stderr(stderr), contextlib.redirect_stdout(io.StringIO()):
             URDF.from_xml_string(text)
     except Exception as exc:  # noqa: BLE001 - any refusal by the parser is the input's
-        raise _fail(path, "", f"not a valid URDF ({visible(str(exc))[:160]})") from None
+        shown = visible(" ".join(str(exc).split()))[:200]  # one line, whatever it says
+        raise _fail(path, "", f"not a valid URDF ({shown})") from None
 
 
 def _leaves(base: str, children: dict) -> list[str]:
@@ -333,7 +337,7 @@ def _path(path: str, base: str, tip: str, parent_joint: dict) -> list:
 
 def _segments(path: str, chain: list, links: dict, children: dict, notes: list) -> list[Segment]:
     on_chain = {id(j) for j in chain}
-    last_moving = [j for j in chain if j.get("type") != "fixed"][-1:] 
+    last_moving = [j for j in chain if j.get("type") != "fixed"][-1:]
     segments: list[Segment] = []
     pending: list[Origin] = []  # fixed origins since the last moving joint
     for joint in chain:

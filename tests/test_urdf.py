@@ -1,0 +1,585 @@
+"""URDF input: `pdcodegen derive robot.urdf` and a YAML spec's `urdf: {file, base, tip}`.
+
+The generated Python (batch) and the compiled C agree with Pinocchio built from the SAME URDF
+by Pinocchio's own loader (crba, computeCoriolisMatrix, computeGeneralizedGravity, aba and the
+PD+ torques built from them) at seeded states, for random serial URDFs of 1 to 7 moving joints
+(`random_urdf`: revolute, continuous and prismatic joints about axes in no particular
+direction, fixed joints before, inside and after the chain, rotated inertial frames with full
+tensors, shuffled element order), a sub-chain selected by base/tip, fixed side branches, the
+defaults of omitted elements, and derive/ur5e.urdf when it is there. Hostile or malformed URDFs
+are refused with exit 2, one line on stderr naming the file and the element, nothing written.
+
+The derivations run as subprocesses of the whole CLI, two at a time (the tests' machine has two
+cores), started once for the cases the session collected.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import re
+import subprocess
+import sys
+import time
+import xml.etree.ElementTree as ET
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+import yaml
+from emit_helpers import CFunctions, compile_object, import_module, shared_library
+from pinocchio_models import pinocchio_configuration, pinocchio_model_from_urdf
+from random_urdf import (
+    chain_joints,
+    random_urdf,
+    random_urdf_name,
+    random_urdf_spec_yaml,
+    sub_chain_urdf,
+)
+from spec_mutator import load_only, run_cli
+
+ROOT = Path(__file__).resolve().parents[1]
+TESTS = Path(__file__).resolve().parent
+UR5E = ROOT / "derive" / "ur5e.urdf"
+STATES = 200
+TOLERANCE = 1e-9  # relative, norm-wise per state; double rounding is ~1e-14
+FLOOR = 1e-6
+SECONDS = 5.0  # an input that is refused is refused quickly
+DERIVE_TIMEOUT = 600
+WORKERS = 2
+RANDOM = [(3, 335), (4, 344), (5, 352), (6, 365), (7, 372)]  # (n, seed): all joint kinds mixed
+
+
+# --- the cases derived: each writes its input files and says what Pinocchio should load ----------
+
+
+@dataclass(frozen=True)
+class Case:
+    spec: Path  # what `pdcodegen derive` is given
+    name: str  # the robot name, i.e. the output folder and the C prefix
+    urdf: str  # the URDF text Pinocchio loads: the same chain
+    joints: list[dict]  # the moving joints in chain order: {name, type, effort}
+    gravity: list[float] | None  # None: the URDF default, [0, 0, -9.81]
+
+
+def _random_case(n: int, seed: int):
+    def build(root: Path) -> Case:
+        text = random_urdf(seed, n)
+        spec = root / f"random_{n}_{seed}.urdf"
+        spec.write_text(text)
+        return Case(spec, random_urdf_name(seed, n), text, chain_joints(text), None)
+
+    return build
+
+
+def _ur5e(root: Path) -> Case:
+    text = UR5E.read_text()
+    name = re.sub(r"[^a-z0-9]+", "_", ET.fromstring(text).get("name").lower()).strip("_")
+    return Case(UR5E, name, text, chain_joints(text), None)
+
+
+def _yaml_case(folder: Path, text: str, base: str, tip: str, name: str, seed: int) -> Case:
+    """`text` as folder/robot.urdf and a spec folder/spec.yaml that names it by a relative path
+    (the derivation runs elsewhere: the path is relative to the spec's folder)."""
+    folder.mkdir()
+    (folder / "robot.urdf").write_text(text)
+    sub = sub_chain_urdf(text, base, tip)
+    joints = chain_joints(sub, base, tip)
+    spec_text = random_urdf_spec_yaml(
+        "robot.urdf", base, tip, name=name, ndof=len(joints), seed=seed
+    )
+    spec = folder / "spec.yaml"
+    spec.write_text(spec_text)
+    return Case(spec, name, sub, joints, yaml.safe_load(spec_text)["gravity"])
+
+
+def _sub_chain(root: Path) -> Case:
+    """From link1 (the first moving link) to the parent link of the last moving joint of a
+    6-joint chain: joints 2 to 5, with the fixed links in between; the rest is not the robot."""
+    text = random_urdf(361, 6)
+    last = next(j for j in ET.fromstring(text).findall("joint") if j.get("name") == "joint6")
+    case = _yaml_case(root / "sub", text, "link1", last.find("parent").get("link"), "sub_chain", 1)
+    assert [j["name"] for j in case.joints] == ["joint2", "joint3", "joint4", "joint5"]
+    return case
+
+
+def side_branch_urdf(seed: int) -> str:
+    """random_urdf(seed, 3) without fixed joints, then: link1's <inertial> moved to a link
+    `link1_mass` fixed to it (link1 has none of its own: its body's mass is on the fixed child),
+    and a `camera` with mass fixed to link2 off the chain, through a massless `camera_mount`."""
+    root = ET.fromstring(random_urdf(seed, 3, fixed_joints=False))
+    links = {link.get("name"): link for link in root.findall("link")}
+    inertial = links["link1"].find("inertial")
+    links["link1"].remove(inertial)
+    camera = links["link3"].find("inertial")  # a copy of a valid inertial, for the camera
+    extra = f"""<robot>
+  <link name="link1_mass">{ET.tostring(inertial, encoding="unicode")}</link>
+  <joint name="link1_mass_joint" type="fixed"><parent link="link1"/><child link="link1_mass"/>
+    <origin xyz="0.05 -0.1 0.2" rpy="0.3 -1.1 2.2"/></joint>
+  <link name="camera_mount"/>
+  <joint name="camera_mount_joint" type="fixed"><parent link="link2"/>
+    <child link="camera_mount"/><origin xyz="-0.1 0.02 0.07" rpy="1.9 0.4 -0.6"/></joint>
+  <link name="camera">{ET.tostring(camera, encoding="unicode")}</link>
+  <joint name="camera_joint" type="fixed"><parent link="camera_mount"/><child link="camera"/>
+    <origin xyz="0.03 0.04 -0.05" rpy="-0.7 0.2 0.1"/></joint>
+</robot>"""
+    for element in ET.fromstring(extra):
+        root.append(element)
+    return ET.tostring(root, encoding="unicode") + "\n"
+
+
+def _side_branches(root: Path) -> Case:
+    return _yaml_case(root / "side", side_branch_urdf(307), "base_link", "link3", "side_branch", 2)
+
+
+DEFAULTS_SEED = 345
+
+
+def _defaults(root: Path) -> Case:
+    text = random_urdf(DEFAULTS_SEED, 4, omit_defaults=True)
+    spec = root / "defaults.urdf"
+    spec.write_text(text)
+    return Case(spec, random_urdf_name(DEFAULTS_SEED, 4), text, chain_joints(text), None)
+
+
+def _named(root: Path) -> Case:
+    text = random_urdf(309, 1).replace('name="Random-URDF 1 309"', 'name="My-Robot 2"', 1)
+    assert "My-Robot 2" in text
+    spec = root / "named.urdf"
+    spec.write_text(text)
+    return Case(spec, "my_robot_2", text, chain_joints(text), None)
+
+
+CASES = {f"random-{n}-{seed}": _random_case(n, seed) for n, seed in RANDOM} | {
+    "ur5e": _ur5e,
+    "sub-chain": _sub_chain,
+    "side-branches": _side_branches,
+    "defaults": _defaults,
+    "named": _named,
+}
+
+
+def _case_param(case: str):
+    marks = [pytest.mark.skipif(not UR5E.exists(), reason="no derive/ur5e.urdf")] * (case == "ur5e")
+    return pytest.param(case, id=case, marks=marks)
+
+
+def _derive(spec: Path, out: Path, cwd: Path) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "pdcodegen", "derive", str(spec), "-o", str(out), "--quiet"],
+        capture_output=True, text=True, timeout=DERIVE_TIMEOUT, cwd=cwd,
+    )  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def derivations(request, tmp_path_factory):
+    """`get(case) -> (Case, generated folder)`: every case this session collected is derived
+    once, two at a time, from the first test that asks for one."""
+    wanted = []
+    for item in request.session.items:
+        callspec = getattr(item, "callspec", None)
+        if item.module is sys.modules[__name__] and callspec and "case" in callspec.params:
+            case = callspec.params["case"]
+            if case not in wanted and (case != "ur5e" or UR5E.exists()):
+                wanted.append(case)
+    root = tmp_path_factory.mktemp("urdf")
+
+    def run(case: str):
+        folder = root / case
+        folder.mkdir()
+        built = CASES[case](folder)
+        done = _derive(built.spec, folder / "out", cwd=folder)
+        return built, folder / "out", done
+
+    with ThreadPoolExecutor(max_workers=WORKERS) as pool:
+        futures = {case: pool.submit(run, case) for case in wanted}
+
+        def get(case: str):
+            if case not in futures:  # not collected up front (e.g. asked for by name)
+                futures[case] = pool.submit(run, case)
+            built, out, done = futures[case].result()
+            assert done.returncode == 0, done.stderr
+            return built, out / built.name
+
+        yield get
+        for future in futures.values():
+            future.cancel()
+
+
+# --- the comparison with Pinocchio ---------------------------------------------------------
+
+
+def _states(joints: list[dict], count: int = STATES, seed: int = 7) -> dict[str, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    n = len(joints)
+    span = np.array([0.5 if j["type"] == "prismatic" else np.pi for j in joints])
+    return {
+        "q": rng.uniform(-span, span, (count, n)),
+        "dq": rng.uniform(-2, 2, (count, n)),
+        "tau": rng.uniform(-20, 20, (count, n)),
+        "q_d": rng.uniform(-span, span, (count, n)),
+        "dq_d": rng.uniform(-2, 2, (count, n)),
+        "ddq_d": rng.uniform(-5, 5, (count, n)),
+        "kp": rng.uniform(1, 50, (count, n)),
+        "kv": rng.uniform(1, 20, (count, n)),
+        "alpha": rng.uniform(0.2, 3, (count, n)),
+        "beta": rng.uniform(0.2, 3, (count, n)),
+    }
+
+
+def _pinocchio(case: Case, x: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Pinocchio's M, C, G, forward dynamics and both PD+ torques at every state, from the URDF
+    by Pinocchio's own loader (joint order checked against the chain's)."""
+    model = pinocchio_model_from_urdf(case.urdf, [j["name"] for j in case.joints], case.gravity)
+    if case.gravity is None:
+        assert np.array_equal(model.gravity.linear, [0.0, 0.0, -9.81])
+    data = model.createData()
+    out = {k: [] for k in ARGS}
+    for k in range(len(x["q"])):
+        q, dq = x["q"][k], x["dq"][k]
+        config = pinocchio_configuration(model, q)
+        m = pin.crba(model, data, config).copy()
+        m = np.triu(m) + np.triu(m, 1).T
+        c = pin.computeCoriolisMatrix(model, data, config, dq).copy()
+        g = pin.computeGeneralizedGravity(model, data, config).copy()
+        out["mass_matrix"].append(m)
+        out["coriolis_matrix"].append(c)
+        out["gravity"].append(g)
+        out["forward_dynamics"].append(pin.aba(model, data, config, dq, x["tau"][k]).copy())
+        feedforward = m @ x["ddq_d"][k] + c @ x["dq_d"][k] + g
+        e, de = q - x["q_d"][k], dq - x["dq_d"][k]
+        kp, kv, alpha, beta = x["kp"][k], x["kv"][k], x["alpha"][k], x["beta"][k]
+        out["pdplus_linear"].append(feedforward - kp * e - kv * de)
+        nonlinear = -kp / (alpha + np.abs(e)) * e - kv / (beta + np.abs(de)) * de
+        out["pdplus_nonlinear"].append(feedforward + nonlinear)
+    return {k: np.array(v) for k, v in out.items()}
+
+
+ARGS = {
+    "mass_matrix": ("q",),
+    "coriolis_matrix": ("q", "dq"),
+    "gravity": ("q",),
+    "forward_dynamics": ("q", "dq", "tau"),
+    "pdplus_linear": ("q", "dq", "q_d", "dq_d", "ddq_d", "kp", "kv"),
+    "pdplus_nonlinear": ("q", "dq", "q_d", "dq_d", "ddq_d", "kp", "kv", "alpha", "beta"),
+}
+
+
+def _relative(ours: np.ndarray, theirs: np.ndarray) -> float:
+    ours, theirs = ours.reshape(len(ours), -1), theirs.reshape(len(theirs), -1)
+    scale = np.maximum(np.linalg.norm(theirs, axis=1), FLOOR)
+    return float(np.max(np.linalg.norm(ours - theirs, axis=1) / scale))
+
+
+def _c_library(folder: Path, name: str) -> ctypes.CDLL:
+    return shared_library(compile_object(folder, name))  # -std=c99 -Wall -Wextra -Werror ...
+
+
+@pytest.mark.parametrize("case", [_case_param(c) for c in CASES])
+def test_generated_python_and_c_agree_with_pinocchio_on_the_same_urdf(derivations, case):
+    built, folder = derivations(case)
+    n = len(built.joints)
+    x = _states(built.joints)
+    theirs = _pinocchio(built, x)
+    module = import_module(folder / f"{built.name}.py", f"urdf_{built.name}")
+    assert module.NDOF == n
+    c = CFunctions(_c_library(folder, built.name), built.name, n, "double")
+    worst = {}
+    for function, keys in ARGS.items():
+        batch = np.asarray(getattr(module, function)(*[x[k] for k in keys]))
+        sizes = [n * n] if function.endswith("_matrix") else [n]
+        compiled = np.array(
+            [c.call(function, [x[k][s] for k in keys], sizes)[0] for s in range(STATES)]
+        )
+        worst[function] = (
+            _relative(batch, theirs[function]),
+            _relative(compiled, theirs[function]),
+        )
+    assert max(max(v) for v in worst.values()) <= TOLERANCE, worst
+
+
+@pytest.mark.parametrize("case", [_case_param(c) for c in ("random-4-344", "sub-chain", "ur5e")])
+def test_torque_limits_are_the_effort_limits_in_chain_order(derivations, case):
+    built, folder = derivations(case)
+    efforts = np.array([j["effort"] for j in built.joints])
+    n = len(efforts)
+    module = import_module(folder / f"{built.name}.py", f"urdf_limits_{built.name}")
+    np.testing.assert_allclose(module.TORQUE_LIMITS, efforts, rtol=1e-12, atol=0)
+    header = (folder / f"{built.name}.h").read_text()
+    assert re.search(rf"#define {built.name.upper()}_HAS_TORQUE_LIMITS 1\b", header), header
+    rng = np.random.default_rng(3)
+    tau = rng.uniform(-2, 2, (50, n)) * efforts  # about half of them beyond the limit
+    expected = np.clip(tau, -efforts, efforts)
+    np.testing.assert_allclose(module.saturate(tau), expected, rtol=1e-15, atol=0)
+    lib = _c_library(folder, built.name)
+    saturate = getattr(lib, f"{built.name}_saturate")
+    for row, want in zip(tau, expected, strict=True):
+        buffer = np.ascontiguousarray(row, dtype=np.float64)
+        saturate(buffer.ctypes.data_as(ctypes.POINTER(ctypes.c_double)))
+        np.testing.assert_allclose(buffer, want, rtol=1e-15, atol=0)
+
+
+@pytest.mark.parametrize("case", ["named"])
+def test_the_robot_name_becomes_a_lower_case_c_identifier(derivations, case):
+    built, folder = derivations(case)  # <robot name="My-Robot 2">
+    assert folder.name == "my_robot_2"
+    assert {"my_robot_2.c", "my_robot_2.h", "my_robot_2.py"} <= {p.name for p in folder.iterdir()}
+    header = (folder / "my_robot_2.h").read_text()
+    assert "void my_robot_2_mass_matrix(" in header
+    assert [p.name for p in folder.parent.iterdir()] == ["my_robot_2"]
+
+
+def test_the_defaults_case_leaves_out_every_optional_element():
+    """The `defaults` case really exercises URDF's defaults: a joint without <origin>, an origin
+    without rpy, a moving joint without <axis> (1 0 0), an inertial without <origin>."""
+    root = ET.fromstring(random_urdf(DEFAULTS_SEED, 4, omit_defaults=True))
+    joints = root.findall("joint")
+    inertials = [link.find("inertial") for link in root.findall("link")]
+    inertials = [i for i in inertials if i is not None]
+    assert any(j.find("origin") is None for j in joints)
+    assert any(j.find("origin") is not None and j.find("origin").get("rpy") is None
+               for j in joints)  # fmt: skip
+    assert any(j.find("axis") is None for j in joints if j.get("type") != "fixed")
+    assert any(i.find("origin") is None for i in inertials)
+
+
+def test_random_urdfs_are_deterministic_and_varied():
+    assert random_urdf(5, 4) == random_urdf(5, 4)
+    assert random_urdf(5, 4) != random_urdf(6, 4)
+    kinds = set()
+    for n, seed in RANDOM:
+        joints = chain_joints(random_urdf(seed, n))
+        assert len(joints) == n and any(j["type"] != "prismatic" for j in joints)
+        kinds |= {j["type"] for j in joints}
+    assert kinds == {"revolute", "continuous", "prismatic"}
+
+
+# --- refused inputs ---------------------------------------------------------------------------
+
+INERTIAL = """<inertial><origin xyz="0.1 0.02 -0.03" rpy="0.2 -0.3 0.4"/><mass value="{mass}"/>
+      <inertia ixx="0.02" ixy="0.001" ixz="-0.002" iyy="0.025" iyz="0.0015" izz="0.018"/>
+    </inertial>"""
+
+
+def tiny_urdf(
+    *,
+    name: str = "tiny",
+    j2_type: str = "revolute",
+    j2_parent: str = "l1",
+    j2_extra: str = "",
+    axis: str = "0 0 1",
+    l2: str | None = None,
+    extra: str = "",
+) -> str:
+    """A valid two-joint URDF (base_link -> j1 -> l1 -> j2 -> l2), one change away from each
+    refused input below."""
+    l2 = INERTIAL.format(mass=0.8) if l2 is None else l2
+    return f"""<?xml version="1.0"?>
+<robot name="{name}">
+  <link name="base_link"/>
+  <joint name="j1" type="revolute">
+    <parent link="base_link"/><child link="l1"/>
+    <origin xyz="0 0 0.1" rpy="0 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="10" velocity="1"/>
+  </joint>
+  <link name="l1">{INERTIAL.format(mass=1.5)}</link>
+  <joint name="j2" type="{j2_type}">
+    <parent link="{j2_parent}"/><child link="l2"/>
+    <origin xyz="0.3 0 0" rpy="1.5707963267948966 0 0"/><axis xyz="{axis}"/>
+    <limit lower="-3" upper="3" effort="10" velocity="1"/>{j2_extra}
+  </joint>
+  <link name="l2">{l2}</link>{extra}
+</robot>
+"""
+
+
+BRANCH = (
+    """
+  <joint name="j3" type="revolute">
+    <parent link="l1"/><child link="l3"/><axis xyz="0 1 0"/>
+    <limit lower="-3" upper="3" effort="10" velocity="1"/>
+  </joint>
+  <link name="l3">"""
+    + INERTIAL.format(mass=0.5)
+    + "</link>"
+)
+MASSLESS_TOOL = """
+  <joint name="tool_joint" type="fixed"><parent link="l2"/><child link="tool0"/></joint>
+  <link name="tool0"/>"""
+ONLY_FIXED = (
+    """<?xml version="1.0"?>
+<robot name="statue">
+  <link name="base_link"/>
+  <joint name="weld" type="fixed"><parent link="base_link"/><child link="l1"/></joint>
+  <link name="l1">"""
+    + INERTIAL.format(mass=1)
+    + "</link>\n</robot>\n"
+)
+
+LAUGHS = (
+    '<?xml version="1.0"?>\n<!DOCTYPE robot [\n  <!ENTITY lol "lol">\n'
+    + "".join(
+        f'  <!ENTITY lol{i} "{("&lol" + (str(i - 1) if i > 1 else "") + ";") * 10}">\n'
+        for i in range(1, 10)
+    )
+    + ']>\n<robot name="&lol9;">\n  <link name="base_link"/>\n</robot>\n'
+)
+XXE = (
+    '<?xml version="1.0"?>\n<!DOCTYPE robot [<!ENTITY xxe SYSTEM "file:///etc/passwd">]>\n'
+    + tiny_urdf(name="&xxe;").split("\n", 1)[1]
+)
+EXTERNAL_DTD = (
+    '<?xml version="1.0"?>\n<!DOCTYPE robot SYSTEM "http://127.0.0.1:9/robot.dtd">\n'
+    + tiny_urdf().split("\n", 1)[1]
+)
+
+# id -> (URDF text, or None for no file; the strings the one line must contain, any case)
+REFUSED_URDF = {
+    "mimic-joint": (tiny_urdf(j2_extra='\n    <mimic joint="j1" multiplier="2" offset="0"/>'),
+                    ["j2"]),
+    "floating-joint": (tiny_urdf(j2_type="floating"), ["j2"]),
+    "planar-joint": (tiny_urdf(j2_type="planar"), ["j2"]),
+    "unknown-joint-type": (tiny_urdf(j2_type="spherical"), ["j2"]),
+    "no-inertial-on-a-moving-link": (tiny_urdf(l2=""), ["l2"]),
+    "massless-moving-body": (tiny_urdf(l2=INERTIAL.format(mass=0)), ["l2"]),
+    "no-inertial-and-a-massless-fixed-child": (tiny_urdf(l2="", extra=MASSLESS_TOOL), ["l2"]),
+    "ambiguous-chain-two-leaves": (tiny_urdf(extra=BRANCH), ["l2", "l3"]),
+    "parent-link-missing": (tiny_urdf(j2_parent="nowhere"), ["j2"]),
+    "zero-axis": (tiny_urdf(axis="0 0 0"), ["j2"]),
+    "no-moving-joint": (ONLY_FIXED, ["moving"]),
+    "not-a-robot": ("<html><body><p>hello</p></body></html>\n", ["html"]),
+    "missing-file": (None, []),
+}  # fmt: skip
+# untrusted XML: run in a child process with a memory bound, so an expansion cannot hurt the
+# test process, and with the derivation stubbed (an input wrongly accepted exits 0 quickly)
+REFUSED_XML = {
+    "billion-laughs": (LAUGHS, [["doctype", "entity"]]),
+    "external-entity": (XXE, [["doctype", "entity"]]),
+    "external-dtd": (EXTERNAL_DTD, [["doctype"]]),
+    "malformed-xml": (tiny_urdf().replace("</joint>", "</link>", 1), [["xml", "line"]]),
+    "truncated-xml": (tiny_urdf()[:300], [["xml", "line"]]),
+    "not-xml-at-all": ("robot: {name: tiny}\n", [["xml", "line"]]),
+}
+BAD_NAMES = {"empty": "", "blank": "   ", "punctuation-only": "-*- !"}
+
+
+def _assert_one_line(status: int, err: str, seconds: float, files: list[Path], out: Path):
+    assert status == 2, err
+    assert len(err.splitlines()) == 1 and err.endswith("\n"), err
+    assert "Traceback" not in err, err
+    assert any(str(f) in err or f.name in err for f in files), err
+    assert seconds < SECONDS, f"{seconds:.1f} s"
+    assert not out.exists(), sorted(out.rglob("*"))
+
+
+def _contains(err: str, expected: list) -> None:
+    """Each entry a string the line contains, or a list of which it contains one (any case)."""
+    for want in expected:
+        options = want if isinstance(want, list) else [want]
+        assert any(o.lower() in err.lower() for o in options), (options, err)
+
+
+def test_the_tiny_urdf_and_its_yaml_spec_are_accepted(tmp_path):
+    """The positive control of the refusals below, each one change away from these."""
+    urdf = tmp_path / "tiny.urdf"
+    urdf.write_text(tiny_urdf())
+    spec = tmp_path / "tiny.yaml"
+    spec.write_text(_tiny_yaml("tiny.urdf", "base_link", "l2"))
+    for path in (urdf, spec):
+        with load_only():
+            status, err, _ = run_cli(["derive", str(path), "-o", str(tmp_path / "out"), "--quiet"])
+        assert status == 0, err
+    model = pinocchio_model_from_urdf(tiny_urdf(), ["j1", "j2"])
+    assert np.linalg.eigvalsh(pin.crba(model, model.createData(), pin.neutral(model))).min() > 0
+
+
+@pytest.mark.parametrize("vector", list(REFUSED_URDF))
+def test_a_bad_urdf_is_refused_naming_the_file_and_the_element(tmp_path, vector):
+    text, expected = REFUSED_URDF[vector]
+    path = tmp_path / f"{vector}.urdf"
+    if text is not None:
+        path.write_text(text)
+    out = tmp_path / "out"
+    with load_only():
+        status, err, seconds = run_cli(["derive", str(path), "-o", str(out), "--quiet"])
+    _assert_one_line(status, err, seconds, [path], out)
+    _contains(err, expected)
+
+
+CHILD = """import sys, resource
+resource.setrlimit(resource.RLIMIT_AS, (3 << 30, 3 << 30))
+sys.path.insert(0, sys.argv[1])
+from spec_mutator import load_only
+from pdcodegen import cli
+with load_only():
+    raise SystemExit(cli.main(sys.argv[2:]))
+"""
+
+
+@pytest.mark.parametrize("vector", list(REFUSED_XML))
+def test_hostile_or_malformed_xml_is_refused_without_expanding_anything(tmp_path, vector):
+    text, expected = REFUSED_XML[vector]
+    path = tmp_path / f"{vector}.urdf"
+    path.write_text(text)
+    out = tmp_path / "out"
+    start = time.perf_counter()
+    done = subprocess.run(
+        [sys.executable, "-c", CHILD, str(TESTS), "derive", str(path), "-o", str(out), "--quiet"],
+        capture_output=True, text=True, timeout=60, cwd=tmp_path,
+    )  # fmt: skip
+    seconds = time.perf_counter() - start
+    _assert_one_line(done.returncode, done.stderr, seconds, [path], out)
+    _contains(done.stderr, expected)
+    assert "root:" not in done.stderr and "lollol" not in done.stderr, done.stderr
+
+
+def _tiny_yaml(urdf_file: str, base: str, tip: str) -> str:
+    return (
+        "name: tiny_yaml\n"
+        f"urdf: {{file: {urdf_file}, base: {base}, tip: {tip}}}\n"
+        "gravity: [0, 0, -9.81]\n"
+    )
+
+
+# id -> (URDF text, base, tip, the strings the line must contain)
+REFUSED_YAML = {
+    "branch-between-base-and-tip": (tiny_urdf(extra=BRANCH), "base_link", "l2", ["j3"]),
+    "base-not-a-link": (tiny_urdf(), "nowhere_link", "l2", ["nowhere_link"]),
+    "tip-not-a-link": (tiny_urdf(), "base_link", "nowhere_link", ["nowhere_link"]),
+    "tip-above-base": (tiny_urdf(), "l2", "l1", ["l1", "l2"]),
+    "urdf-file-missing": (None, "base_link", "l2", ["robot.urdf"]),
+    "mimic-joint-on-the-chain": (
+        tiny_urdf(j2_extra='\n    <mimic joint="j1"/>'),
+        "base_link",
+        "l2",
+        ["j2"],
+    ),
+}
+
+
+@pytest.mark.parametrize("vector", list(REFUSED_YAML))
+def test_a_bad_urdf_section_of_a_yaml_spec_is_refused(tmp_path, vector):
+    text, base, tip, expected = REFUSED_YAML[vector]
+    urdf = tmp_path / "robot.urdf"
+    if text is not None:
+        urdf.write_text(text)
+    spec = tmp_path / "spec.yaml"
+    spec.write_text(_tiny_yaml("robot.urdf", base, tip))
+    out = tmp_path / "out"
+    with load_only():
+        status, err, seconds = run_cli(["derive", str(spec), "-o", str(out), "--quiet"])
+    _assert_one_line(status, err, seconds, [spec, urdf], out)
+    _contains(err, expected)
+
+
+@pytest.mark.parametrize("name", list(BAD_NAMES.values()), ids=list(BAD_NAMES))
+def test_a_robot_name_that_is_no_c_identifier_is_refused(tmp_path, name):
+    path = tmp_path / "robot.urdf"
+    path.write_text(tiny_urdf(name=name))
+    out = tmp_path / "out"
+    with load_only():
+        status, err, seconds = run_cli(["derive", str(path), "-o", str(out), "--quiet"])
+    _assert_one_line(status, err, seconds, [path], out)
+    _contains(err, ["name"])
