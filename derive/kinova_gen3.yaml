@@ -59,18 +59,19 @@ links:
      mass: 0.364, com: [-9.3e-05, -0.000132, -0.03862],
      inertia: {xx: 0.000214, yy: 0.000223, zz: 0.00024, xy: 0, xz: -1e-06, yz: -2e-06}}
 controller:
-  # Not from a source. Rigid-body inertia only (no rotor inertia), so the wrist joints are very
-  # light (M77 = 2.4e-4 kg m^2): gains are set per joint from the largest diagonal inertia M_ii
-  # over 20000 random q within the URDF joint limits (joints 2, 4, 6; the others over +-pi),
-  # max M_ii = 1.41, 1.41, 0.228, 0.227, 9.8e-3, 9.3e-3, 2.4e-4 kg m^2, for a critically damped
-  # omega = 8 rad/s: kp = omega^2 M_ii, kv = 2 omega M_ii, rounded to 2 significant digits
-  # (kv_i h / M_ii = 0.016 at the 1 kHz step).
+  # Not from a source. Rigid-body inertia only (no rotor inertia), so the joints are light:
+  # gains are set per joint from the smallest effective inertia 1/(M^-1)_ii along the desired
+  # motion (400 samples of q_d(t)): 2.9e-3, 0.25, 1.2e-3, 3.1e-2, 7.2e-4, 3.9e-3, 1.9e-4 kg m^2,
+  # for a critically damped omega = 25 rad/s: kp = omega^2 I_i, kv = 2 omega I_i, rounded to
+  # 2 significant digits. Near its upright zero this arm's M_11 is 0.008 kg m^2, not the 1.41 of
+  # a stretched-out arm: gains sized from the latter made the 1 kHz zero-order-hold loop diverge
+  # (h |eig(M^-1 Kv)| up to 9.5); these keep it at most 0.12 along the motion.
   linear:
-    kp: [90, 90, 15, 15, 0.63, 0.6, 0.015]
-    kv: [23, 23, 3.7, 3.6, 0.16, 0.15, 0.0038]
+    kp: [1.8, 160, 0.75, 19, 0.45, 2.5, 0.12]
+    kv: [0.14, 13, 0.06, 1.6, 0.036, 0.2, 0.0094]
   nonlinear:
-    kp: [90, 90, 15, 15, 0.63, 0.6, 0.015]
-    kv: [23, 23, 3.7, 3.6, 0.16, 0.15, 0.0038]
+    kp: [1.8, 160, 0.75, 19, 0.45, 2.5, 0.12]
+    kv: [0.14, 13, 0.06, 1.6, 0.036, 0.2, 0.0094]
     alpha: [1, 1, 1, 1, 1, 1, 1]
     beta: [1, 1, 1, 1, 1, 1, 1]
 trajectory:

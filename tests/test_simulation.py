@@ -12,13 +12,27 @@ import pytest
 
 from pdcodegen.control.laws import build_control_laws
 from pdcodegen.model.closed_form import derive
-from pdcodegen.simulate.closed_loop import settling_time, simulate
-from pdcodegen.simulate.reproduction import evaluate_claims
+from pdcodegen.simulate.closed_loop import (
+    LYAPUNOV_RELATIVE_TOLERANCE,
+    never_increases,
+    relative_rise,
+    settling_time,
+    simulate,
+    summary_lines,
+)
+from pdcodegen.simulate.plots import lyapunov_title
+from pdcodegen.simulate.reproduction import evaluate_claims, render_report, robot_entry
 from pdcodegen.spec import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = [("onelink", "linear"), ("twolink", "linear"), ("twolink", "nonlinear")]
 ONELINK = ROOT / "derive" / "onelink.yaml"
+
+
+@pytest.fixture(autouse=True)
+def _private_cache(tmp_path_factory, monkeypatch):
+    """The CLI's cache (on by default) in a folder of this test module, not the user's."""
+    monkeypatch.setenv("PDCODEGEN_CACHE_DIR", str(tmp_path_factory.getbasetemp() / "cache"))
 
 
 def _simulate_cli(*args: str) -> subprocess.CompletedProcess:
@@ -210,7 +224,8 @@ def test_gains_too_high_for_the_step_rate_are_reported_not_crashed(tmp_path):
 
 
 def test_torque_limits_are_reported_against(laws, tmp_path):
-    """The spec's torque limits are checked in metrics (not applied: the analysis has none)."""
+    """The spec's torque limits are checked in metrics: the law's peak torque against them (the
+    plant gets the saturated torque, tests/test_saturation.py)."""
     quiet = lambda *a, **k: None  # noqa: E731
     spec_path = _onelink_variant(
         tmp_path, "limited.yaml", "simulation:", "torque_limits: [20]\nsimulation:"
@@ -222,3 +237,106 @@ def test_torque_limits_are_reported_against(laws, tmp_path):
     assert joint["torque_limit"] == 20.0
     assert joint["torque_limit_exceeded"] == (joint["peak_torque"] > 20.0)
     assert joint["torque_limit_exceeded"]  # the paper's one-link run peaks at about 44 N m
+
+
+# Firmware-rate results beside the continuous ones (issue 13)
+
+
+def test_sampled_run_metrics_are_its_own(results):
+    """The c_... numbers per joint are those of the zero-order-hold C run, computed here again."""
+    for result in results.values():
+        run = result.runs["c"]
+        for i, joint in enumerate(result.metrics["joints"]):
+            e = run.e[:, i]
+            assert joint["c_settling_time"] == settling_time(run.t, e)
+            assert joint["c_peak_error"] == float(np.max(np.abs(e)))
+            assert joint["c_rms_error"] == pytest.approx(float(np.sqrt(np.mean(e**2))))
+            assert joint["c_settled"] == (joint["c_settling_time"] < run.t[-1])
+        assert result.metrics["c_lyapunov_max_relative_increase"] == relative_rise(run.lyapunov)
+        assert result.metrics["torque_limits"] is None and result.metrics["torque_excesses"] == []
+
+
+def test_twolink_sampled_run_settles_later(results):
+    """The issue's numbers: joint 1 settles at about 10.31 s continuously, 18.8 s at 1 kHz ZOH."""
+    joint = results[("twolink", "linear")].metrics["joints"][0]
+    assert joint["settling_time"] == pytest.approx(10.31, abs=0.05)
+    assert joint["c_settling_time"] == pytest.approx(18.8, abs=0.2)
+
+
+@pytest.mark.parametrize("scenario", SCENARIOS, ids=[f"{a}-{b}" for a, b in SCENARIOS])
+def test_console_gives_both_runs(results, scenario):
+    result = results[scenario]
+    lines = summary_lines(result, ("revolute",) * len(result.joint_names))
+    for j in result.metrics["joints"]:
+        mine = [line for line in lines if line.startswith(f"joint {j['joint']} ")]
+        assert f"settles at {j['settling_time']:.3f} s" in mine[0] and "(continuous)" in mine[0]
+        assert f"settles at {j['c_settling_time']:.3f} s" in mine[1]
+        assert f"peak |e| {j['c_peak_error']:.4g}" in mine[1] and "zero-order hold" in mine[1]
+    v_lines = [line for line in lines if line.startswith("V(t)")]
+    assert "continuous run" in v_lines[0] and "sampled C run" in v_lines[1]
+    sampled_rises = not result.metrics["c_lyapunov_nonincreasing"]
+    assert ("rises by up to" in v_lines[1]) == sampled_rises
+
+
+@pytest.mark.parametrize("scenario", SCENARIOS, ids=[f"{a}-{b}" for a, b in SCENARIOS])
+def test_lyapunov_title_is_true_of_every_trace(results, scenario):
+    """Each run's V is checked here against the title: a visible rise is never "never"."""
+    result = results[scenario]
+    title = lyapunov_title(result)
+    for path, name in (("python", "continuous run"), ("c", "sampled C run")):
+        v = result.runs[path].lyapunov
+        rises = bool(np.any(np.diff(v) > LYAPUNOV_RELATIVE_TOLERANCE * v[:-1]))
+        if rises:  # whatever the metrics' tolerance says, a visible rise is never "never"
+            assert f"never increases along the {name}" not in title, (path, title)
+    c_rises = bool(np.any(np.diff(result.runs["c"].lyapunov) > 0))
+    assert ("never increases along the sampled C run" in title) == (
+        not c_rises or result.metrics["c_lyapunov_nonincreasing"]
+    )
+    assert never_increases(result.metrics) == ("never increases along the continuous" in title)
+
+
+def test_the_twolink_sampled_lyapunov_function_rises(results):
+    """The zero-order hold makes V rise late in the run (the issue's plot): reported, not hidden."""
+    result = results[("twolink", "linear")]
+    assert not result.metrics["c_lyapunov_nonincreasing"]
+    assert "rises by up to" in lyapunov_title(result)
+    assert result.metrics["lyapunov_nonincreasing"]  # the continuous run's V does not
+
+
+def test_report_shows_both_settling_times(results, laws):
+    spec = laws["twolink"].spec
+    scenario = {c: results[("twolink", c)] for c in ("linear", "nonlinear")}
+    text = render_report([spec], [robot_entry(spec, laws["twolink"], scenario)])
+    assert "# Reproduction of the paper's simulations (section 4)" in text
+    assert f"## twolink ({spec.path})" in text
+    joint = scenario["linear"].metrics["joints"][0]
+    claim = next(line for line in text.splitlines() if "after about 10 seconds" in line)
+    assert f"at {joint['settling_time']:.2f} s" in claim
+    sampled = f"sampled C run (1000 Hz, zero-order hold) settles at {joint['c_settling_time']:.2f}"
+    assert sampled in claim
+    table_row = next(line for line in text.splitlines() if line.startswith("| 1 (link1) |"))
+    cells = [cell.strip() for cell in table_row.split("|")[1:-1]]
+    assert float(cells[1]) == pytest.approx(joint["settling_time"], abs=1e-3)
+    assert float(cells[2]) == pytest.approx(joint["c_settling_time"], abs=1e-3)
+    assert "V(t) along the sampled C run" in text
+
+
+def test_report_uses_paper_wording_only_for_the_paper_arms(results, laws):
+    """A spec without paper_findings reads as a report about that robot, with its own path."""
+    import dataclasses
+
+    paper = laws["onelink"].spec
+    own = dataclasses.replace(laws["twolink"].spec, paper_findings=False, path="my/arm.yaml")
+    entries = [
+        robot_entry(paper, laws["onelink"], {"linear": results[("onelink", "linear")]}),
+        robot_entry(own, laws["twolink"], {"linear": results[("twolink", "linear")]}),
+    ]
+    text = render_report([paper, own], entries)
+    assert "# Simulation report" in text and "Reproduction of the paper" not in text
+    own_section = text[text.index("## twolink (my/arm.yaml)") :]
+    assert "*(the paper's arm)*" in text[: text.index("## twolink")]
+    assert "The paper's claims" not in own_section and "paper's arm" not in own_section
+    assert "### Claims stated in the spec" in own_section
+    only_own = render_report([own], entries[1:])
+    assert "# Simulation report" in only_own
+    assert "the paper reads" not in only_own

@@ -86,52 +86,55 @@ def cmd_prove(args) -> int:
     return 1 if report.refuted else 0
 
 
+def _cache(args, log):
+    """The user cache of generated code, compiled kernels and figures, unless --no-cache."""
+    from .simulate.cache import Cache
+
+    return None if args.no_cache else Cache(log=log)
+
+
 def cmd_simulate(args) -> int:
     from .control.laws import build_control_laws
     from .model import build_model
     from .output import check_replaceable, write_result
     from .pipeline import manifest_fields
-    from .simulate.closed_loop import metrics_json, simulate, trajectory_csv
-    from .simulate.plots import scenario_figures
+    from .simulate.closed_loop import metrics_json, simulate, summary_lines, trajectory_csv
+    from .simulate.plots import cached_figures, require_matplotlib
     from .spec import load_spec
 
+    require_matplotlib()
     log = _log(args.quiet)
     spec = load_spec(args.spec)
     out = Path(args.output) / spec.name / args.controller
     check_replaceable(out)
     paths = ("python", "c") if args.path == "both" else (args.path,)
+    cache = _cache(args, log)
     result = simulate(
         build_control_laws(build_model(spec)),
         args.controller,
         paths=paths,
         log=log,
         rate_hz=args.rate,
+        saturation=not args.no_saturation,
+        cache=cache,
     )
     every = max(1, round(result.rate_hz / args.sample_rate))
     files: dict[str, str | bytes] = {"metrics.json": metrics_json(result.metrics)}
     reference = result.runs.get("python") or result.runs["c"]
-    files["trajectory.csv"] = trajectory_csv(reference, result.joint_names, every)
+    applied = result.saturation
+    files["trajectory.csv"] = trajectory_csv(reference, result.joint_names, every, applied)
     if "c" in result.runs and reference.path != "c":
-        files["trajectory_c.csv"] = trajectory_csv(result.runs["c"], result.joint_names, every)
-    for figure, png in scenario_figures(result, tuple(link.joint for link in spec.links)).items():
+        files["trajectory_c.csv"] = trajectory_csv(
+            result.runs["c"], result.joint_names, every, applied
+        )
+    joint_types = tuple(link.joint for link in spec.links)
+    for figure, png in cached_figures(result, joint_types, cache).items():
         files[f"{figure}.png"] = png
     write_result(
         out, files, **manifest_fields(spec, command="simulate", controller=args.controller)
     )
-    m = result.metrics
-    for j in m["joints"]:
-        log(
-            f"simulate: joint {j['joint']}: settles at {j['settling_time']:.3f} s, "
-            f"peak |e| {j['peak_error']:.4g}, peak |tau| {j['peak_torque']:.4g}"
-        )
-    log(
-        f"simulate: V(t) non-increasing: {m['lyapunov_nonincreasing']}"
-        + (
-            f"; python vs C (zero-order hold) max |q diff| {m['python_c_max_difference']:.3g} rad"
-            if "python_c_max_difference" in m
-            else ""
-        )
-    )
+    for line in summary_lines(result, joint_types):
+        log(f"simulate: {line}")
     log(f"simulate: wrote {out}/ ({', '.join(sorted(files))})")
     return 0
 
@@ -144,8 +147,9 @@ def cmd_report(args) -> int:
     if not specs:
         raise PdcodegenError("no specs given and none in derive/")
     check_replaceable(Path(args.output))
-    out = write_report(specs, args.output, log=_log(args.quiet))
-    _log(args.quiet)(f"report: wrote {out}/report.md")
+    log = _log(args.quiet)
+    out = write_report(specs, args.output, log=log, cache=_cache(args, log))
+    log(f"report: wrote {out}/report.md")
     return 0
 
 
@@ -212,16 +216,33 @@ def build_parser() -> argparse.ArgumentParser:
         default=100.0,
         help="rows per second in trajectory.csv (default 100)",
     )
+    p.add_argument(
+        "--no-saturation",
+        action="store_true",
+        help="with torque_limits in the spec, give the plant the law's torque unsaturated "
+        "(default: saturated, as firmware applies it)",
+    )
+    p.add_argument(
+        "--no-cache",
+        action="store_true",
+        help="derive and compile afresh, neither reading nor writing the cache "
+        "($PDCODEGEN_CACHE_DIR, else $XDG_CACHE_HOME/pdcodegen or ~/.cache/pdcodegen)",
+    )
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
     p.set_defaults(func=cmd_simulate)
 
-    p = sub.add_parser("report", help="reproduction report: the paper's claims vs simulation")
+    p = sub.add_parser(
+        "report", help="simulation report (for the paper's arms: its claims vs simulation)"
+    )
     p.add_argument("specs", nargs="*", help="robot specs (default: every spec in derive/)")
     p.add_argument(
         "-o",
         "--output",
         default="docs/reproduction",
         help="output folder (default: docs/reproduction/)",
+    )
+    p.add_argument(
+        "--no-cache", action="store_true", help="derive and compile afresh (see simulate -h)"
     )
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
     p.set_defaults(func=cmd_report)

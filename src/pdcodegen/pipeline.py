@@ -42,6 +42,7 @@ def derive_controller(
         kernels = build_kernels(laws)
     with stage("prove"):
         report = prove(laws, kernels, log=log)
+    log(f"derive: {report.summary_line()}")
     with stage("emit: C and Python"):
         files: dict[str, str] = {}
         files.update(report.files())

@@ -70,16 +70,29 @@ class ProofReport:
 
     def summary_line(self) -> str:
         off = sum(f.status != "holds" for f in self.findings)
-        return (
+        line = (
             f"{self.laws.model.name}: {len(self.obligations)} obligations: "
             f"{self.count(PROVEN)} proven, {self.count(REFUTED)} refuted, "
-            f"{self.count(NOT_PROVEN)} not proven; {len(self.findings)} findings "
-            f"({off} do not hold)"
+            f"{self.count(NOT_PROVEN)} not proven"
+        )
+        if not self.findings:
+            return line
+        # findings judge printed text (the spec asked for them), never this robot's code
+        return (
+            f"{line}; {len(self.findings)} findings about equations as printed in "
+            f"{printed_sources(self.laws.spec)} ({off} do not hold)"
         )
 
     def files(self) -> dict[str, str]:
         """{"proof.md": ..., "proof.json": ...}: deterministic text, no times, no paths."""
         return render_files(self)
+
+
+def printed_sources(spec) -> str:
+    """What the findings of `spec` are about, in words."""
+    sources = ["the paper"] * bool(spec.paper_findings)
+    sources += ["the spec's references"] * bool(spec.references)
+    return " and ".join(sources)
 
 
 def prove(
@@ -157,7 +170,13 @@ def prove(
     obligations = [_timed(key, check, log, deadline) for key, check in checks]
 
     findings: list[Finding] = []
-    for key, check in _finding_checks(laws, names):
+    finding_checks = list(_finding_checks(laws, names))
+    if finding_checks:
+        log(
+            f"findings: the spec asks for checks of equations as printed in "
+            f"{printed_sources(laws.spec)}: a finding judges that text, not this robot or its code"
+        )
+    for key, check in finding_checks:
         findings += _timed_findings(key, check, log, deadline)
     return ProofReport(laws=laws, obligations=obligations, findings=findings)
 

@@ -6,7 +6,11 @@
   step (zero-order hold), as firmware runs it (`csim/closed_loop_rk4.c`).
 
 Both use the code pdcodegen emits, never the SymPy expressions, so a simulation also tests the
-product. Metrics follow the issue's `metrics.json` contract.
+product. With `torque_limits` in the spec the plant of both paths receives the law's torque
+clamped by the generated `saturate` (as firmware applies it) unless saturation is turned off;
+every interval in which the law asks for more than a limit is reported. The generated code and
+its compiled C come from the user cache (`cache`) when an intact entry for the spec exists.
+Metrics follow the issue's `metrics.json` contract.
 """
 
 from __future__ import annotations
@@ -35,6 +39,11 @@ RTOL, ATOL = 1e-10, 1e-12
 # V may rise by this much (relative to V(0)) between samples and still count as non-increasing:
 # the integrator's own error, a few orders above RTOL, not a physical increase.
 LYAPUNOV_TOLERANCE = 1e-7
+# A step-to-step rise of V by this fraction of V itself is below what any plot shows and far above
+# a fixed-step RK4's own error (about 1e-12 relative here): the sampled run's V is judged by it,
+# since its rises late in a run, where V is small, are real (the zero-order hold) yet tiny next to
+# V(0). A plot title says "never increases" only when both tolerances hold.
+LYAPUNOV_RELATIVE_TOLERANCE = 1e-6
 # A non-stiff closed loop needs a few right-hand sides per output sample (twolink: about 3.5);
 # far more means the gains make the loop stiff, where an explicit integrator would take hours.
 MAX_RHS_PER_SAMPLE = 50
@@ -63,9 +72,11 @@ class Run:
     dq: np.ndarray
     q_d: np.ndarray
     dq_d: np.ndarray
-    tau: np.ndarray
+    tau: np.ndarray  # the law's torque (what the controller asks for)
     feedback: np.ndarray = field(default=None)  # tau minus the model feed-forward
     lyapunov: np.ndarray = field(default=None)
+    # what the plant receives: tau saturated at the spec's limits, or tau without saturation
+    tau_applied: np.ndarray = field(default=None)
 
     @property
     def e(self) -> np.ndarray:
@@ -86,6 +97,9 @@ class SimulationResult:
     rate_hz: float
     runs: dict[str, Run]
     metrics: dict
+    torque_limits: tuple[float, ...] | None = None
+    saturation: bool = False  # the limits were applied to the plant
+    cached: bool = False  # the generated code and compiled C came from the cache
 
 
 @dataclass(frozen=True)
@@ -149,6 +163,48 @@ def build_generated(laws: ControlLaws, folder: Path, with_c: bool = True) -> Gen
     return GeneratedCode(spec.name, spec.ndof, module, library, folder)
 
 
+def _library_name(name: str) -> str:
+    return f"lib{name}_closed_loop.so"
+
+
+def kernel_cache_key(laws: ControlLaws, with_c: bool) -> dict:
+    """Everything the generated code and its compiled C depend on (see `cache`)."""
+    from .cache import compiler_identity, environment_key
+
+    spec = laws.spec
+    return {
+        **environment_key(),
+        "spec_sha256": spec.fingerprint,  # the spec's text and every file it reads (a URDF)
+        "spec_file": Path(spec.path).name,  # the generated preambles name it
+        "precision": "double",
+        "c": compiler_identity() if with_c else None,
+    }
+
+
+def load_generated(laws: ControlLaws, folder: Path, with_c: bool = True, cache=None):
+    """The generated code in `folder`: from `cache` (a `cache.Cache`) if it holds an intact entry,
+    else built (emitted and compiled) and stored there. Returns (code, whether it was cached)."""
+    spec = laws.spec
+    if cache is None:
+        return build_generated(laws, folder, with_c), False
+    key = kernel_cache_key(laws, with_c)
+    files = cache.get("kernels", key)
+    if files is not None:
+        # the verified bytes are copied out and loaded from this run's own folder, so nothing
+        # that changes in the cache after the check can reach the run
+        folder.mkdir(parents=True, exist_ok=True)
+        for filename, data in files.items():
+            (folder / filename).write_bytes(data)
+        module = _import_module(folder / f"{spec.name}.py", f"pdcodegen_generated_{spec.name}")
+        library = _load_library(folder / _library_name(spec.name)) if with_c else None
+        return GeneratedCode(spec.name, spec.ndof, module, library, folder), True
+    code = build_generated(laws, folder, with_c)
+    names = [f"{spec.name}.py", f"{spec.name}.c", f"{spec.name}.h"]
+    names += [_library_name(spec.name)] if with_c else []
+    cache.put("kernels", key, {n: (folder / n).read_bytes() for n in names})
+    return code, False
+
+
 def _import_module(path: Path, module_name: str):
     loader_spec = importlib.util.spec_from_file_location(module_name, path)
     module = importlib.util.module_from_spec(loader_spec)
@@ -158,7 +214,7 @@ def _import_module(path: Path, module_name: str):
 
 def _compile_closed_loop(folder: Path, name: str, ndof: int) -> ctypes.CDLL:
     driver = Path(__file__).with_name("csim") / "closed_loop_rk4.c"
-    library = folder / f"lib{name}_closed_loop.so"
+    library = folder / _library_name(name)
     command = [
         "cc",
         "-std=c99",
@@ -172,6 +228,7 @@ def _compile_closed_loop(folder: Path, name: str, ndof: int) -> ctypes.CDLL:
         f"-DROBOT={name}",
         f'-DROBOT_HEADER="{name}.h"',
         f"-DNDOF={ndof}",
+        f"-DROBOT_HAS_TORQUE_LIMITS={name.upper()}_HAS_TORQUE_LIMITS",
         f"-I{folder}",
         str(driver),
         str(folder / f"{name}.c"),
@@ -188,10 +245,15 @@ def _compile_closed_loop(folder: Path, name: str, ndof: int) -> ctypes.CDLL:
         ) from None
     if done.returncode != 0:
         raise SimulationError(f"compiling the generated C failed:\n{done.stderr.strip()}")
+    return _load_library(library)
+
+
+def _load_library(library: Path) -> ctypes.CDLL:
     lib = ctypes.CDLL(str(library))
     dbl = ctypes.POINTER(ctypes.c_double)
     lib.pdcodegen_closed_loop.restype = ctypes.c_long
     lib.pdcodegen_closed_loop.argtypes = [
+        ctypes.c_int,
         ctypes.c_int,
         ctypes.c_int,
         ctypes.c_long,
@@ -214,11 +276,28 @@ def _time_grid(t_final: float, rate_hz: float) -> tuple[int, np.ndarray]:
     return steps, np.arange(steps + 1) / rate_hz
 
 
+def _law_torque(m, controller: str, gains: Gains, q, dq, qd, dqd, ddqd):
+    if controller == "linear":
+        return m.pdplus_linear(q, dq, qd, dqd, ddqd, gains.kp, gains.kv)
+    return m.pdplus_nonlinear(q, dq, qd, dqd, ddqd, gains.kp, gains.kv, gains.alpha, gains.beta)
+
+
 def simulate_python(
-    code: GeneratedCode, controller: str, gains: Gains, x0: np.ndarray, t_grid: np.ndarray, log
+    code: GeneratedCode,
+    controller: str,
+    gains: Gains,
+    x0: np.ndarray,
+    t_grid: np.ndarray,
+    log,
+    saturate: bool = False,
 ) -> Run:
-    """The continuous closed loop: generated `closed_loop_rhs` under solve_ivp."""
+    """The continuous closed loop: generated `closed_loop_rhs` under solve_ivp.
+
+    With `saturate` the plant receives the law's torque through the generated `saturate`
+    (`closed_loop_rhs` is the unsaturated loop of the stability analysis).
+    """
     m = code.module
+    n = code.ndof
     gain_args = {"kp": gains.kp, "kv": gains.kv}
     if controller == "nonlinear":
         gain_args.update(alpha=gains.alpha, beta=gains.beta)
@@ -236,24 +315,24 @@ def simulate_python(
                 f"the continuous closed loop is too stiff or diverges (stopped at t = {t:.4g} s): "
                 "gains far above what the link inertias support (see kv_i / M_ii)"
             )
-        return m.closed_loop_rhs(t, x, controller=controller, gains=gain_args)
+        if not saturate:
+            return m.closed_loop_rhs(t, x, controller=controller, gains=gain_args)
+        q, dq = x[:n], x[n:]
+        tau = _law_torque(m, controller, gains, q, dq, *m.desired_trajectory(t))
+        return np.concatenate((dq, m.forward_dynamics(q, dq, m.saturate(tau))))
 
     sol = solve_ivp(rhs, (0.0, t_final), x0, method="DOP853", t_eval=t_grid, rtol=RTOL, atol=ATOL)
     if not sol.success:
         raise SimulationError(f"solve_ivp failed: {sol.message}")
-    n = code.ndof
     q, dq = sol.y[:n].T.copy(), sol.y[n:].T.copy()
     q_d, dq_d, tau = (np.empty_like(q) for _ in range(3))
     for k, t in enumerate(t_grid):
         qd, dqd, ddqd = m.desired_trajectory(float(t))
         q_d[k], dq_d[k] = qd, dqd
-        if controller == "linear":
-            tau[k] = m.pdplus_linear(q[k], dq[k], qd, dqd, ddqd, gains.kp, gains.kv)
-        else:
-            tau[k] = m.pdplus_nonlinear(
-                q[k], dq[k], qd, dqd, ddqd, gains.kp, gains.kv, gains.alpha, gains.beta
-            )
-    return Run("python", t_grid.copy(), q, dq, q_d, dq_d, tau)
+        tau[k] = _law_torque(m, controller, gains, q[k], dq[k], qd, dqd, ddqd)
+    run = Run("python", t_grid.copy(), q, dq, q_d, dq_d, tau)
+    run.tau_applied = m.saturate(tau) if saturate else tau.copy()
+    return run
 
 
 def simulate_c(
@@ -265,14 +344,16 @@ def simulate_c(
     rate_hz: float,
     log,
     hold: bool = True,
+    saturate: bool = False,
 ) -> Run:
     """The sampled closed loop: compiled generated C, fixed-step RK4, zero-order hold.
 
-    With hold=False the controller is evaluated at every RK4 stage (the continuous loop).
+    With hold=False the controller is evaluated at every RK4 stage (the continuous loop); with
+    `saturate` the plant receives the torque through the generated `<name>_saturate`.
     """
     n = code.ndof
     rows = steps + 1
-    out = np.zeros((rows, 1 + 5 * n))
+    out = np.zeros((rows, 1 + 6 * n))
 
     def arr(values):
         return (ctypes.c_double * len(values))(*values)
@@ -282,6 +363,7 @@ def simulate_c(
     written = code.library.pdcodegen_closed_loop(
         1 if controller == "nonlinear" else 0,
         1 if hold else 0,
+        1 if saturate else 0,
         steps,
         rate_hz,
         arr(list(x0)),
@@ -302,8 +384,10 @@ def simulate_c(
             f"at {rate_hz:g} Hz: a gain is too high for the step (kv_i h / M_ii must stay well "
             "below 1); lower the gains or raise simulation.rate_hz"
         )
-    cols = [out[:, 1 + k * n : 1 + (k + 1) * n] for k in range(5)]
-    return Run("c" if hold else "c_continuous", out[:, 0].copy(), *cols)
+    cols = [out[:, 1 + k * n : 1 + (k + 1) * n].copy() for k in range(6)]
+    run = Run("c" if hold else "c_continuous", out[:, 0].copy(), *cols[:5])
+    run.tau_applied = cols[5]
+    return run
 
 
 def lyapunov_integral_terms(laws: ControlLaws, controller: str, gains: Gains):
@@ -349,6 +433,56 @@ def settling_time(t: np.ndarray, error: np.ndarray, threshold: float = SETTLING_
     return float(t[above[-1]]) if len(above) else 0.0
 
 
+def torque_excesses(run: Run, joint_names, limits: tuple[float, ...]) -> list[dict]:
+    """Every interval of samples in which the law asks for more than a joint's limit.
+
+    One record per interval and joint: its first and last sample time, the peak |tau| the law
+    asked for in it and the limit; in time order per joint, joints in order.
+    """
+    out = []
+    for i, (name, limit) in enumerate(zip(joint_names, limits, strict=True)):
+        magnitude = np.abs(run.tau[:, i])
+        over = magnitude > limit
+        # edges of the runs of True: starts where over rises, ends where it falls
+        padded = np.concatenate(([False], over, [False])).astype(np.int8)
+        edges = np.diff(padded)
+        for start, stop in zip(np.nonzero(edges == 1)[0], np.nonzero(edges == -1)[0], strict=True):
+            out.append(
+                {
+                    "path": run.path,
+                    "joint": i + 1,
+                    "name": name,
+                    "start": float(run.t[start]),
+                    "end": float(run.t[stop - 1]),
+                    "peak": float(np.max(magnitude[start:stop])),
+                    "limit": float(limit),
+                }
+            )
+    return out
+
+
+def relative_rise(v: np.ndarray) -> float:
+    """The largest step-to-step rise of V relative to V before it (0 if V never rises).
+
+    V below 1e-14 max(1, V(0)) counts as that floor: rises of rounding size near V = 0 are not
+    rises."""
+    if len(v) < 2:
+        return 0.0
+    base = np.maximum(v[:-1], 1e-14 * max(1.0, float(v[0])))
+    return max(float(np.max(np.diff(v) / base)), 0.0)
+
+
+def never_increases(metrics: dict, sampled: bool = False) -> bool:
+    """Whether V(t) never increases along the reference run (or the sampled C run): by the
+    metrics' tolerance and, for what a plot shows, relative to V itself."""
+    if sampled:
+        return bool(metrics["c_lyapunov_nonincreasing"])
+    return bool(
+        metrics["lyapunov_nonincreasing"]
+        and metrics["lyapunov_max_relative_increase"] <= LYAPUNOV_RELATIVE_TOLERANCE
+    )
+
+
 def compute_metrics(
     result_runs: dict[str, Run],
     joint_names,
@@ -358,9 +492,16 @@ def compute_metrics(
     rate_hz: float,
     kv_argument: str,
     torque_limits: tuple[float, ...] | None = None,
+    saturation: bool = False,
 ) -> dict:
-    """The metrics.json contract; torque limits are reported against, not applied."""
+    """The metrics.json contract.
+
+    Per joint the reference (continuous when simulated) run's numbers, with `c_...` those of the
+    sampled C run; `peak_torque` and `torque_limit_exceeded` are about the law's torque, what the
+    plant received is `peak_applied_torque` (saturated when `saturation`).
+    """
     ref = result_runs.get("python") or result_runs["c"]
+    sampled = result_runs["c"] if "c" in result_runs and ref.path != "c" else None
     joints = []
     for i, name in enumerate(joint_names):
         e = ref.e[:, i]
@@ -380,10 +521,20 @@ def compute_metrics(
         if torque_limits is not None:
             joints[-1]["torque_limit"] = torque_limits[i]
             joints[-1]["torque_limit_exceeded"] = bool(joints[-1]["peak_torque"] > torque_limits[i])
-        if "c" in result_runs and ref.path != "c":
-            c_error = result_runs["c"].e[:, i]
-            joints[-1]["c_settling_time"] = settling_time(result_runs["c"].t, c_error)
+            applied = ref.tau_applied if ref.tau_applied is not None else ref.tau
+            joints[-1]["peak_applied_torque"] = float(np.max(np.abs(applied[:, i])))
+        if sampled is not None:
+            c_error = sampled.e[:, i]
+            joints[-1]["c_settling_time"] = settling_time(sampled.t, c_error)
             joints[-1]["c_final_error"] = float(abs(c_error[-1]))
+            joints[-1]["c_settled"] = bool(joints[-1]["c_settling_time"] < sampled.t[-1])
+            joints[-1]["c_peak_error"] = float(np.max(np.abs(c_error)))
+            joints[-1]["c_rms_error"] = float(np.sqrt(np.mean(c_error**2)))
+            joints[-1]["c_peak_torque"] = float(np.max(np.abs(sampled.tau[:, i])))
+            if torque_limits is not None:
+                joints[-1]["c_torque_limit_exceeded"] = bool(
+                    joints[-1]["c_peak_torque"] > torque_limits[i]
+                )
     v = ref.lyapunov
     increase = float(np.max(np.diff(v))) if len(v) > 1 else 0.0
     metrics = {
@@ -403,6 +554,8 @@ def compute_metrics(
         "lyapunov_max_increase": max(increase, 0.0),
         "lyapunov_nonincreasing": bool(increase <= LYAPUNOV_TOLERANCE * max(1.0, float(v[0]))),
         "lyapunov_tolerance": LYAPUNOV_TOLERANCE,
+        "lyapunov_max_relative_increase": relative_rise(v),
+        "lyapunov_relative_tolerance": LYAPUNOV_RELATIVE_TOLERANCE,
     }
     if "python" in result_runs and "c" in result_runs:
         py, c = result_runs["python"], result_runs["c"]
@@ -414,6 +567,23 @@ def compute_metrics(
             )
         c_increase = float(np.max(np.diff(c.lyapunov)))
         metrics["c_lyapunov_max_increase"] = max(c_increase, 0.0)
+        metrics["c_lyapunov_max_relative_increase"] = relative_rise(c.lyapunov)
+        metrics["c_lyapunov_nonincreasing"] = bool(
+            metrics["c_lyapunov_max_relative_increase"] <= LYAPUNOV_RELATIVE_TOLERANCE
+        )
+        metrics["c_lyapunov_final"] = float(c.lyapunov[-1])
+    metrics["torque_limits"] = list(torque_limits) if torque_limits is not None else None
+    metrics["saturation_applied"] = bool(saturation and torque_limits is not None)
+    metrics["torque_excesses"] = (
+        [
+            x
+            for path in ("python", "c")
+            if path in result_runs
+            for x in torque_excesses(result_runs[path], joint_names, torque_limits)
+        ]
+        if torque_limits is not None
+        else []
+    )
     return metrics
 
 
@@ -424,10 +594,15 @@ def simulate(
     log=print,
     rate_hz: float | None = None,
     build_folder: Path | None = None,
+    saturation: bool = True,
+    cache=None,
 ) -> SimulationResult:
     """Simulate the spec's scenario under one law along the chosen paths.
 
-    `rate_hz` overrides the spec's C-path step rate.
+    `rate_hz` overrides the spec's C-path step rate. With `saturation` (the default) and
+    `torque_limits` in the spec, the plant receives the saturated torque, as firmware applies it.
+    `cache`: None or False builds the code afresh; True uses the user cache (`cache.Cache()`),
+    a `cache.Cache` that one; ignored when `build_folder` is given.
     """
     if controller not in CONTROLLERS:
         raise PdcodegenError(f"unknown controller {controller!r} (expected linear or nonlinear)")
@@ -455,44 +630,76 @@ def simulate(
     if problem:
         raise PdcodegenError(f"{visible(spec.path)}: simulation: {problem}")
     steps, grid = _time_grid(t_final, rate_hz)
-
-    with tempfile.TemporaryDirectory(prefix="pdcodegen-sim-") as tmp:
-        code = build_generated(laws, Path(build_folder or tmp) / spec.name, with_c="c" in paths)
-        runs: dict[str, Run] = {}
-        if "python" in paths:
-            runs["python"] = simulate_python(code, controller, gains, x0, grid, log)
-        if "c" in paths:
-            runs["c"] = simulate_c(code, controller, gains, x0, steps, rate_hz, log)
-        for run in runs.values():
-            attach_derived(run, code, laws, controller, gains)
-        if "c" in paths and "python" in paths:
-            # the same loop without sampling: separates what the code does from what ZOH does
-            check = simulate_c(code, controller, gains, x0, steps, rate_hz, log, hold=False)
-            runs["c_continuous"] = check
-        sys.modules.pop(f"pdcodegen_generated_{spec.name}", None)
-    names = tuple(link.name for link in spec.links)
-    kv_argument = laws.nonlinear.kv_argument
     limits = None
     if spec.torque_limits is not None:
         limits = tuple(
             _float(v.xreplace(values), f"torque_limits[{i}]", spec.path)
             for i, v in enumerate(spec.torque_limits)
         )
+    saturate = bool(saturation and limits is not None)
+    if cache is True:
+        from .cache import Cache
+
+        cache = Cache(log=log)
+    if build_folder is not None or not cache:
+        cache = None
+
+    with tempfile.TemporaryDirectory(prefix="pdcodegen-sim-") as tmp:
+        code, cached = load_generated(
+            laws, Path(build_folder or tmp) / spec.name, with_c="c" in paths, cache=cache
+        )
+        if cached:
+            log(f"simulate: generated code and compiled C of {spec.name} from the cache")
+        runs: dict[str, Run] = {}
+        if "python" in paths:
+            runs["python"] = simulate_python(code, controller, gains, x0, grid, log, saturate)
+        if "c" in paths:
+            runs["c"] = simulate_c(
+                code, controller, gains, x0, steps, rate_hz, log, saturate=saturate
+            )
+        for run in runs.values():
+            attach_derived(run, code, laws, controller, gains)
+        if "c" in paths and "python" in paths:
+            # the same loop without sampling: separates what the code does from what ZOH does
+            check = simulate_c(
+                code, controller, gains, x0, steps, rate_hz, log, hold=False, saturate=saturate
+            )
+            runs["c_continuous"] = check
+        sys.modules.pop(f"pdcodegen_generated_{spec.name}", None)
+    names = tuple(link.name for link in spec.links)
+    kv_argument = laws.nonlinear.kv_argument
     metrics = compute_metrics(
-        runs, names, controller, spec.name, t_final, rate_hz, kv_argument, limits
+        runs, names, controller, spec.name, t_final, rate_hz, kv_argument, limits, saturate
     )
     return SimulationResult(
-        spec.name, controller, kv_argument, names, t_final, rate_hz, runs, metrics
+        spec.name,
+        controller,
+        kv_argument,
+        names,
+        t_final,
+        rate_hz,
+        runs,
+        metrics,
+        torque_limits=limits,
+        saturation=saturate,
+        cached=cached,
     )
 
 
-def trajectory_csv(run: Run, joint_names, every: int = 1) -> str:
-    """t, then per joint q, dq, q_d, dq_d, e, tau; floats round-trip (repr)."""
+def trajectory_csv(run: Run, joint_names, every: int = 1, applied: bool = False) -> str:
+    """t, then per joint q, dq, q_d, dq_d, e, tau; floats round-trip (repr).
+
+    tau is the law's torque; with `applied` (a saturated run) `tau_applied_<joint>` columns
+    follow with what the plant received."""
+    kinds = ["q", "dq", "q_d", "dq_d", "e", "tau"]
+    blocks = [run.q, run.dq, run.q_d, run.dq_d, run.e, run.tau]
+    if applied:
+        kinds.append("tau_applied")
+        blocks.append(run.tau_applied)
     cols = ["t"]
-    for kind in ("q", "dq", "q_d", "dq_d", "e", "tau"):
+    for kind in kinds:
         cols += [f"{kind}_{name}" for name in joint_names]
     lines = [",".join(cols)]
-    blocks = (run.q, run.dq, run.q_d, run.dq_d, run.e, run.tau)
     for k in range(0, len(run.t), every):
         values = [run.t[k]] + [float(b[k, i]) for b in blocks for i in range(len(joint_names))]
         lines.append(",".join(repr(float(v)) for v in values))
@@ -501,3 +708,112 @@ def trajectory_csv(run: Run, joint_names, every: int = 1) -> str:
 
 def metrics_json(metrics: dict) -> str:
     return json.dumps(metrics, indent=2, sort_keys=True, allow_nan=False) + "\n"
+
+
+# console lines about torque-limit excesses per joint and run; the rest are in metrics.json
+MAX_EXCESS_LINES = 10
+
+
+def _run_name(path: str, rate_hz: float) -> str:
+    if path == "python":
+        return "continuous"
+    return f"sampled C, {rate_hz:g} Hz, zero-order hold"
+
+
+def summary_lines(result: SimulationResult, joint_types: tuple[str, ...]) -> list[str]:
+    """What `simulate` prints: per joint the continuous and the sampled run, V(t) along each,
+    the torque limits and every interval in which the law exceeds one."""
+    m = result.metrics
+    ref = result.runs.get("python") or result.runs["c"]
+    sampled = "c" in result.runs and ref.path != "c"
+    lines = []
+    for j, kind in zip(m["joints"], joint_types, strict=True):
+        unit, torque_unit = ("rad", "N·m") if kind == "revolute" else ("m", "N")
+        head = f"joint {j['joint']} ({visible(j['name'])})"
+        settled = "" if j["settled"] else " (not settled)"
+        lines.append(
+            f"{head}: settles at {j['settling_time']:.3f} s{settled}, "
+            f"peak |e| {j['peak_error']:.4g} "
+            f"{unit}, peak |tau| {j['peak_torque']:.4g} {torque_unit} "
+            f"({_run_name(ref.path, result.rate_hz)})"
+        )
+        if sampled:
+            settled = "" if j["c_settled"] else " (not settled)"
+            lines.append(
+                f"{head}: settles at {j['c_settling_time']:.3f} s{settled}, peak |e| "
+                f"{j['c_peak_error']:.4g} {unit}, final |e| {j['c_final_error']:.3g} {unit} "
+                f"({_run_name('c', result.rate_hz)})"
+            )
+
+    def lyapunov(nonincreasing: bool, rise: float, final: float, run: str) -> str:
+        if nonincreasing:
+            verdict = "never increases"
+        elif run == "continuous" and rise <= 1e-12 * abs(m["lyapunov_initial"]):
+            # double rounding once V is ~0; a sampled run's rise is the hold's, not rounding
+            verdict = f"never increases beyond round-off (by up to {rise:.3g} J)"
+        else:
+            verdict = f"rises by up to {rise:.3g} J"
+        return f"V(t) {verdict} along the {run} run ({m['lyapunov_initial']:.4g} -> {final:.3g} J)"
+
+    lines.append(
+        lyapunov(
+            never_increases(m),
+            m["lyapunov_max_increase"],
+            m["lyapunov_final"],
+            "continuous" if ref.path == "python" else "sampled C",
+        )
+    )
+    if sampled:
+        lines.append(
+            lyapunov(
+                never_increases(m, sampled=True),
+                m["c_lyapunov_max_increase"],
+                m["c_lyapunov_final"],
+                "sampled C",
+            )
+            + ": a zero-order hold is outside the continuous-time argument"
+        )
+    if "python_c_max_difference" in m:
+        line = f"python vs C (zero-order hold) max |q diff| {m['python_c_max_difference']:.3g}"
+        if "python_c_continuous_max_difference" in m:
+            line += (
+                f"; with the C controller at every RK4 stage "
+                f"{m['python_c_continuous_max_difference']:.3g}"
+            )
+        lines.append(line)
+    lines += _limit_lines(result, joint_types)
+    return lines
+
+
+def _limit_lines(result: SimulationResult, joint_types: tuple[str, ...]) -> list[str]:
+    if result.torque_limits is None:
+        return []
+    m = result.metrics
+    shown = ", ".join(f"{x:g}" for x in result.torque_limits)
+    if result.saturation:
+        lines = [
+            f"torque limits [{shown}] applied: the plant receives the saturated torque "
+            "(the generated saturate, as firmware; --no-saturation turns it off)"
+        ]
+    else:
+        lines = [f"torque limits [{shown}] NOT applied: the plant receives the law's torque"]
+    if not m["torque_excesses"]:
+        return lines + ["torque within the limits on every joint"]
+    groups: dict[tuple[str, int], list[dict]] = {}
+    for x in m["torque_excesses"]:
+        groups.setdefault((x["path"], x["joint"]), []).append(x)
+    for (path, joint), excesses in groups.items():
+        torque_unit = "N·m" if joint_types[joint - 1] == "revolute" else "N"
+        for x in excesses[:MAX_EXCESS_LINES]:
+            lines.append(
+                f"torque limit exceeded: joint {joint} ({visible(x['name'])}), "
+                f"{_run_name(path, result.rate_hz)}, {x['start']:.3f}-{x['end']:.3f} s: "
+                f"the law asks for up to {x['peak']:.4g} {torque_unit}, limit {x['limit']:g} "
+                f"{torque_unit}"
+            )
+        if len(excesses) > MAX_EXCESS_LINES:
+            lines.append(
+                f"torque limit exceeded: joint {joint}, {_run_name(path, result.rate_hz)}: "
+                f"{len(excesses) - MAX_EXCESS_LINES} more intervals (all in metrics.json)"
+            )
+    return lines

@@ -1,23 +1,49 @@
 """Figures of a simulated scenario, one per figure group of the paper (Figures 2-4, 6-11, 12-17).
 
 Each figure has one panel per joint, axes labelled with units, and a legend; PNGs carry no
-software/version metadata so the same run gives the same bytes.
+software/version metadata so the same run gives the same bytes. A title states only what holds
+for every trace drawn (the continuous run and the sampled C run are named apart). Rendering is
+the slowest part of a short simulation, so `cached_figures` keeps the PNGs in the user cache
+under a hash of everything they are drawn from (the data, this code, matplotlib's version):
+the same numbers give the same bytes, any other number misses.
 """
 
 from __future__ import annotations
 
+import hashlib
 import io
+import json
 import math
+from importlib import metadata
 
-import matplotlib
 import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-from .closed_loop import SETTLING_THRESHOLD, SimulationResult  # noqa: E402
+from .closed_loop import SETTLING_THRESHOLD, SimulationResult, never_increases
 
 FIGURES = ("position", "velocity", "error", "error_log", "torque", "lyapunov")
+_RUN_FIELDS = ("t", "q", "dq", "q_d", "dq_d", "tau", "feedback", "lyapunov", "tau_applied")
+
+
+def require_matplotlib() -> None:
+    """Fail now, before any work, if matplotlib cannot load (it is imported only to draw)."""
+    import importlib.util
+
+    try:
+        found = importlib.util.find_spec("matplotlib") is not None
+    except (ImportError, ValueError):
+        found = False
+    if not found:
+        raise ImportError("No module named 'matplotlib'", name="matplotlib")
+
+
+def _pyplot():
+    # imported on first use: a run whose figures come from the cache never loads matplotlib
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
 
 
 def _unit(joint_type: str, derivative: int) -> str:
@@ -25,10 +51,14 @@ def _unit(joint_type: str, derivative: int) -> str:
     return base if derivative == 0 else f"{base}/s"
 
 
+def _torque_unit(joint_type: str) -> str:
+    return "N·m" if joint_type == "revolute" else "N"
+
+
 def _panels(n: int):
     cols = 1 if n == 1 else 2
     rows = math.ceil(n / cols)
-    fig, axes = plt.subplots(
+    fig, axes = _pyplot().subplots(
         rows, cols, figsize=(6.4 * cols, 2.8 * rows + 0.6), squeeze=False, sharex=True
     )
     for k in range(n, rows * cols):
@@ -40,7 +70,7 @@ def _to_png(fig) -> bytes:
     buffer = io.BytesIO()
     fig.tight_layout()
     fig.savefig(buffer, format="png", dpi=110, metadata={"Software": None})
-    plt.close(fig)
+    _pyplot().close(fig)
     return buffer.getvalue()
 
 
@@ -60,25 +90,51 @@ def _joint_figure(result: SimulationResult, title: str, ylabel, draw, log: bool 
     return _to_png(fig)
 
 
+def _run_label(path: str, rate_hz: float) -> str:
+    if path == "python":
+        return "continuous (Python, solve_ivp)"
+    return f"sampled (C, {rate_hz:g} Hz RK4, zero-order hold)"
+
+
+def lyapunov_title(result: SimulationResult) -> str:
+    """What V(t) does along each run drawn, from the metrics: true of every trace."""
+    m = result.metrics
+    ref = result.runs.get("python") or result.runs["c"]
+    sampled = "c" in result.runs and ref.path != "c"
+    name = "continuous run" if ref.path == "python" else "sampled C run"
+
+    def verdict(nonincreasing: bool, rise: float) -> str:
+        return "never increases" if nonincreasing else f"rises by up to {rise:.3g} J"
+
+    parts = [f"{verdict(never_increases(m), m['lyapunov_max_increase'])} along the {name}"]
+    if sampled:
+        parts.append(
+            f"{verdict(never_increases(m, sampled=True), m['c_lyapunov_max_increase'])} "
+            "along the sampled C run"
+        )
+    return "V(t) " + "; ".join(parts)
+
+
 def scenario_figures(result: SimulationResult, joint_types: tuple[str, ...]) -> dict[str, bytes]:
     """PNG bytes per figure name; the Python (continuous) run is drawn, the C run dotted."""
     runs = result.runs
     ref = runs.get("python") or runs["c"]
     sampled = runs["c"] if "c" in runs and ref.path != "c" else None
-    sampled_label = f"C, {result.rate_hz:g} Hz RK4, zero-order hold"
+    ref_label = _run_label(ref.path, result.rate_hz)
+    sampled_label = _run_label("c", result.rate_hz)
     out = {}
 
     def tracking(value: str, desired: str):
         def draw(ax, i):
             ax.plot(ref.t, getattr(ref, desired)[:, i], "k--", lw=1.2, label="desired")
-            ax.plot(ref.t, getattr(ref, value)[:, i], "C0", lw=1.2, label=f"actual ({ref.path})")
+            ax.plot(ref.t, getattr(ref, value)[:, i], "C0", lw=1.2, label=f"actual, {ref_label}")
             if sampled is not None:
                 ax.plot(
                     sampled.t,
                     getattr(sampled, value)[:, i],
                     "C1:",
                     lw=1.0,
-                    label=f"actual ({sampled_label})",
+                    label=f"actual, {sampled_label}",
                 )
 
         return draw
@@ -97,13 +153,22 @@ def scenario_figures(result: SimulationResult, joint_types: tuple[str, ...]) -> 
     )
 
     def error(ax, i):
-        ax.plot(ref.t, ref.e[:, i], "C3", lw=1.2, label="e = q - q_d")
+        joint = result.metrics["joints"][i]
+        ax.plot(ref.t, ref.e[:, i], "C3", lw=1.2, label=f"e = q - q_d, {ref_label}")
+        if sampled is not None:
+            ax.plot(sampled.t, sampled.e[:, i], "C1:", lw=1.0, label=f"e, {sampled_label}")
         ax.axhline(SETTLING_THRESHOLD, color="grey", lw=0.8, ls=":")
         ax.axhline(
             -SETTLING_THRESHOLD, color="grey", lw=0.8, ls=":", label=f"±{SETTLING_THRESHOLD:g}"
         )
-        settle = result.metrics["joints"][i]["settling_time"]
-        ax.axvline(settle, color="C2", lw=1.0, ls="--", label=f"settled at {settle:.2f} s")
+        settle = joint["settling_time"]
+        which = "continuous" if ref.path == "python" else "sampled"
+        ax.axvline(settle, color="C2", lw=1.0, ls="--", label=f"{which} settles at {settle:.2f} s")
+        if sampled is not None:
+            c_settle = joint["c_settling_time"]
+            ax.axvline(
+                c_settle, color="C1", lw=1.0, ls="-.", label=f"sampled settles at {c_settle:.2f} s"
+            )
 
     out["error"] = _joint_figure(
         result, "tracking error", lambda i: f"tracking error [{_unit(joint_types[i], 0)}]", error
@@ -112,7 +177,7 @@ def scenario_figures(result: SimulationResult, joint_types: tuple[str, ...]) -> 
     # the same errors on a log scale, where convergence below the threshold is visible
     def error_log(ax, i, floor=1e-16):
         ax.semilogy(
-            ref.t, np.maximum(np.abs(ref.e[:, i]), floor), "C3", lw=1.2, label=f"|e| ({ref.path})"
+            ref.t, np.maximum(np.abs(ref.e[:, i]), floor), "C3", lw=1.2, label=f"|e|, {ref_label}"
         )
         if sampled is not None:
             ax.semilogy(
@@ -120,7 +185,7 @@ def scenario_figures(result: SimulationResult, joint_types: tuple[str, ...]) -> 
                 np.maximum(np.abs(sampled.e[:, i]), floor),
                 "C1:",
                 lw=1.0,
-                label=f"|e| ({sampled_label})",
+                label=f"|e|, {sampled_label}",
             )
         ax.axhline(
             SETTLING_THRESHOLD, color="grey", lw=0.8, ls=":", label=f"{SETTLING_THRESHOLD:g}"
@@ -134,26 +199,87 @@ def scenario_figures(result: SimulationResult, joint_types: tuple[str, ...]) -> 
         log=True,
     )
 
-    def torque(ax, i):
-        ax.plot(ref.t, ref.tau[:, i], "C0", lw=1.2, label="total torque τ")
-        ax.plot(ref.t, ref.feedback[:, i], "C3", lw=1.0, label="feedback -Kp e - Kv ė")
+    limits = result.torque_limits
 
+    def torque(ax, i):
+        law = "law's torque τ" if result.saturation else "total torque τ"
+        ax.plot(ref.t, ref.tau[:, i], "C0", lw=1.2, label=law)
+        if result.saturation and ref.tau_applied is not None:
+            ax.plot(ref.t, ref.tau_applied[:, i], "C2--", lw=1.0, label="applied (saturated)")
+        ax.plot(ref.t, ref.feedback[:, i], "C3", lw=1.0, label="feedback -Kp e - Kv ė")
+        if limits is not None:
+            unit = _torque_unit(joint_types[i])
+            ax.axhline(limits[i], color="k", lw=0.9, ls="-.")
+            ax.axhline(-limits[i], color="k", lw=0.9, ls="-.", label=f"limit ±{limits[i]:g} {unit}")
+
+    if limits is None:
+        torque_title = f"joint torques, {ref_label}"
+    elif result.saturation:
+        torque_title = f"joint torques and limits (plant saturated), {ref_label}"
+    else:
+        torque_title = f"joint torques and limits (not applied), {ref_label}"
     out["torque"] = _joint_figure(
         result,
-        "joint torques",
+        torque_title,
         lambda i: "torque [N·m]" if joint_types[i] == "revolute" else "force [N]",
         torque,
     )
 
-    fig, ax = plt.subplots(figsize=(6.4, 3.6))
-    ax.semilogy(ref.t, ref.lyapunov, "C4", lw=1.4, label=f"V(t) ({ref.path})")
+    fig, ax = _pyplot().subplots(figsize=(7.6, 3.8))
+    ax.semilogy(ref.t, ref.lyapunov, "C4", lw=1.4, label=f"V(t), {ref_label}")
     if sampled is not None:
-        ax.semilogy(sampled.t, sampled.lyapunov, "C1:", lw=1.0, label=f"V(t) ({sampled_label})")
+        ax.semilogy(sampled.t, sampled.lyapunov, "C1:", lw=1.0, label=f"V(t), {sampled_label}")
     ax.set_xlabel("time [s]")
     ax.set_ylabel("Lyapunov function V [J]")
     ax.grid(alpha=0.3, which="both")
     ax.legend(loc="best", fontsize=7, framealpha=0.7)
-    verdict = "never increases" if result.metrics["lyapunov_nonincreasing"] else "INCREASES"
-    ax.set_title(f"{result.name}, {result.controller} PD+: V(t) {verdict}")
+    ax.set_title(f"{result.name}, {result.controller} PD+:\n{lyapunov_title(result)}", fontsize=9)
     out["lyapunov"] = _to_png(fig)
     return out
+
+
+def figures_key(result: SimulationResult, joint_types: tuple[str, ...]) -> dict:
+    """The cache key of a scenario's figures: a hash of every input of `scenario_figures`."""
+    from .cache import environment_key
+
+    digest = hashlib.sha256()
+    about = {
+        "name": result.name,
+        "controller": result.controller,
+        "rate_hz": result.rate_hz,
+        "joint_names": list(result.joint_names),
+        "joint_types": list(joint_types),
+        "torque_limits": list(result.torque_limits) if result.torque_limits else None,
+        "saturation": result.saturation,
+        "metrics": result.metrics,
+        "runs": sorted(result.runs),
+    }
+    digest.update(json.dumps(about, sort_keys=True, allow_nan=True).encode())
+    for path in sorted(result.runs):
+        run = result.runs[path]
+        for name in _RUN_FIELDS:
+            value = getattr(run, name)
+            if value is not None:
+                array = np.ascontiguousarray(value, dtype=np.float64)
+                digest.update(f"{path}.{name}{array.shape}".encode())
+                digest.update(array.tobytes())
+    try:
+        mpl = metadata.version("matplotlib")
+    except metadata.PackageNotFoundError:
+        mpl = "unknown"
+    return {**environment_key(), "matplotlib": mpl, "data_sha256": digest.hexdigest()}
+
+
+def cached_figures(
+    result: SimulationResult, joint_types: tuple[str, ...], cache=None
+) -> dict[str, bytes]:
+    """`scenario_figures`, from `cache` (a `cache.Cache`) when it holds these exact figures."""
+    if cache is None:
+        return scenario_figures(result, joint_types)
+    key = figures_key(result, joint_types)
+    stored = cache.get("figures", key)
+    if stored is not None and set(stored) == {f"{f}.png" for f in FIGURES}:
+        return {f: stored[f"{f}.png"] for f in FIGURES}
+    figures = scenario_figures(result, joint_types)
+    cache.put("figures", key, {f"{f}.png": png for f, png in figures.items()})
+    return figures

@@ -1,7 +1,10 @@
-"""Reproduction report: the paper's claims about its simulations beside measured numbers (sec. 4).
+"""Simulation report: every scenario of every spec, and the claims a spec states, with numbers.
 
-Claims come from each spec's `simulation.claims`; every scenario is simulated through the
-generated Python (continuous) and C (1 kHz RK4) code, and each claim gets a verdict with numbers.
+Every scenario is simulated through the generated Python (continuous) and C (RK4 at the spec's
+rate, zero-order hold) code; both runs are reported side by side. Claims come from each spec's
+`simulation.claims` and get a verdict with numbers. For the paper's arms (`paper_findings: true`)
+it is the reproduction of the paper's section 4 and says so; for any other robot it is a
+simulation report about that robot, with no paper wording.
 """
 
 from __future__ import annotations
@@ -16,8 +19,15 @@ from ..output import write_result
 from ..safe_text import Code, name, visible
 from ..spec import load_spec
 from ..templating import preamble, render
-from .closed_loop import CONTROLLERS, SETTLING_THRESHOLD, SimulationResult, metrics_json, simulate
-from .plots import FIGURES, scenario_figures
+from .closed_loop import (
+    CONTROLLERS,
+    SETTLING_THRESHOLD,
+    SimulationResult,
+    metrics_json,
+    never_increases,
+    simulate,
+)
+from .plots import FIGURES, cached_figures, lyapunov_title
 
 # "About N seconds" is read off a plot with no stated threshold. Moving the threshold by a factor
 # of sqrt(10) around 1e-3 rad moves our settling times by about +-25 %, so a claim within 20 % of
@@ -41,12 +51,19 @@ def _settling_claim(claim, result: SimulationResult) -> dict:
     after = np.abs(run.e[run.t >= stated, i])
     envelope = float(after.max()) if len(after) else float("nan")
     agrees = abs(measured - stated) <= SETTLING_RELATIVE_TOLERANCE * stated
+    sampled = result.metrics["joints"][i].get("c_settling_time")
     return {
         "verdict": "agrees" if agrees else "does not agree",
         "measured": (
             f"joint {claim.joint} settles (|e| ≤ {SETTLING_THRESHOLD:g} rad for good) at "
             f"{measured:.2f} s; stated {stated:g} s ({(measured - stated) / stated:+.0%}). "
             f"After {stated:g} s, |e| stays below {_fmt(envelope)} rad."
+            + (
+                f" The sampled C run ({_fmt(result.rate_hz)} Hz, zero-order hold) settles at "
+                f"{sampled:.2f} s."
+                if sampled is not None
+                else ""
+            )
         ),
     }
 
@@ -55,7 +72,9 @@ def _convergence_claim(claim, results: dict[str, SimulationResult]) -> dict:
     mine = results[claim.controller]
     parts = [
         f"{claim.controller}: joint {j['joint']} settles at {j['settling_time']:.2f} s "
-        f"(peak error {_fmt(j['peak_error'])} rad)"
+        f"(peak error {_fmt(j['peak_error'])} rad"
+        + (f"; sampled C run: {j['c_settling_time']:.2f} s" if "c_settling_time" in j else "")
+        + ")"
         for j in mine.metrics["joints"]
     ]
     other = next((r for c, r in results.items() if c != claim.controller), None)
@@ -115,8 +134,32 @@ def evaluate_claims(spec, laws, results: dict[str, SimulationResult]) -> list[di
     return rows
 
 
-def _scenario_row(result: SimulationResult) -> dict:
+# rows of the torque-limit table of one scenario; the rest are in its metrics.json
+MAX_EXCESS_ROWS = 40
+
+
+def _excess_rows(result: SimulationResult, joint_types) -> list[dict]:
+    rows = []
+    for x in result.metrics["torque_excesses"]:
+        unit = "N·m" if joint_types[x["joint"] - 1] == "revolute" else "N"
+        rows.append(
+            {
+                "run": "continuous" if x["path"] == "python" else "sampled C",
+                "joint": x["joint"],
+                "name": x["name"],
+                "start": f"{x['start']:.3f}",
+                "end": f"{x['end']:.3f}",
+                "peak": f"{_fmt(x['peak'])} {unit}",
+                "limit": f"{_fmt(x['limit'])} {unit}",
+            }
+        )
+    return rows
+
+
+def _scenario_row(result: SimulationResult, joint_types=None) -> dict:
     m = result.metrics
+    joint_types = joint_types or ("revolute",) * len(result.joint_names)
+    excesses = _excess_rows(result, joint_types)
     return {
         "controller": result.controller,
         "folder": Code(f"{name(result.name)}/{name(result.controller)}"),
@@ -124,7 +167,20 @@ def _scenario_row(result: SimulationResult) -> dict:
         "joints": [
             {k: (_fmt(v) if isinstance(v, float) else v) for k, v in j.items()} for j in m["joints"]
         ],
-        "lyapunov_nonincreasing": m["lyapunov_nonincreasing"],
+        "sampled": "c_settling_time" in m["joints"][0],
+        "lyapunov_title": lyapunov_title(result),
+        "c_lyapunov_nonincreasing": "c_lyapunov_nonincreasing" in m
+        and never_increases(m, sampled=True),
+        "c_lyapunov_final": _fmt(m.get("c_lyapunov_final", float("nan"))),
+        "torque_limits": (
+            ", ".join(_fmt(x) for x in result.torque_limits)
+            if result.torque_limits is not None
+            else None
+        ),
+        "saturation": result.saturation,
+        "excesses": excesses[:MAX_EXCESS_ROWS],
+        "excesses_left_off": max(0, len(excesses) - MAX_EXCESS_ROWS),
+        "lyapunov_nonincreasing": never_increases(m),
         "lyapunov_max_increase": _fmt(m["lyapunov_max_increase"]),
         "lyapunov_initial": _fmt(m["lyapunov_initial"]),
         "lyapunov_final": _fmt(m["lyapunov_final"]),
@@ -146,8 +202,10 @@ def _scenario_row(result: SimulationResult) -> dict:
     }
 
 
-def build_report(spec_paths: list[str | Path], log=print) -> dict[str, bytes | str]:
-    """Simulate every controller of every spec; return the report files (relative path -> data)."""
+def build_report(spec_paths: list[str | Path], log=print, cache=None) -> dict[str, bytes | str]:
+    """Simulate every controller of every spec; return the report files (relative path -> data).
+
+    `cache`: a `cache.Cache` for the generated code, compiled kernels and figures, or None."""
     files: dict[str, bytes | str] = {}
     robots = []
     specs = []
@@ -158,39 +216,53 @@ def build_report(spec_paths: list[str | Path], log=print) -> dict[str, bytes | s
             log(f"report: {spec.name}: no simulation, trajectory or controller section; skipped")
             continue
         laws = build_control_laws(build_model(spec))
-        results = {}
+        joint_types = tuple(link.joint for link in spec.links)
+        results: dict[str, SimulationResult] = {}
         for controller in CONTROLLERS:
             if controller not in spec.controllers:
                 continue
             log(f"report: {spec.name}: {controller}")
-            result = simulate(laws, controller, log=log)
+            result = simulate(laws, controller, log=log, cache=cache)
             results[controller] = result
             folder = f"{spec.name}/{controller}"
             files[f"{folder}/metrics.json"] = metrics_json(result.metrics)
-            joint_types = tuple(link.joint for link in spec.links)
-            for figure, png in scenario_figures(result, joint_types).items():
+            for figure, png in cached_figures(result, joint_types, cache).items():
                 files[f"{folder}/{figure}.png"] = png
-        robots.append(
-            {
-                "name": spec.name,
-                "spec_path": spec.path,
-                "description": spec.description,
-                "scenarios": [_scenario_row(r) for r in results.values()],
-                "claims": evaluate_claims(spec, laws, results),
-                "t_final": _fmt(next(iter(results.values())).t_final),
-            }
-        )
-    files["report.md"] = preamble(specs, "markdown", command="pdcodegen report <specs>") + render(
-        "report/reproduction.md.jinja",
-        robots=robots,
-        threshold=SETTLING_THRESHOLD,
-        tolerance=f"{SETTLING_RELATIVE_TOLERANCE:.0%}",
-    )
+        robots.append(robot_entry(spec, laws, results))
+    files["report.md"] = render_report(specs, robots)
     return files
 
 
-def write_report(spec_paths, outdir: str | Path, log=print) -> Path:
-    files = build_report(spec_paths, log=log)
+def robot_entry(spec, laws, results: dict[str, SimulationResult]) -> dict:
+    """One robot's section of the report, from its simulated scenarios (controller -> result)."""
+    joint_types = tuple(link.joint for link in spec.links)
+    return {
+        "name": spec.name,
+        "spec_path": spec.path,  # as the user gave it
+        "paper": spec.paper_findings,
+        "tag": Code(" *(the paper's arm)*" if spec.paper_findings else ""),
+        "description": spec.description,
+        "scenarios": [_scenario_row(r, joint_types) for r in results.values()],
+        "claims": evaluate_claims(spec, laws, results),
+        "t_final": _fmt(next(iter(results.values())).t_final),
+    }
+
+
+def render_report(specs, robots: list[dict]) -> str:
+    """report.md: paper wording only when every robot is one of the paper's arms."""
+    return preamble(specs, "markdown", command="pdcodegen report <specs>") + render(
+        "report/reproduction.md.jinja",
+        robots=robots,
+        all_paper=bool(robots) and all(r["paper"] for r in robots),
+        any_paper=any(r["paper"] for r in robots),
+        any_claims=any(r["claims"] for r in robots),
+        threshold=SETTLING_THRESHOLD,
+        tolerance=f"{SETTLING_RELATIVE_TOLERANCE:.0%}",
+    )
+
+
+def write_report(spec_paths, outdir: str | Path, log=print, cache=None) -> Path:
+    files = build_report(spec_paths, log=log, cache=cache)
     write_result(
         Path(outdir), files, command="report", specs=[visible(Path(p).name) for p in spec_paths]
     )

@@ -4,9 +4,12 @@
  * generated forward dynamics, integrated by classical fourth-order Runge-Kutta.
  * With hold = 0 the controller is instead evaluated at every Runge-Kutta stage: that integrates
  * the continuous closed loop, so it can be compared with the Python path to integration accuracy.
+ * With saturate = 1 (and a spec with torque limits) the plant receives the law's torque clamped by
+ * the generated <name>_saturate, as firmware applies it; the recorded rows hold both torques.
  *
  * Compiled by pdcodegen's simulate stage against one generated robot:
  *   -DROBOT=<name> -DROBOT_HEADER='"<name>.h"' -DNDOF=<n>
+ *   -DROBOT_HAS_TORQUE_LIMITS=<NAME>_HAS_TORQUE_LIMITS (the generated header's own flag)
  * Part of pdcodegen (not generated).
  */
 #include <stddef.h>
@@ -17,10 +20,31 @@
 #define PDC_CAT(a, b) PDC_CAT2(a, b)
 #define PDC_FN(f) PDC_CAT(ROBOT, f)
 
+#ifndef ROBOT_HAS_TORQUE_LIMITS
+#define ROBOT_HAS_TORQUE_LIMITS 0
+#endif
+
 struct gains {
     int nonlinear;
+    int saturate;
     const double *kp, *kv, *alpha, *beta;
 };
+
+/* The torque the plant receives: the law's, clamped to the limits when asked (firmware does). */
+static void applied(const struct gains *g, const double tau[NDOF], double out[NDOF])
+{
+    int i;
+    for (i = 0; i < NDOF; ++i) {
+        out[i] = tau[i];
+    }
+#if ROBOT_HAS_TORQUE_LIMITS
+    if (g->saturate) {
+        PDC_FN(saturate)(out);
+    }
+#else
+    (void)g;
+#endif
+}
 
 static void control(const struct gains *g, double t, const double x[2 * NDOF], double q_d[NDOF],
                     double dq_d[NDOF], double tau[NDOF])
@@ -38,12 +62,13 @@ static void control(const struct gains *g, double t, const double x[2 * NDOF], d
 static void plant(const struct gains *g, double t, const double x[2 * NDOF],
                   const double tau_held[NDOF], double dx[2 * NDOF])
 {
-    double q_d[NDOF], dq_d[NDOF], tau_stage[NDOF];
+    double q_d[NDOF], dq_d[NDOF], tau_stage[NDOF], tau_plant[NDOF];
     int i;
     if (g != NULL) {
         control(g, t, x, q_d, dq_d, tau_stage);
+        applied(g, tau_stage, tau_plant);
     }
-    PDC_FN(forward_dynamics)(x, x + NDOF, g != NULL ? tau_stage : tau_held, dx + NDOF);
+    PDC_FN(forward_dynamics)(x, x + NDOF, g != NULL ? tau_plant : tau_held, dx + NDOF);
     for (i = 0; i < NDOF; ++i) {
         dx[i] = x[NDOF + i];
     }
@@ -59,20 +84,21 @@ static void axpy(double out[2 * NDOF], const double x[2 * NDOF], double h, const
 
 /*
  * Simulates `steps` steps of length 1/rate_hz from x0 = [q, dq]. Every `record_every` steps
- * (and at step 0) writes a row t, q[n], dq[n], q_d[n], dq_d[n], tau[n] into `out`; tau is the
- * controller's torque at that row's t (with hold, the torque applied until the next step).
+ * (and at step 0) writes a row t, q[n], dq[n], q_d[n], dq_d[n], tau[n], tau_applied[n] into
+ * `out`; tau is the controller's torque at that row's t, tau_applied what the plant receives
+ * (with hold, until the next step): tau saturated when `saturate`, else tau.
  * Returns the number of rows written.
  */
-long pdcodegen_closed_loop(int nonlinear, int hold, long steps, double rate_hz,
+long pdcodegen_closed_loop(int nonlinear, int hold, int saturate, long steps, double rate_hz,
                            const double x0[2 * NDOF], const double kp[NDOF], const double kv[NDOF],
                            const double alpha[NDOF], const double beta[NDOF], long record_every,
                            double *out)
 {
     const double h = 1.0 / rate_hz;
-    const struct gains g = {nonlinear, kp, kv, alpha, beta};
+    const struct gains g = {nonlinear, saturate, kp, kv, alpha, beta};
     const struct gains *stage = hold ? NULL : &g;
     double x[2 * NDOF], k1[2 * NDOF], k2[2 * NDOF], k3[2 * NDOF], k4[2 * NDOF], tmp[2 * NDOF];
-    double q_d[NDOF], dq_d[NDOF], tau[NDOF];
+    double q_d[NDOF], dq_d[NDOF], tau[NDOF], tau_applied[NDOF];
     long step, rows = 0;
     int i;
 
@@ -82,8 +108,9 @@ long pdcodegen_closed_loop(int nonlinear, int hold, long steps, double rate_hz,
     for (step = 0; step <= steps; ++step) {
         const double t = (double)step * h;
         control(&g, t, x, q_d, dq_d, tau);
+        applied(&g, tau, tau_applied);
         if (step % record_every == 0 || step == steps) {
-            double *row = out + rows * (1 + 5 * NDOF);
+            double *row = out + rows * (1 + 6 * NDOF);
             row[0] = t;
             for (i = 0; i < NDOF; ++i) {
                 row[1 + i] = x[i];
@@ -91,19 +118,20 @@ long pdcodegen_closed_loop(int nonlinear, int hold, long steps, double rate_hz,
                 row[1 + 2 * NDOF + i] = q_d[i];
                 row[1 + 3 * NDOF + i] = dq_d[i];
                 row[1 + 4 * NDOF + i] = tau[i];
+                row[1 + 5 * NDOF + i] = tau_applied[i];
             }
             ++rows;
         }
         if (step == steps) {
             break;
         }
-        plant(stage, t, x, tau, k1);
+        plant(stage, t, x, tau_applied, k1);
         axpy(tmp, x, 0.5 * h, k1);
-        plant(stage, t + 0.5 * h, tmp, tau, k2);
+        plant(stage, t + 0.5 * h, tmp, tau_applied, k2);
         axpy(tmp, x, 0.5 * h, k2);
-        plant(stage, t + 0.5 * h, tmp, tau, k3);
+        plant(stage, t + 0.5 * h, tmp, tau_applied, k3);
         axpy(tmp, x, h, k3);
-        plant(stage, t + h, tmp, tau, k4);
+        plant(stage, t + h, tmp, tau_applied, k4);
         for (i = 0; i < 2 * NDOF; ++i) {
             x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
         }
