@@ -495,6 +495,59 @@ def test_the_tiny_urdf_and_its_yaml_spec_are_accepted(tmp_path):
     assert np.linalg.eigvalsh(pin.crba(model, model.createData(), pin.neutral(model))).min() > 0
 
 
+TWO_FIXED_LEAVES = """
+  <joint name="ee_fixed_joint" type="fixed"><parent link="l2"/><child link="ee_link"/>
+    <origin xyz="0 0.1 0" rpy="0 0 1.5707963267948966"/></joint>
+  <link name="ee_link"/>
+  <joint name="tool_joint" type="fixed"><parent link="l2"/><child link="tool0"/>
+    <origin xyz="0 0 0.1" rpy="0 0 0"/></joint>
+  <link name="tool0"/>"""
+MIMIC_FINGERS = (
+    """
+  <joint name="finger1" type="prismatic"><parent link="l2"/><child link="f1"/>
+    <axis xyz="0 1 0"/><limit lower="0" upper="0.04" effort="20" velocity="0.2"/></joint>
+  <link name="f1">"""
+    + INERTIAL.format(mass=0.1)
+    + """</link>
+  <joint name="finger2" type="prismatic"><parent link="l2"/><child link="f2"/>
+    <axis xyz="0 -1 0"/><limit lower="0" upper="0.04" effort="20" velocity="0.2"/>
+    <mimic joint="finger1"/></joint>
+  <link name="f2">"""
+    + INERTIAL.format(mass=0.1)
+    + "</link>"
+)
+
+
+def _derived_joints(tmp_path, path) -> list[str]:
+    from pdcodegen.spec import load_spec
+
+    with load_only():
+        status, err, _ = run_cli(["derive", str(path), "-o", str(tmp_path / "out"), "--quiet"])
+    assert status == 0, err
+    return [link.segment.joint for link in load_spec(str(path)).links]
+
+
+def test_fixed_leaves_after_the_last_joint_do_not_make_the_chain_ambiguous(tmp_path):
+    """A UR-style ee_link beside tool0: both are fixed to the last body, so the chain (and its
+    default tip) is that of the moving joints, and both become part of the last body."""
+    urdf = tmp_path / "two_leaves.urdf"
+    urdf.write_text(tiny_urdf(extra=TWO_FIXED_LEAVES))
+    assert _derived_joints(tmp_path, urdf) == ["j1", "j2"]
+
+
+def test_a_mimic_gripper_beyond_the_tip_is_left_out(tmp_path):
+    """Alone, the gripper's two fingers make the chain ambiguous (exit 2, asking for a tip);
+    with the tip at the hand, the fingers (one of them a mimic joint) are not the arm's."""
+    urdf = tmp_path / "robot.urdf"
+    urdf.write_text(tiny_urdf(extra=MIMIC_FINGERS))
+    with load_only():
+        status, err, _ = run_cli(["derive", str(urdf), "-o", str(tmp_path / "o"), "--quiet"])
+    assert status == 2 and "ambiguous" in err and "tip" in err, err
+    spec = tmp_path / "robot.yaml"
+    spec.write_text(_tiny_yaml("robot.urdf", "base_link", "l2"))
+    assert _derived_joints(tmp_path, spec) == ["j1", "j2"]
+
+
 @pytest.mark.parametrize("vector", list(REFUSED_URDF))
 def test_a_bad_urdf_is_refused_naming_the_file_and_the_element(tmp_path, vector):
     text, expected = REFUSED_URDF[vector]

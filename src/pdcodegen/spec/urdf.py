@@ -243,8 +243,6 @@ def read_urdf(
             raise _fail(path, where, f"{kind} joints are not supported (a serial arm only)")
         if kind not in (*MOVING, "fixed"):
             raise _fail(path, where, f"unknown joint type {visible(kind)[:20]!r}")
-        if joint.find("mimic") is not None:
-            raise _fail(path, where, "mimic joints are not supported (every joint is driven)")
         parent_el, child_el = joint.find("parent"), joint.find("child")
         parent = parent_el.get("link") if parent_el is not None else None
         child = child_el.get("link") if child_el is not None else None
@@ -264,18 +262,14 @@ def read_urdf(
     if base not in links:
         raise _fail(path, "base", f"no link named {visible(base)[:60]!r}")
     if tip is None:
-        leaves = _leaves(base, children)
-        moving_leaves = [leaf for leaf in leaves if _moves_to(leaf, base, parent_joint)]
-        if len(moving_leaves) != 1:
-            shown = ", ".join(visible(leaf) for leaf in moving_leaves[:5])
-            raise _fail(
-                path, "tip", f"the chain from '{visible(base)}' is ambiguous (leaves {shown}): "
-                "write a spec with urdf: {file, base, tip}",
-            )  # fmt: skip
-        tip = moving_leaves[0]
+        tip = _default_tip(path, base, children, parent_joint)
     if tip not in links:
         raise _fail(path, "tip", f"no link named {visible(tip)[:60]!r}")
     chain = _path(path, base, tip, parent_joint)
+    for joint in chain:  # only the chain's joints are driven; a gripper's beyond it may mimic
+        if joint.find("mimic") is not None:
+            where = f"joint '{_name(joint)}'"
+            raise _fail(path, where, "mimic joints are not supported (every joint is driven)")
     notes: list[str] = []
     _SNAP.set(snap)
     segments = _segments(path, chain, links, children, notes)
@@ -312,16 +306,35 @@ def _leaves(base: str, children: dict) -> list[str]:
     return sorted(out)
 
 
-def _moves_to(leaf: str, base: str, parent_joint: dict) -> bool:
-    """True if a moving joint lies between base and the leaf (leaves behind fixed joints only,
-    like a camera frame, are not a chain's tip)."""
-    link = leaf
+def _moving_path(leaf: str, base: str, parent_joint: dict) -> list:
+    """The moving joints between base and the leaf, base first."""
+    out, link = [], leaf
     while link != base:
         joint = parent_joint[link]
         if joint.get("type") in MOVING:
-            return True
+            out.append(joint)
         link = joint.find("parent").get("link")
-    return False
+    return out[::-1]
+
+
+def _default_tip(path: str, base: str, children: dict, parent_joint: dict) -> str:
+    """The child link of the last moving joint, when the moving joints below `base` form one
+    path: leaves behind fixed joints only (tool0 next to ee_link, a camera) are part of the
+    last body, not other tips; two leaves whose moving joints part ways are ambiguous."""
+    leaves = _leaves(base, children)
+    paths = {leaf: _moving_path(leaf, base, parent_joint) for leaf in leaves}
+    moving = [leaf for leaf in leaves if paths[leaf]]
+    if not moving:
+        raise _fail(path, "<robot>", f"no moving joint below '{visible(base)}'")
+    longest = max((paths[leaf] for leaf in moving), key=len)
+    apart = [leaf for leaf in moving if paths[leaf] != longest[: len(paths[leaf])]]
+    if apart:
+        shown = ", ".join(visible(leaf) for leaf in moving[:5])
+        raise _fail(
+            path, "tip", f"the chain from '{visible(base)}' is ambiguous (leaves {shown}): "
+            "write a spec with urdf: {file, base, tip}",
+        )  # fmt: skip
+    return longest[-1].find("child").get("link")
 
 
 def _path(path: str, base: str, tip: str, parent_joint: dict) -> list:
