@@ -18,20 +18,34 @@ from ..templating import preamble, render
 from .c_printer import c_literal, kernel_function
 from .casadi_kernels import Kernel, Port, Step
 
+_RANGE_NONNEGATIVE = ">= 0 (it sets a mass, a principal inertia or a drive)"
+_RANGE_REAL = "any finite value"
+
+
+def runtime_ranges(laws: ControlLaws) -> list[tuple]:
+    """(symbol, the spec's value, valid range in words) of each run-time parameter."""
+    spec = laws.spec
+    ranges = {True: _RANGE_NONNEGATIVE, False: _RANGE_REAL}
+    return [(s, spec.parameters[s], ranges[s in spec.runtime_nonnegative]) for s in spec.runtime]
+
 PRECISIONS = ("double", "float")
 
 
-def _declaration(port: Port, real: str, macro: str, output: bool) -> str:
+def _declaration(port: Port, real: str, macro: str, output: bool, prefix: str = "") -> str:
+    if port.runtime:
+        return f"const {prefix}_params *{port.name}"
     if port.scalar:
         return f"{real} {port.name}"
     size = f"{macro} * {macro}" if port.matrix else macro
     return f"{'' if output else 'const '}{real} {port.name}[{size}]"
 
 
-def _function_data(k: Kernel, prefix: str, macro: str, real: str) -> dict:
+def _function_data(
+    k: Kernel, prefix: str, macro: str, real: str, runtime_names: tuple[str, ...] = ()
+) -> dict:
     """A public function: its parameters, scratch arrays and the kernel calls it makes."""
     params = [
-        {"decl": _declaration(p, real, macro, False), "name": p.name, "doc": p.doc}
+        {"decl": _declaration(p, real, macro, False, prefix), "name": p.name, "doc": p.doc}
         for p in k.inputs
     ]
     params += [
@@ -39,15 +53,21 @@ def _function_data(k: Kernel, prefix: str, macro: str, real: str) -> dict:
         for p in k.outputs
     ]
     steps = k.steps or (Step(k, tuple(p.name for p in k.inputs), tuple(p.name for p in k.outputs)),)
+    buffers = [_declaration(b, real, macro, True) for b in k.buffers]
+    runtime = [p for p in k.inputs if p.runtime]
+    if runtime:  # the kernels read an array: the struct's fields, in its order, on the stack
+        fields = ", ".join(f"p->{name}" for name in runtime_names)
+        buffers.insert(0, f"const {real} p_values[{len(runtime_names)}] = {{{fields}}}")
+    rename = {"p": "p_values"} if runtime else {}
     return {
         "name": f"{prefix}_{k.name}",
         "doc": k.doc,
         "params": params,
-        "buffers": [_declaration(b, real, macro, True) for b in k.buffers],
+        "buffers": buffers,
         "steps": [
             {
                 "kernel": f"{prefix}_{step.kernel.name}_kernel",
-                "args": [*step.inputs, *step.outputs],
+                "args": [rename.get(a, a) for a in (*step.inputs, *step.outputs)],
             }
             for step in steps
         ],
@@ -99,6 +119,7 @@ def emit_c(laws: ControlLaws, kernels: tuple[Kernel, ...], precision: str) -> di
     prefix = spec.name
     macro = f"{prefix.upper()}_NDOF"
     real = precision
+    runtime = tuple(s.name for s in laws.model.chain.runtime)
     data = {
         "name": prefix,
         "guard": f"{prefix.upper()}_H",
@@ -112,7 +133,11 @@ def emit_c(laws: ControlLaws, kernels: tuple[Kernel, ...], precision: str) -> di
         "has_torque_limits": int(spec.torque_limits is not None),
         "has_gains": {law.name: int(law.gains is not None) for law in laws.laws},
         "arrays": _constant_arrays(laws, prefix, real),
-        "functions": [_function_data(k, prefix, macro, real) for k in kernels],
+        "functions": [_function_data(k, prefix, macro, real, runtime) for k in kernels],
+        "runtime": [
+            {"name": s.name, "default": c_literal(v, real), "range": r}
+            for s, v, r in runtime_ranges(laws)
+        ],
         "kernels": [Code(kernel_function(k, prefix, real)) for k in _printed_kernels(kernels)],
         "casadi_version": ca.__version__,
     }

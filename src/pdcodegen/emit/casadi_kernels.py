@@ -56,6 +56,7 @@ class Port:
     doc: str
     scalar: bool = False  # a plain number (time), not an array
     matrix: bool = False  # rows x cols, even when n = 1
+    runtime: bool = False  # the run-time parameters: a struct in C, keyword arguments in Python
 
 
 @dataclass(frozen=True)
@@ -191,12 +192,17 @@ def _function(name: str, inputs: list[tuple[Port, ca.SX]], outputs: list[tuple[P
 class SXAlgebra(recursive.Algebra):
     """The recursions on CasADi SX: q symbolic, the chain's constants as doubles."""
 
-    def __init__(self, chain: Chain, q: ca.SX):
+    def __init__(self, chain: Chain, q: ca.SX, runtime: SympyToSX | None = None):
         super().__init__(chain)
         self._trig = {}
         self.q = q
+        self.runtime = runtime  # translates run-time parameters (inputs p) into SX
 
     def constant(self, expr):
+        expr = sp.sympify(expr)
+        if self.runtime is not None and expr.free_symbols & set(self.chain.runtime):
+            opaque = {s: sp.Float(v, 40) for s, v in self.chain.constants.values.items()}
+            return self.runtime(sp.expand(expr.xreplace(opaque)))
         return self.chain.value(expr)
 
     def cos_sin(self, i: int):
@@ -239,9 +245,16 @@ def build_kernels(laws: ControlLaws) -> tuple[Kernel, ...]:
     x = {name: ca.SX.sym(name, n) for name in ("q", "dq", "tau", *sym.__dataclass_fields__)}
     t = ca.SX.sym("t")
     column = {name: [x[name][i] for i in range(n)] for name in x}
-    alg = SXAlgebra(model.chain, x["q"])
+    runtime = model.chain.runtime
+    p_sx = ca.SX.sym("p", len(runtime))
+    # every public function of a robot with run-time parameters takes them first, as p
+    params = [(runtime_port(laws), p_sx)] if runtime else []
 
     mapping: dict[sp.Symbol, ca.SX] = {TIME: t}
+    for j, symbol in enumerate(runtime):
+        mapping[symbol] = p_sx[j]
+    if runtime:
+        column["p"] = [p_sx[j] for j in range(len(runtime))]
     for i in range(n):
         mapping[model.q[i]] = x["q"][i]
         mapping[model.dq[i]] = x["dq"][i]
@@ -252,6 +265,10 @@ def build_kernels(laws: ControlLaws) -> tuple[Kernel, ...]:
         for name in ("alpha", "beta"):
             mapping[getattr(sym, name)[i]] = ca.fmax(SHAPE_PARAMETER_FLOOR, x[name][i])
     to_sx = SympyToSX(mapping)
+    alg = SXAlgebra(model.chain, x["q"], to_sx if runtime else None)
+
+    def _kernel(name, doc, ins, outs, steps=(), buffers=()):
+        return _make_kernel(name, doc, [*params, *ins], outs, steps, buffers, bool(params))
 
     def port(name: str) -> tuple[Port, ca.SX]:
         return _vector_port(name, n, _ARGUMENT_DOCS[name]), x[name]
@@ -417,7 +434,9 @@ def _cheapest(laws: ControlLaws, recursions: dict, frames: str, mapping: dict, c
     computed = {name: build() for name, build in recursions.items()}
     algorithms = dict.fromkeys(recursions, frames)
     model = laws.model
-    if not model.has_closed_form():
+    # the factoring divides by common factors, which with run-time parameters are symbols:
+    # such a robot's kernels are the recursions (polynomial in the parameters) only
+    if not model.has_closed_form() or model.chain.runtime:
         return computed, algorithms
     from .factored import FactoredKernels, factored_model
 
@@ -435,7 +454,7 @@ def _cheapest(laws: ControlLaws, recursions: dict, frames: str, mapping: dict, c
         "bias": lambda: closed.feedforward(column["dq"], column["dq"], None),
         "feedforward": lambda: closed.feedforward(column["dq"], column["dq_d"], column["ddq_d"]),
     }
-    inputs = [ca.vertcat(*column[k]) for k in ("q", "dq", "dq_d", "ddq_d")]
+    inputs = [ca.vertcat(*column[k]) for k in ("q", "dq", "dq_d", "ddq_d", "p") if k in column]
 
     def cost(values) -> int:
         flat = [e for row in values for e in row] if isinstance(values[0], list) else values
@@ -459,13 +478,22 @@ def cheapest_frames(chain: Chain, alg: SXAlgebra, column: dict) -> str:
         out = recursive.passivity_rnea(
             alg, column["dq"], column["dq_d"], column["ddq_d"], frames=frames
         ) + [e for row in recursive.crba(alg, frames) for e in row]
-        inputs = [ca.vertcat(*column[k]) for k in ("q", "dq", "dq_d", "ddq_d")]
+        inputs = [ca.vertcat(*column[k]) for k in ("q", "dq", "dq_d", "ddq_d", "p") if k in column]
         return ca.Function("cost", inputs, [_dense(out)], {"cse": True}).n_instructions()
 
     return "world" if cost("world") < cost("body") else "body"
 
 
-def _kernel(name, doc, ins, outs, steps=(), buffers=()) -> Kernel:
+def runtime_port(laws: ControlLaws) -> Port:
+    """The run-time parameters' port: p, one entry per parameter in the spec's order."""
+    names = ", ".join(s.name for s in laws.model.chain.runtime)
+    k = len(laws.model.chain.runtime)
+    return Port("p", k, k, 1, f"run-time parameters ({names})", runtime=True)
+
+
+def _make_kernel(name, doc, ins, outs, steps=(), buffers=(), params=False) -> Kernel:
+    if params:  # each call of a composed kernel passes the parameters on
+        steps = [Step(s.kernel, ("p", *s.inputs), s.outputs) for s in steps]
     return Kernel(
         name=name,
         doc=doc,

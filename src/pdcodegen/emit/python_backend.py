@@ -331,7 +331,7 @@ def _tuple(items: list[str]) -> str:
 _GENERATED_NAME = re.compile(r"[wt]\d+")  # the names of intermediates and temporaries
 
 
-def _function_data(kernel: Kernel) -> dict:
+def _function_data(kernel: Kernel, runtime: tuple = ()) -> dict:
     inputs = [_input_name(p, nz) for p in kernel.inputs for nz in range(p.size)]
     clash = sorted(name for name in inputs if _GENERATED_NAME.fullmatch(name))
     if clash:
@@ -341,11 +341,20 @@ def _function_data(kernel: Kernel) -> dict:
     private = f"_{kernel.name}"
     args = _tuple([f'({p.name}, "{p.name}", {_shape(p)})' for p in kernel.inputs])
     shapes = _tuple([_shape(p) for p in kernel.outputs])
+    takes_params = bool(kernel.inputs) and kernel.inputs[0].runtime
+    signature = [p.name for p in kernel.inputs if not p.runtime]
+    if takes_params:  # keyword-only, named as in the spec, defaulting to the spec's values
+        signature += ["*", *(f"{name}={value!r}" for name, value in runtime)]
     return {
         "name": kernel.name,
         "doc": kernel.doc,
-        "args": [p.name for p in kernel.inputs],
-        "params": [{"name": p.name, "doc": p.doc} for p in kernel.inputs],
+        "args": [Code(a) for a in signature],
+        "params": [{"name": p.name, "doc": p.doc} for p in kernel.inputs if not p.runtime]
+        + [
+            {"name": name, "doc": f"run-time parameter (default {value!r}, the spec's value)"}
+            for name, value in (runtime if takes_params else ())
+        ],
+        "pack": Code(f"p = _params({', '.join(n for n, _ in runtime)})") if takes_params else None,
         "results": [{"name": p.name, "doc": p.doc, "shape": _shape(p)} for p in kernel.outputs],
         "scalar_inputs": any(p.scalar for p in kernel.inputs),
         "unpack": [Code(_unpack(p)) for p in kernel.inputs],
@@ -376,7 +385,8 @@ def emit_python(laws: ControlLaws, kernels: tuple[Kernel, ...]) -> dict[str, str
     """`<name>.py`: importable with only numpy; same functions as the C API, snake_case."""
     spec = laws.spec
     limits = spec.torque_limits
-    functions = [_function_data(k) for k in kernels]
+    runtime = tuple((s.name, float(v)) for s, v in spec.runtime_defaults.items())
+    functions = [_function_data(k, runtime) for k in kernels]
     # import only the math functions the bodies call: the module is a product, lint-clean
     used = sorted({name for f in functions for name in f["calls"]})
     data = {
@@ -387,6 +397,9 @@ def emit_python(laws: ControlLaws, kernels: tuple[Kernel, ...]) -> dict[str, str
         "scalar_inputs": any(f["scalar_inputs"] for f in functions),
         "functions": functions,
         "has_trajectory": laws.trajectory is not None,
+        "runtime": bool(runtime),
+        "parameter_names": Code(repr(tuple(n for n, _ in runtime))),
+        "default_parameters": Code(repr(dict(runtime))),
         "linear_gains": _gains(laws.linear),
         "nonlinear_gains": _gains(laws.nonlinear),
         "torque_limits": None if limits is None else Code(_floats(limits)),

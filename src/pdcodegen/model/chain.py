@@ -140,6 +140,10 @@ class Chain:
     bodies: tuple[Body, ...]
     gravity: Vector3  # gravity acceleration in the base frame
     constants: ConstantTable
+    # parameters left as symbols because the generated code takes them at run time, and the
+    # spec's values of them (what numeric evaluations of the chain use)
+    runtime: tuple[sp.Symbol, ...] = ()
+    runtime_defaults: dict = field(default_factory=dict)
 
     @property
     def ndof(self) -> int:
@@ -162,8 +166,11 @@ class Chain:
         return any(j.has_friction for j in self.joints)
 
     def value(self, expr: sp.Expr) -> float:
-        """A constant of the chain as the nearest double (opaque constants at 40 digits)."""
+        """A constant of the chain as the nearest double (opaque constants at 40 digits; a
+        run-time parameter at the spec's value)."""
         number = sp.sympify(expr).xreplace(self.constants.values)
+        if self.runtime:
+            number = number.xreplace(self.runtime_defaults)
         return float(sp.N(number, 30))
 
 
@@ -290,7 +297,7 @@ def _transform(rotation: sp.Matrix, translation) -> sp.Matrix:
 
 
 def _values(spec: RobotSpec, symbolic: bool) -> dict:
-    return {} if symbolic else spec.numeric_parameters
+    return {} if symbolic else spec.model_parameters
 
 
 def build_chain(spec: RobotSpec, symbolic: bool = False) -> Chain:
@@ -374,6 +381,8 @@ def build_chain(spec: RobotSpec, symbolic: bool = False) -> Chain:
         bodies=tuple(bodies),
         gravity=tuple(put(g) for g in spec.gravity),
         constants=table,
+        runtime=() if symbolic else spec.runtime,
+        runtime_defaults={} if symbolic else spec.runtime_defaults,
     )
 
 

@@ -279,8 +279,13 @@ def numeric_checks(laws: ControlLaws, kernels) -> NumericCheck:
     g = _batch(energy.gravity, [x["q"]])
     by_name = {k.name: k for k in kernels}
 
+    if chain.runtime:  # the generated code at the spec's values, which the energy model has
+        defaults = [chain.value(s) for s in chain.runtime]
+        x["p"] = np.tile(defaults, (len(x["q"]), 1))
+
     def kernel(name, *keys):
         k = by_name[name]
+        keys = ("p", *keys) if k.inputs and k.inputs[0].runtime else keys
         return _batch(k.function, [x[key] for key in keys])
 
     def row_major(a):

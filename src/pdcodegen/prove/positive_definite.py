@@ -49,6 +49,8 @@ FIELDS = dict(
 def m_positive_definite(model: RobotModel) -> Obligation:
     """The obligation M-positive-definite for the model, by the routes of the module doc."""
     chain = model.chain
+    if chain.runtime:
+        return _runtime_joint_axis_lemma(model)
     if _free_parameters(model):
         return Obligation(
             method=CITED,
@@ -75,6 +77,81 @@ def m_positive_definite(model: RobotModel) -> Obligation:
     if lemma_note in result.detail:
         return result
     return replace(result, detail=f"{lemma_note} {result.detail}")
+
+
+def _runtime_joint_axis_lemma(model: RobotModel) -> Obligation:
+    """The joint-axis lemma for every admissible value of the run-time parameters.
+
+    Body i's inertia about its own axis is a^T I_c a + m |a x c|^2 (+ armature): on the
+    admissible set (every body's mass >= 0, centroidal tensor PSD, drives >= 0) each part is
+    >= 0, so the quantity is > 0 for all admissible values when one part is a positive
+    constant (SymPy's assumptions decide it, with the parts that depend on run-time parameters
+    as nonnegative unknowns). Where it is not implied, the obligation is proven on the subset
+    where that quantity is positive, and says so; at the spec's values it must hold."""
+    chain = model.chain
+    spec = model.spec
+    runtime = set(chain.runtime)
+    assumed = {
+        s: sp.Symbol(f"{s.name}_", nonnegative=True)
+        if s in spec.runtime_nonnegative
+        else sp.Symbol(f"{s.name}_", real=True)
+        for s in chain.runtime
+    }
+    values, conditions, failing = [], [], []
+    for i, (joint, body) in enumerate(zip(chain.joints, chain.bodies, strict=True)):
+        a = sp.Matrix(joint.axis)
+        parts = []
+        if joint.revolute:
+            c = sp.Matrix(body.com)
+            parts.append(sp.expand((a.T * body.inertia * a)[0, 0]))  # >= 0: tensor PSD
+            lever = a.cross(c)
+            parts.append((body.mass, sp.expand((lever.T * lever)[0, 0])))  # m >= 0 times |.|^2
+            what = f"I_{i + 1} about axis {i + 1}"
+        else:
+            parts.append((body.mass, sp.expand((a.T * a)[0, 0])))
+            what = f"m_{i + 1}"
+        if joint.armature != 0:
+            parts.append(joint.armature)
+            what += f" + armature_{i + 1}"
+        total, bound = sp.Integer(0), sp.Integer(0)
+        for k, part in enumerate(parts):
+            factor, square = part if isinstance(part, tuple) else (part, sp.Integer(1))
+            total += factor * square
+            depends = sp.sympify(factor).free_symbols & runtime
+            unknown = sp.Symbol(f"u{i}_{k}", nonnegative=True) if depends else factor
+            bound += unknown * sp.sympify(square).xreplace(assumed)
+        total = sp.expand(total)
+        at_defaults = certified_sign(total.xreplace(chain.runtime_defaults), chain.constants.exact)
+        shown = f"{what} = {sp.sstr(sp.N(total.xreplace(chain.constants.values), 6))}"
+        values.append(shown)
+        if at_defaults != 1:
+            failing.append(shown)
+        elif not sp.sympify(bound.xreplace(chain.constants.values)).is_positive:
+            conditions.append(f"{shown} > 0")
+    if failing:
+        return Obligation(
+            method=LEMMA,
+            status=NOT_PROVEN,
+            **FIELDS,
+            detail="The joint-axis lemma does not apply at the spec's values of the run-time "
+            f"parameters: {'; '.join(failing)}.",
+        )
+    where = (
+        "every admissible value of the run-time parameters"
+        + (f" with {'; '.join(conditions)}" if conditions else "")
+    )
+    return Obligation(
+        method=LEMMA,
+        status=PROVEN,
+        **FIELDS,
+        detail="Joint-axis lemma: M = sum_i J_i^T I_i J_i (+ diag(armature)) with every spatial "
+        "inertia I_i >= 0 on the admissible set (masses >= 0, centroidal tensors PSD, drives "
+        ">= 0); if dq^T M dq = 0 then by induction over the chain each dq_i = 0 as soon as "
+        "body i's inertia about (mass along) its own axis is positive. Those quantities, in the "
+        f"run-time parameters: {'; '.join(values)}. Positive for {where} (the others follow "
+        "from the admissible set alone, decided by SymPy's assumptions). So M(q) > 0 for every "
+        f"q and {where}.",
+    )
 
 
 def _free_parameters(model: RobotModel) -> bool:

@@ -120,6 +120,13 @@ def _scope_cited(laws) -> list[str]:
     ]
 
 
+def _runtime_view(laws) -> list[dict]:
+    """The run-time parameters with their defaults and ranges, when the robot has any."""
+    from ..emit.c_backend import runtime_ranges
+
+    return [{"name": s.name, "default": sp.sstr(v), "range": r} for s, v, r in runtime_ranges(laws)]
+
+
 def _drive_view(laws) -> list[dict]:
     """Armature and friction per joint, when the robot has any."""
     chain = laws.model.chain
@@ -227,6 +234,7 @@ def render_files(report) -> dict[str, str]:
         inputs=[{"file": f, "sha256": d} for f, d in spec.inputs],
         notes=list(spec.notes),
         drive=_drive_view(report.laws),
+        runtime=_runtime_view(report.laws),
         friction_feedforward=report.laws.friction_feedforward,
     )
     body = {

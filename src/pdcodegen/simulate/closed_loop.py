@@ -229,6 +229,8 @@ def _compile_closed_loop(folder: Path, name: str, ndof: int) -> ctypes.CDLL:
         f'-DROBOT_HEADER="{name}.h"',
         f"-DNDOF={ndof}",
         f"-DROBOT_HAS_TORQUE_LIMITS={name.upper()}_HAS_TORQUE_LIMITS",
+        # defined (1) only in the header of a robot with run-time parameters; else 0 in #if
+        f"-DROBOT_HAS_RUNTIME_PARAMETERS={name.upper()}_HAS_RUNTIME_PARAMETERS",
         f"-I{folder}",
         str(driver),
         str(folder / f"{name}.c"),

@@ -9,6 +9,7 @@ The format is documented in ``docs/spec-format.md``.
 
 from __future__ import annotations
 
+import builtins
 import hashlib
 import io
 import keyword
@@ -201,6 +202,10 @@ class RobotSpec:
     inputs: tuple[tuple[str, str], ...] = ()
     # how the input was interpreted where a reader should know (URDF angles taken as exact ...)
     notes: tuple[str, ...] = ()
+    # parameters the generated code takes at run time (`runtime:`), in the spec's order, and
+    # those of them the admissible set keeps >= 0 (they set a mass, an inertia or a drive)
+    runtime: tuple[sp.Symbol, ...] = ()
+    runtime_nonnegative: frozenset = frozenset()
 
     def gain_shape(self, name: str) -> GainShape:
         """A shape defined in the spec's `gain_shapes`, else a registered one."""
@@ -235,6 +240,17 @@ class RobotSpec:
     @property
     def numeric_parameters(self) -> dict[sp.Symbol, sp.Expr]:
         return {s: v for s, v in self.parameters.items() if v is not None}
+
+    @property
+    def model_parameters(self) -> dict[sp.Symbol, sp.Expr]:
+        """The values put into the model: every numeric parameter but the run-time ones,
+        which stay symbols (inputs of the generated code)."""
+        return {s: v for s, v in self.numeric_parameters.items() if s not in self.runtime}
+
+    @property
+    def runtime_defaults(self) -> dict[sp.Symbol, sp.Expr]:
+        """The spec's values of the run-time parameters (the generated code's defaults)."""
+        return {s: self.parameters[s] for s in self.runtime}
 
     @property
     def free_parameters(self) -> tuple[sp.Symbol, ...]:
@@ -845,6 +861,7 @@ def _parse_spec(text: str, path: str) -> RobotSpec:
         "references",
         "gain_shapes",
         "paper_findings",
+        "runtime",
     }
     bootstrap = _Reader(path, {})
     from_urdf = isinstance(tree, dict) and "urdf" in tree
@@ -910,6 +927,7 @@ def _parse_spec(text: str, path: str) -> RobotSpec:
     if "torque_limits" in tree:
         torque_limits = r.vector(tree["torque_limits"], "torque_limits", n, positive=True)
     references = _read_references(r, tree, n)
+    runtime, nonnegative = _read_runtime(r, tree.get("runtime"), parameters, links, gravity)
 
     return RobotSpec(
         path=path,
@@ -930,7 +948,89 @@ def _parse_spec(text: str, path: str) -> RobotSpec:
         friction_feedforward=friction_feedforward,
         inputs=inputs,
         notes=notes,
+        runtime=runtime,
+        runtime_nonnegative=nonnegative,
     )
+
+
+# the generated functions' own argument names, and the words C and Python reserve: a run-time
+# parameter becomes a struct field in C and a keyword argument in Python
+_RUNTIME_TAKEN = {"q", "dq", "tau", "q_d", "dq_d", "ddq_d", "kp", "kv", "alpha", "beta", "p"}
+_C_KEYWORDS = {
+    "auto", "break", "case", "char", "const", "continue", "default", "do", "double", "else",
+    "enum", "extern", "float", "for", "goto", "if", "inline", "int", "long", "register",
+    "restrict", "return", "short", "signed", "sizeof", "static", "struct", "switch", "typedef",
+    "union", "unsigned", "void", "volatile", "while", "main",
+}  # fmt: skip
+
+
+def _runtime_roles(links, gravity) -> tuple[dict, dict]:
+    """Where each parameter symbol enters the model: {symbol: [field, ...]} of the fields whose
+    value must stay >= 0 (masses, principal inertias, drives) and of the angle fields."""
+    nonnegative: dict = {}
+    angles: dict = {}
+
+    def note(target: dict, expr, where: str):
+        if expr is None:
+            return
+        for s in sp.sympify(expr).free_symbols:
+            target.setdefault(s, []).append(where)
+
+    for i, link in enumerate(links):
+        where = f"links[{i}]"
+        note(nonnegative, link.mass, f"{where}.mass")
+        note(nonnegative, link.inertia_zz, f"{where}.inertia")
+        if link.inertia is not None:
+            for k, (r_, c_) in (("xx", (0, 0)), ("yy", (1, 1)), ("zz", (2, 2))):
+                note(nonnegative, link.inertia[r_, c_], f"{where}.inertia.{k}")
+        for key in ("armature", "viscous", "coulomb", "coulomb_velocity"):
+            note(nonnegative, getattr(link, key), f"{where}.{key}")
+        for key, label in (("offset", "offset"), ("com_angle", "com.angle"), ("alpha", "alpha"),
+                           ("theta", "theta")):  # fmt: skip
+            note(angles, getattr(link, key), f"{where}.{label}")
+    return nonnegative, angles
+
+
+def _read_runtime(r: _Reader, node, parameters: dict, links, gravity):
+    """`runtime: [name, ...]`: parameters the generated code takes as inputs."""
+    if node is None:
+        return (), frozenset()
+    if not isinstance(node, list) or not node:
+        raise r.fail("runtime", f"expected a non-empty list of parameter names, got {_kind(node)}")
+    _check_count(r, node, "runtime", limits.MAX_PARAMETERS)
+    by_name = {s.name: s for s in parameters}
+    nonnegative, angles = _runtime_roles(links, gravity)
+    out: list[sp.Symbol] = []
+    for i, name in enumerate(node):
+        where = f"runtime[{i}]"
+        if not isinstance(name, str) or name not in by_name:
+            known = ", ".join(sorted(by_name)[:8]) or "none"
+            raise r.fail(where, f"expected the name of a parameter (parameters: {known})")
+        symbol = by_name[name]
+        if parameters[symbol] is None:
+            raise r.fail(where, f"parameter {name!r} has no value: a run-time parameter needs "
+                         "one, the generated code's default")  # fmt: skip
+        if (
+            name in _RUNTIME_TAKEN
+            or name in _C_KEYWORDS
+            or hasattr(builtins, name)  # a keyword argument named `abs` would shadow abs()
+            or re.fullmatch(r"[wtp]\d+", name)  # the generated bodies' own variables
+            or name.isupper()  # <math.h> macros: NAN, INFINITY, EDOM, ...
+        ):
+            raise r.fail(where, f"{name!r} is the name of a generated function's argument or "
+                         "variable, a Python built-in, a C keyword or macro; rename the "
+                         "parameter")  # fmt: skip
+        if symbol in out:
+            raise r.fail(where, f"{name!r} is listed twice")
+        if symbol in angles:
+            raise r.fail(where, f"{name!r} sets an angle ({angles[symbol][0]}); a run-time "
+                         "parameter may set masses, lengths, centres of mass, inertias, gravity "
+                         "and drives, not a constant angle of the geometry")  # fmt: skip
+        if symbol in nonnegative and sp.sympify(parameters[symbol]) < 0:
+            raise r.fail(where, f"{name!r} sets {nonnegative[symbol][0]}, so it must be >= 0, "
+                         f"but its value is {parameters[symbol]}")  # fmt: skip
+        out.append(symbol)
+    return tuple(out), frozenset(s for s in out if s in nonnegative)
 
 
 def _read_flag(

@@ -24,6 +24,13 @@
 #define ROBOT_HAS_TORQUE_LIMITS 0
 #endif
 
+/* A robot with run-time parameters takes them first: the spec's values here. */
+#if ROBOT_HAS_RUNTIME_PARAMETERS
+#define PDC_P &PDC_FN(default_params),
+#else
+#define PDC_P
+#endif
+
 struct gains {
     int nonlinear;
     int saturate;
@@ -39,7 +46,7 @@ static void applied(const struct gains *g, const double tau[NDOF], double out[ND
     }
 #if ROBOT_HAS_TORQUE_LIMITS
     if (g->saturate) {
-        PDC_FN(saturate)(out);
+        PDC_FN(saturate)(PDC_P out);
     }
 #else
     (void)g;
@@ -50,11 +57,11 @@ static void control(const struct gains *g, double t, const double x[2 * NDOF], d
                     double dq_d[NDOF], double tau[NDOF])
 {
     double ddq_d[NDOF];
-    PDC_FN(desired_trajectory)(t, q_d, dq_d, ddq_d);
+    PDC_FN(desired_trajectory)(PDC_P t, q_d, dq_d, ddq_d);
     if (g->nonlinear) {
-        PDC_FN(pdplus_nonlinear)(x, x + NDOF, q_d, dq_d, ddq_d, g->kp, g->kv, g->alpha, g->beta, tau);
+        PDC_FN(pdplus_nonlinear)(PDC_P x, x + NDOF, q_d, dq_d, ddq_d, g->kp, g->kv, g->alpha, g->beta, tau);
     } else {
-        PDC_FN(pdplus_linear)(x, x + NDOF, q_d, dq_d, ddq_d, g->kp, g->kv, tau);
+        PDC_FN(pdplus_linear)(PDC_P x, x + NDOF, q_d, dq_d, ddq_d, g->kp, g->kv, tau);
     }
 }
 
@@ -68,7 +75,7 @@ static void plant(const struct gains *g, double t, const double x[2 * NDOF],
         control(g, t, x, q_d, dq_d, tau_stage);
         applied(g, tau_stage, tau_plant);
     }
-    PDC_FN(forward_dynamics)(x, x + NDOF, g != NULL ? tau_plant : tau_held, dx + NDOF);
+    PDC_FN(forward_dynamics)(PDC_P x, x + NDOF, g != NULL ? tau_plant : tau_held, dx + NDOF);
     for (i = 0; i < NDOF; ++i) {
         dx[i] = x[NDOF + i];
     }
