@@ -14,7 +14,7 @@ import traceback
 from pathlib import Path
 
 from . import __version__
-from .errors import PdcodegenError
+from .errors import PdcodegenError, SpecError
 from .safe_text import visible
 
 EXIT_OK, EXIT_REFUTED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
@@ -107,6 +107,8 @@ def cmd_simulate(args) -> int:
     spec = load_spec(args.spec)
     out = Path(args.output) / spec.name / args.controller
     check_replaceable(out)
+    if args.controller == "adaptive":
+        return _simulate_adaptive(args, spec, out, log)
     paths = ("python", "c") if args.path == "both" else (args.path,)
     cache = _cache(args, log)
     result = simulate(
@@ -139,6 +141,34 @@ def cmd_simulate(args) -> int:
     return 0
 
 
+def _simulate_adaptive(args, spec, out: Path, log) -> int:
+    """The payload the controller does not know: linear PD+ (wrong model) vs adaptive PD+."""
+    import tempfile
+
+    from .control.laws import build_control_laws
+    from .model import build_model
+    from .output import write_result
+    from .pipeline import manifest_fields
+    from .simulate.adaptive import error_figure, metrics_json, run_mismatch
+    from .simulate.closed_loop import load_generated
+
+    laws = build_control_laws(build_model(spec))
+    if laws.adaptive is None:
+        raise SpecError(spec.path, "controller.adaptive", "missing: --controller adaptive needs it")
+    with tempfile.TemporaryDirectory() as folder:
+        code, _ = load_generated(laws, Path(folder), with_c=False, cache=_cache(args, log))
+        result = run_mismatch(laws, code.module, log=log)
+    files = {"metrics.json": metrics_json(result), "error.png": error_figure(result)}
+    write_result(out, files, **manifest_fields(spec, command="simulate", controller="adaptive"))
+    m = result.metrics
+    runs = (("linear PD+, believed model", "linear_mismatched"), ("adaptive PD+", "adaptive"))
+    for run, key in runs:
+        worst = ", ".join(f"{v:.3g}" for v in m[key]["steady_max_error"])
+        log(f"simulate: {run}: steady max |e| per joint {worst}")
+    log(f"simulate: wrote {out}/ ({', '.join(sorted([*files, 'manifest.json']))})")
+    return 0
+
+
 def cmd_report(args) -> int:
     from .output import check_replaceable
     from .simulate.reproduction import write_report
@@ -150,6 +180,52 @@ def cmd_report(args) -> int:
     log = _log(args.quiet)
     out = write_report(specs, args.output, log=log, cache=_cache(args, log))
     log(f"report: wrote {out}/report.md")
+    return 0
+
+
+def cmd_identify(args) -> int:
+    from .identify import IdentifyError, identify
+    from .identify.filtering import MAX_WINDOW_S
+    from .identify.spec_writer import check_spec, check_target, identified_spec, write_new_file
+    from .output import check_replaceable, write_result
+    from .pipeline import manifest_fields
+    from .spec import load_spec
+
+    log = _log(args.quiet)
+    if args.window is not None and not (
+        math.isfinite(args.window) and 0 < args.window <= MAX_WINDOW_S
+    ):
+        raise IdentifyError(
+            f"--window: expected a positive number of seconds, at most {MAX_WINDOW_S:g}, "
+            f"got {args.window:g}"
+        )
+    spec = load_spec(args.spec)
+    spec.require_values("identification")
+    out = Path(args.output) / spec.name / "identify"
+    check_replaceable(out)
+    target = None
+    if args.write_spec:
+        check_spec(spec)
+        target = check_target(args.write_spec, out)
+    result = identify(
+        spec,
+        args.data,
+        window_s=args.window,
+        armature=True if args.armature else None,
+        friction=True if args.friction else None,
+        log=log,
+    )
+    if args.window is not None and result.log.ddq is not None:
+        log("identify: --window not used: the log has ddq, which is taken as logged")
+    written = identified_spec(result, target) if target is not None else None
+    files = result.files(written)
+    write_result(out, files, **manifest_fields(spec, command="identify", data=result.data_record()))
+    for line in result.summary_lines():
+        log(f"identify: {line}")
+    log(f"identify: wrote {out}/ ({', '.join(sorted([*files, 'manifest.json']))})")
+    if written is not None:
+        write_new_file(target, written.text)
+        log(f"identify: wrote {visible(str(target))}")
     return 0
 
 
@@ -195,7 +271,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("simulate", help="simulate the closed loop with the generated code")
     p.add_argument("spec", help="robot spec (YAML)")
-    p.add_argument("--controller", required=True, choices=("linear", "nonlinear"))
+    p.add_argument(
+        "--controller",
+        required=True,
+        choices=("linear", "nonlinear", "adaptive"),
+        help="adaptive: the Slotine-Li law of controller.adaptive against linear PD+ with the "
+        "model of simulation.controller_parameters (continuous, generated Python)",
+    )
     p.add_argument(
         "-o", "--output", default="out", help="writes OUTPUT/<name>/<controller>/ (default: out/)"
     )
@@ -246,6 +328,43 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
     p.set_defaults(func=cmd_report)
+
+    p = sub.add_parser(
+        "identify", help="estimate the base inertial parameters from logged data (least squares)"
+    )
+    p.add_argument("spec", help="robot spec (YAML): the model whose parameters are identified")
+    p.add_argument(
+        "data",
+        help="CSV log with the columns t, q1..qn, dq1..dqn, optionally ddq1..ddqn, tau1..taun",
+    )
+    p.add_argument(
+        "-o", "--output", default="out", help="writes OUTPUT/<name>/identify/ (default: out/)"
+    )
+    p.add_argument(
+        "--window",
+        type=float,
+        metavar="SECONDS",
+        help="window of the Savitzky-Golay derivative when the log has no ddq (default: the "
+        "odd number of samples nearest 0.04 s, at least 7)",
+    )
+    p.add_argument(
+        "--armature",
+        action="store_true",
+        help="also identify each joint's armature (default: when the spec has any)",
+    )
+    p.add_argument(
+        "--friction",
+        action="store_true",
+        help="also identify each joint's viscous and Coulomb friction (default: when the spec "
+        "has any)",
+    )
+    p.add_argument(
+        "--write-spec",
+        metavar="OUT.yaml",
+        help="also write a spec with the identified values (a new file: never replaces one)",
+    )
+    p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    p.set_defaults(func=cmd_identify)
     return parser
 
 

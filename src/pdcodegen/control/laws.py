@@ -70,6 +70,49 @@ class ControlLaw:
 
 
 @dataclass(frozen=True)
+class AdaptiveLaw:
+    """The Slotine-Li adaptive law (Slotine and Li 1987), generated when the spec asks for it:
+
+        dq_r = dq_d - Lambda e,  ddq_r = ddq_d - Lambda de,  s = dq - dq_r = de + Lambda e,
+        tau = Y(q, dq, dq_r, ddq_r) theta^ - K_D s,  theta^' = -Gamma Y^T s,
+
+    Lambda = diag(lambda_i), K_D = diag(kd_i), Gamma = gamma I, theta^ the caller's estimate of
+    the standard parameters (`model.regressor`). Symbols are positive: the proofs hold for
+    every positive gain."""
+
+    lam: tuple[sp.Symbol, ...]
+    kd: tuple[sp.Symbol, ...]
+    gamma: sp.Symbol
+    s: sp.Matrix  # de + Lambda e
+    dq_r: sp.Matrix
+    ddq_r: sp.Matrix
+    gains: object  # spec.AdaptiveSpec: the default gains
+    name: str = "adaptive"
+    equation: str = "Slotine and Li (1987)"
+
+
+def build_adaptive_law(model: RobotModel, sym: ControlSymbols) -> AdaptiveLaw | None:
+    spec = model.spec
+    if spec.adaptive is None:
+        return None
+    n = model.ndof
+    lam = _vector("lambda", n, positive=True)
+    kd = _vector("kd", n, positive=True)
+    e = sp.Matrix(model.q) - sp.Matrix(sym.q_d)
+    de = sp.Matrix(model.dq) - sp.Matrix(sym.dq_d)
+    big_lambda = sp.diag(*lam)
+    return AdaptiveLaw(
+        lam=lam,
+        kd=kd,
+        gamma=sp.Symbol("gamma", positive=True),
+        s=de + big_lambda * e,
+        dq_r=sp.Matrix(sym.dq_d) - big_lambda * e,
+        ddq_r=sp.Matrix(sym.ddq_d) - big_lambda * de,
+        gains=spec.adaptive,
+    )
+
+
+@dataclass(frozen=True)
 class DesiredTrajectory:
     """q_d(t) from the spec and its exact first and second derivatives."""
 
@@ -89,6 +132,7 @@ class ControlLaws:
     linear: ControlLaw
     nonlinear: ControlLaw
     trajectory: DesiredTrajectory | None
+    adaptive: AdaptiveLaw | None = None
 
     @property
     def laws(self) -> tuple[ControlLaw, ...]:
@@ -227,4 +271,5 @@ def build_control_laws(model: RobotModel | Dynamics) -> ControlLaws:
         linear=linear,
         nonlinear=nonlinear,
         trajectory=desired_trajectory(dyn),
+        adaptive=build_adaptive_law(dyn, sym),
     )

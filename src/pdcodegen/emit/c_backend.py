@@ -36,6 +36,10 @@ def _declaration(port: Port, real: str, macro: str, output: bool, prefix: str = 
         return f"const {prefix}_params *{port.name}"
     if port.scalar:
         return f"{real} {port.name}"
+    if port.size_macro is not None:  # a size other than n or n x n: the header's macro for it
+        other = macro.removesuffix("NDOF") + port.size_macro  # <NAME>_NTHETA
+        size = f"{macro} * {other}" if port.matrix else other
+        return f"{'' if output else 'const '}{real} {port.name}[{size}]"
     size = f"{macro} * {macro}" if port.matrix else macro
     return f"{'' if output else 'const '}{real} {port.name}[{size}]"
 
@@ -111,6 +115,19 @@ def _constant_arrays(laws: ControlLaws, prefix: str, real: str) -> list[dict]:
     return arrays
 
 
+def _ntheta(laws: ControlLaws) -> dict | None:
+    """The size and the names, in order, of theta, when the robot has a regressor."""
+    if not (laws.spec.regressor or laws.adaptive is not None):
+        return None
+    import textwrap
+
+    from ..model import regressor as reg
+
+    names = reg.layout(laws.model.chain).names
+    lines = textwrap.wrap(", ".join(names), 88)
+    return {"size": len(names), "names": lines}
+
+
 def emit_c(laws: ControlLaws, kernels: tuple[Kernel, ...], precision: str) -> dict[str, str]:
     """`<name>.h` and `<name>.c` for one robot in the chosen precision."""
     if precision not in PRECISIONS:
@@ -134,6 +151,7 @@ def emit_c(laws: ControlLaws, kernels: tuple[Kernel, ...], precision: str) -> di
         "has_gains": {law.name: int(law.gains is not None) for law in laws.laws},
         "arrays": _constant_arrays(laws, prefix, real),
         "functions": [_function_data(k, prefix, macro, real, runtime) for k in kernels],
+        "ntheta": _ntheta(laws),
         "runtime": [
             {"name": s.name, "default": c_literal(v, real), "range": r}
             for s, v, r in runtime_ranges(laws)

@@ -57,6 +57,7 @@ class Port:
     scalar: bool = False  # a plain number (time), not an array
     matrix: bool = False  # rows x cols, even when n = 1
     runtime: bool = False  # the run-time parameters: a struct in C, keyword arguments in Python
+    size_macro: str | None = None  # C: the size's macro suffix when it is not n (NTHETA)
 
 
 @dataclass(frozen=True)
@@ -411,6 +412,8 @@ def build_kernels(laws: ControlLaws) -> tuple[Kernel, ...]:
                 buffers=(ff_port,),
             )
         )
+    if laws.adaptive is not None or laws.spec.regressor:
+        kernels += _regressor_kernels(laws, x, to_sx, _kernel, port)
     if laws.trajectory is not None:
         traj = laws.trajectory
         kernels.append(
@@ -482,6 +485,104 @@ def cheapest_frames(chain: Chain, alg: SXAlgebra, column: dict) -> str:
         return ca.Function("cost", inputs, [_dense(out)], {"cse": True}).n_instructions()
 
     return "world" if cost("world") < cost("body") else "body"
+
+
+def regressor_chain(chain: Chain) -> Chain:
+    """The chain the regressor is built from: run-time parameters at their defaults in the
+    bodies and drives (the regressor replaces those by theta); the geometry must be numeric."""
+    if not chain.runtime:
+        return chain
+    defaults = chain.runtime_defaults
+
+    def put(x):
+        return sp.sympify(x).xreplace(defaults)
+
+    for joint in chain.joints:
+        geometry = [*joint.rotation, *joint.translation, *joint.axis]
+        if any(sp.sympify(g).free_symbols & set(chain.runtime) for g in geometry):
+            raise ValueError("a run-time parameter sets the geometry")
+    bodies = tuple(
+        dataclasses.replace(b, mass=put(b.mass), com=tuple(put(c) for c in b.com),
+                            inertia=b.inertia.applyfunc(put))
+        for b in chain.bodies
+    )  # fmt: skip
+    joints = tuple(
+        dataclasses.replace(j, armature=put(j.armature), viscous=put(j.viscous),
+                            coulomb=put(j.coulomb), coulomb_velocity=put(j.coulomb_velocity))
+        for j in chain.joints
+    )  # fmt: skip
+    return dataclasses.replace(chain, bodies=bodies, joints=joints, runtime=(), runtime_defaults={})
+
+
+def _regressor_kernels(laws: ControlLaws, x: dict, to_sx, kernel, port) -> list:
+    """regressor(q, dq, dq_r, ddq_r) -> Y, parameters() -> theta and, when the spec asks for
+    the adaptive law, pdplus_adaptive(...) -> tau, dtheta_hat."""
+    from ..model import regressor as reg
+
+    chain = laws.model.chain
+    n = chain.ndof
+    lay = reg.layout(chain)
+    size = lay.size
+    function = reg.regressor_function(regressor_chain(chain))
+    theta_doc = "standard inertial parameters theta (order: see the header)"
+    theta_port = Port("theta", size, size, 1, theta_doc, size_macro="NTHETA")
+    y_port = Port("Y", n * size, n, size, "regressor Y, n x NTHETA, row-major", matrix=True,
+                  size_macro="NTHETA")  # fmt: skip
+    dq_r, ddq_r = ca.SX.sym("dq_r", n), ca.SX.sym("ddq_r", n)
+    y = function(x["q"], x["dq"], dq_r, ddq_r)
+    out = [
+        kernel(
+            "regressor",
+            "Regressor Y(q, dq, dq_r, ddq_r) with M(q) ddq_r + C(q, dq) dq_r + G(q)"
+            + (" + F(dq_r)" if chain.has_friction else "")
+            + " = Y theta (C Christoffel-consistent; dq_r = dq: the inverse dynamics).",
+            [port("q"), port("dq"),
+             (_vector_port("dq_r", n, "reference velocities"), dq_r),
+             (_vector_port("ddq_r", n, "reference accelerations"), ddq_r)],
+            [(y_port, ca.vec(y.T))],
+        ),
+        kernel(
+            "parameters",
+            "The standard inertial parameters theta of the spec's robot"
+            + (" at the given run-time parameters" if chain.runtime else "")
+            + ": 10 per body (m, m c_x, m c_y, m c_z, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz about "
+            "the joint frame's origin)"
+            + (", then armature and friction per joint" if size > 10 * n else "")
+            + ".",
+            [],
+            [(theta_port, _dense([to_sx(sp.sympify(v)) for v in
+                                  reg.standard_parameters_exact(chain)]))],  # fmt: skip
+        ),
+    ]  # fmt: skip
+    if laws.adaptive is None:
+        return out
+    lam, kd = ca.SX.sym("lam", n), ca.SX.sym("kd", n)
+    gamma = ca.SX.sym("gamma")
+    theta_hat = ca.SX.sym("theta_hat", size)
+    e, de = x["q"] - x["q_d"], x["dq"] - x["dq_d"]
+    s = de + lam * e
+    y_a = function(x["q"], x["dq"], x["dq_d"] - lam * e, x["ddq_d"] - lam * de)
+    tau = ca.mtimes(y_a, theta_hat) - kd * s
+    rate = -gamma * ca.mtimes(y_a.T, s)
+    out.append(
+        kernel(
+            "pdplus_adaptive",
+            "Adaptive PD+ (Slotine-Li): dq_r = dq_d - Lambda e, s = de + Lambda e, "
+            "tau = Y(q, dq, dq_r, ddq_r) theta_hat - K_D s, dtheta_hat = -gamma Y^T s; the "
+            "caller integrates theta_hat. lam, kd, gamma > 0.",
+            [port("q"), port("dq"), port("q_d"), port("dq_d"), port("ddq_d"),
+             (Port("theta_hat", size, size, 1, "the estimate of theta (the caller's state)",
+                   size_macro="NTHETA"), theta_hat),
+             (_vector_port("lam", n, "diagonal of Lambda, > 0: dq_r = dq_d - Lambda e"), lam),
+             (_vector_port("kd", n, "K_D, > 0"), kd),
+             (Port("gamma", 1, 1, 1, "adaptation gain, > 0 (Gamma = gamma I)", scalar=True),
+              gamma)],
+            [(_vector_port("tau", n, "joint torques"), _dense([tau[i] for i in range(n)])),
+             (Port("dtheta_hat", size, size, 1, "the estimate's rate", size_macro="NTHETA"),
+              _dense([rate[k] for k in range(size)]))],
+        )
+    )  # fmt: skip
+    return out
 
 
 def runtime_port(laws: ControlLaws) -> Port:

@@ -180,6 +180,68 @@ def lyapunov_residual(
     return sp.Add(*terms)
 
 
+def adaptive_symbols(n: int) -> tuple:
+    """Generic quantities of the adaptive loop: s (the sliding variable s = de + Lambda e), w
+    (the regressor times the parameter error, Y theta~), and the reference motion's q''_r."""
+    s = tuple(sp.Symbol(f"s_{i + 1}", real=True) for i in range(n))
+    w = tuple(sp.Symbol(f"w_{i + 1}", real=True) for i in range(n))
+    ddq_r = tuple(sp.Symbol(f"ddq_r{i + 1}", real=True) for i in range(n))
+    return s, w, ddq_r
+
+
+def adaptive_closed_loop_residual(model: GenericModel, kd: sp.Matrix, friction=None):
+    """Plant (1) with tau = Y theta^ - K_D s, minus M s' + C s + K_D s - Y theta~ (Slotine-Li).
+
+    Y theta^ = Y theta + Y theta~ = M ddq_r + C dq_r + G [+ r] + w: the regressor's defining
+    identity (obligation kernel-regressor) with w = Y theta~ free. M s' = M ddq - M ddq_r with
+    M ddq = tau - C dq - G [- f] and dq_r = dq - s. With `friction` (plant f = F(dq), the
+    regressor's r = F(dq_r)) the right side gains -(f - r). Holds for any M, C, G (free
+    symbols m_ij, c_ij, g_i)."""
+    n = model.n
+    c = sp.Matrix(n, n, lambda i, j: sp.Symbol(f"c_{i + 1}_{j + 1}", real=True))
+    m, g = model.mass, model.gravity
+    s, w, ddq_r = adaptive_symbols(n)
+    dq = model.dq
+    rows = []
+    for i in range(n):
+        kd_s = sum(kd[i, j] * s[j] for j in range(n))
+        terms = [w[i], -kd_s, g[i], -g[i]]  # tau_i - (C dq)_i - g_i - (M ddq_r)_i
+        for j in range(n):
+            terms += [m[i, j] * ddq_r[j], c[i, j] * (dq[j] - s[j]), -c[i, j] * dq[j]]
+            terms += [-m[i, j] * ddq_r[j]]
+        terms += [c[i, j] * s[j] for j in range(n)] + [kd_s, -w[i]]  # minus the right side
+        if friction is not None:
+            f, r = friction[0][i], friction[1][i]
+            terms += [r, -f, f, -r]
+        rows.append(sp.Add(*(sp.expand(t) for t in terms)))
+    return sp.Matrix(rows)
+
+
+def adaptive_lyapunov_residual(model: GenericModel, kd: sp.Matrix, friction=None) -> sp.Expr:
+    """V' + s^T K_D s [+ s^T (f - r)] for V = 1/2 s^T M s + 1/2 theta~^T Gamma^-1 theta~.
+
+    Along the closed loop M s' = w - K_D s - C s [- (f - r)] (adaptive_closed_loop_residual),
+    the update theta^' = -Gamma Y^T s with theta constant and Gamma symmetric positive definite
+    gives d/dt 1/2 theta~^T Gamma^-1 theta~ = theta~^T Gamma^-1 theta^' = -(Y theta~)^T s =
+    -w^T s; 1/2 s^T (dM/dt) s by the chain rule. What is left, -s^T C s + 1/2 s^T (dM/dt) s,
+    vanishes for C built from M's Christoffel symbols."""
+    n = model.n
+    s, w, _ = adaptive_symbols(n)
+    terms = []
+    for i in range(n):
+        kd_s = sum(kd[i, j] * s[j] for j in range(n))
+        terms += [s[i] * w[i], -s[i] * kd_s]  # s^T M s' from the closed loop
+        for j in range(n):
+            terms += [s[i] * s[j] * t for t in model.coriolis_terms(i, j, -1)]
+            terms += [s[i] * s[j] * t for t in model.mdot_terms(i, j, sp.Rational(1, 2))]
+        terms += [-w[i] * s[i]]  # the parameter error's part of V'
+        terms += [s[i] * kd_s]  # + s^T K_D s
+        if friction is not None:
+            f, r = friction[0][i], friction[1][i]
+            terms += [-s[i] * (f - r), s[i] * (f - r)]
+    return sp.expand(sp.Add(*terms))
+
+
 def euler_lagrange_residual(model: GenericModel) -> sp.Matrix:
     """d/dt dT/d(dq) - dT/dq + dP/dq - (M ddq + C dq + G), T = 1/2 dq^T M dq, G = dP/dq.
 

@@ -166,6 +166,14 @@ def prove(
             ("kernel-friction", lambda: evidence.obligation("friction")),
             ("friction-dissipative", lambda: friction_dissipative(laws)),
         ]
+    if kernels is not None and any(k.name == "regressor" for k in kernels):
+        from .adaptive import regressor_obligations
+
+        # the regressor's friction columns are F(dq_r): the adaptive loop compares F(dq) with it
+        friction = (
+            lemmas.friction_symbols(model.ndof, True) if model.chain.has_friction else None
+        )
+        checks += regressor_obligations(laws, kernels, generic, friction)
     deadline = time.monotonic() + SECONDS_PER_STAGE
     obligations = [_timed(key, check, log, deadline) for key, check in checks]
 

@@ -19,6 +19,9 @@ from ..output import write_result
 from ..safe_text import Code, name, visible
 from ..spec import load_spec
 from ..templating import preamble, render
+from .adaptive import error_figure as mismatch_figure
+from .adaptive import metrics_json as mismatch_json
+from .adaptive import run_mismatch
 from .closed_loop import (
     CONTROLLERS,
     SETTLING_THRESHOLD,
@@ -228,9 +231,57 @@ def build_report(spec_paths: list[str | Path], log=print, cache=None) -> dict[st
             files[f"{folder}/metrics.json"] = metrics_json(result.metrics)
             for figure, png in cached_figures(result, joint_types, cache).items():
                 files[f"{folder}/{figure}.png"] = png
-        robots.append(robot_entry(spec, laws, results))
+        entry = robot_entry(spec, laws, results)
+        if laws.adaptive is not None:
+            log(f"report: {spec.name}: adaptive (payload the controller does not know)")
+            mismatch = _mismatch(laws, log, cache)
+            files[f"{spec.name}/adaptive/metrics.json"] = mismatch_json(mismatch)
+            files[f"{spec.name}/adaptive/error.png"] = mismatch_figure(mismatch)
+            entry["mismatch"] = _mismatch_view(mismatch)
+        robots.append(entry)
     files["report.md"] = render_report(specs, robots)
     return files
+
+
+def _mismatch(laws, log, cache):
+    """The adaptive scenario through the robot's generated Python module."""
+    import tempfile
+
+    from .closed_loop import load_generated
+
+    with tempfile.TemporaryDirectory() as folder:
+        code, _ = load_generated(laws, Path(folder), with_c=False, cache=cache)
+        return run_mismatch(laws, code.module, log=log)
+
+
+def _mismatch_view(result) -> dict:
+    m = result.metrics
+
+    def named(values: dict) -> str:
+        return ", ".join(f"{k} = {_fmt(v)}" for k, v in values.items())
+
+    lin, ada = m["linear_mismatched"], m["adaptive"]
+    return {
+        "true": named(m["true_parameters"]),
+        "believed": named(m["believed_parameters"]),
+        "lam": ", ".join(map(_fmt, m["adaptive_gains"]["lambda"])),
+        "kd": ", ".join(map(_fmt, m["adaptive_gains"]["kd"])),
+        "gamma": _fmt(m["adaptive_gains"]["gamma"]),
+        "window": " to ".join(map(_fmt, m["steady_window"])),
+        "joints": [
+            {
+                "joint": i + 1,
+                "linear_max": _fmt(lin["steady_max_error"][i]),
+                "adaptive_max": _fmt(ada["steady_max_error"][i]),
+                "linear_final": _fmt(lin["final_error"][i]),
+                "adaptive_final": _fmt(ada["final_error"][i]),
+            }
+            for i in range(len(lin["final_error"]))
+        ],
+        "folder": Code(f"{result.name}/adaptive"),  # a validated C identifier
+        "theta0": _fmt(m["theta_relative_error_initial"]),
+        "theta1": _fmt(m["theta_relative_error_final"]),
+    }
 
 
 def robot_entry(spec, laws, results: dict[str, SimulationResult]) -> dict:
@@ -245,6 +296,7 @@ def robot_entry(spec, laws, results: dict[str, SimulationResult]) -> dict:
         "scenarios": [_scenario_row(r, joint_types) for r in results.values()],
         "claims": evaluate_claims(spec, laws, results),
         "t_final": _fmt(next(iter(results.values())).t_final),
+        "mismatch": None,
     }
 
 

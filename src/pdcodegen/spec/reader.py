@@ -177,6 +177,16 @@ class SimulationSpec:
 
 
 @dataclass(frozen=True)
+class AdaptiveSpec:
+    """Default gains of the Slotine-Li adaptive law: dq_r = dq_d - Lambda e, s = dq - dq_r,
+    tau = Y theta^ - K_D s, theta^' = -Gamma Y^T s (Lambda, K_D per joint, Gamma = gamma I)."""
+
+    lam: tuple[sp.Expr, ...]
+    kd: tuple[sp.Expr, ...]
+    gamma: sp.Expr
+
+
+@dataclass(frozen=True)
 class RobotSpec:
     """A validated robot spec: the one input object of the derivation stage."""
 
@@ -206,6 +216,13 @@ class RobotSpec:
     # those of them the admissible set keeps >= 0 (they set a mass, an inertia or a drive)
     runtime: tuple[sp.Symbol, ...] = ()
     runtime_nonnegative: frozenset = frozenset()
+    # the adaptive law's default gains (controller.adaptive), when the spec asks for that law
+    adaptive: AdaptiveSpec | None = None
+    # generate <name>_regressor and <name>_parameters (`regressor: true`; implied by adaptive)
+    regressor: bool = False
+    # what the controllers believe the run-time parameters are in simulations (a payload the
+    # controller does not know): {symbol: value}; the plant keeps the spec's values
+    believed: dict = field(default_factory=dict)
 
     def gain_shape(self, name: str) -> GainShape:
         """A shape defined in the spec's `gain_shapes`, else a registered one."""
@@ -862,6 +879,7 @@ def _parse_spec(text: str, path: str) -> RobotSpec:
         "gain_shapes",
         "paper_findings",
         "runtime",
+        "regressor",
     }
     bootstrap = _Reader(path, {})
     from_urdf = isinstance(tree, dict) and "urdf" in tree
@@ -928,6 +946,8 @@ def _parse_spec(text: str, path: str) -> RobotSpec:
         torque_limits = r.vector(tree["torque_limits"], "torque_limits", n, positive=True)
     references = _read_references(r, tree, n)
     runtime, nonnegative = _read_runtime(r, tree.get("runtime"), parameters, links, gravity)
+    adaptive = _read_adaptive(r, (tree.get("controller") or {}).get("adaptive"), n)
+    believed = _read_believed(r, tree.get("simulation"), runtime, nonnegative)
 
     return RobotSpec(
         path=path,
@@ -950,7 +970,42 @@ def _parse_spec(text: str, path: str) -> RobotSpec:
         notes=notes,
         runtime=runtime,
         runtime_nonnegative=nonnegative,
+        adaptive=adaptive,
+        believed=believed,
+        regressor=_read_flag(bootstrap, tree, "regressor") or adaptive is not None,
     )
+
+
+def _read_adaptive(r: _Reader, node, n: int) -> AdaptiveSpec | None:
+    """controller.adaptive: {lambda: [n > 0], kd: [n > 0], gamma: > 0}."""
+    if node is None:
+        return None
+    where = "controller.adaptive"
+    node = r.mapping(node, where, {"lambda", "kd", "gamma"}, set())
+    return AdaptiveSpec(
+        lam=r.vector(node["lambda"], f"{where}.lambda", n, positive=True),
+        kd=r.vector(node["kd"], f"{where}.kd", n, positive=True),
+        gamma=r.scalar(node["gamma"], f"{where}.gamma", positive=True),
+    )
+
+
+def _read_believed(r: _Reader, simulation, runtime, nonnegative) -> dict:
+    """simulation.controller_parameters: {run-time parameter: value the controllers use}."""
+    if not isinstance(simulation, dict) or "controller_parameters" not in simulation:
+        return {}
+    where = "simulation.controller_parameters"
+    node = simulation["controller_parameters"]
+    if not isinstance(node, dict) or not node:
+        raise r.fail(where, f"expected a mapping of run-time parameter: value, got {_kind(node)}")
+    by_name = {s.name: s for s in runtime}
+    out = {}
+    for key, raw in node.items():
+        if key not in by_name:
+            known = ", ".join(by_name) or "none: the spec has no runtime list"
+            raise r.fail(f"{where}.{_show(key)}", f"expected a run-time parameter ({known})")
+        symbol = by_name[key]
+        out[symbol] = _resolved(r, raw, f"{where}.{key}", nonnegative=symbol in nonnegative)
+    return out
 
 
 # the generated functions' own argument names, and the words C and Python reserve: a run-time
@@ -1247,7 +1302,9 @@ def _read_controller(
     r: _Reader, node: Any, n: int, shapes: tuple[str, ...]
 ) -> tuple[dict[str, GainSpec], bool]:
     """The gains of each law, and whether the laws feed friction forward (default: yes)."""
-    node = r.mapping(node, "controller", set(), {"linear", "nonlinear", "friction_feedforward"})
+    node = r.mapping(
+        node, "controller", set(), {"linear", "nonlinear", "friction_feedforward", "adaptive"}
+    )
     friction_feedforward = _read_flag(
         r, node, "friction_feedforward", default=True, where="controller"
     )
@@ -1263,7 +1320,9 @@ def _read_controller(
 
 def _read_simulation(r: _Reader, node: Any, revolute: tuple[bool, ...]) -> SimulationSpec:
     n = len(revolute)
-    node = r.mapping(node, "simulation", {"t_final"}, {"q0", "dq0", "rate_hz", "claims"})
+    node = r.mapping(
+        node, "simulation", {"t_final"}, {"q0", "dq0", "rate_hz", "claims", "controller_parameters"}
+    )
     zeros = [0] * n
     claims_node = node.get("claims", [])
     if not isinstance(claims_node, list):

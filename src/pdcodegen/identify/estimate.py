@@ -1,0 +1,140 @@
+"""Ordinary least squares for the base parameters, with the standard deviations.
+
+The regressor of the base parameters, Y_b(q, dq, dq, ddq) (n x r: the inverse dynamics,
+dq_r = dq, ddq_r = ddq), is stacked over the N samples into W (N n x r, sample by sample,
+joint by joint) and the torques into tau (N n), and
+
+    theta_b = argmin |W theta_b - tau|^2,
+
+solved by QR (never the normal equations): the samples are taken in chunks, each chunk's rows
+appended to the triangular factor of the rows before (`qr([R; W_k tau_k])`), so memory stays
+small whatever the log's length, and the augmented factor R = qr([W tau]) gives at once the
+solution (R_11 theta_b = R_12) and the residual norm (|R_22|). W's columns are scaled to unit
+norm for the solution and the condition number (QR keeps column norms: those of R's columns).
+
+With e = tau - W theta_b the residual and m = N n equations,
+
+    sigma^2 = |e|^2 / (m - r),    Cov(theta_b) = sigma^2 (W^T W)^-1 = sigma^2 R_11^-1 R_11^-T,
+
+the textbook covariance for independent residuals of equal variance on every equation
+(Gautier and Khalil's identification of the base parameters uses the same); std_k =
+sqrt(Cov_kk), relative std = std_k / |theta_b,k|. The condition number is that of W with its
+columns scaled to unit norm (the ratio of its extreme singular values): it does not depend on
+the parameters' units, and a large one means some combination of base parameters is poorly
+excited by the logged motion.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import solve_triangular
+
+from ..model.regressor import BaseParameters, evaluate
+from .data import DataError
+from .filtering import States
+
+CHUNK = 4096  # samples per regressor evaluation
+KEEP_BYTES = 200_000_000  # keep W for the residuals when it is at most this large, else recompute
+MAX_CONDITION = 1e10  # a column-scaled W worse than this: the data do not excite every parameter
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """The least-squares estimate of the base parameters (in `BaseParameters.independent`'s
+    order) and what the report says about it."""
+
+    values: np.ndarray  # r
+    covariance: np.ndarray  # r x r
+    sigma: float  # the residual's standard deviation, sqrt(|e|^2 / (m - r))
+    equations: int  # m = samples x joints
+    samples: int
+    condition: float  # of W, columns scaled to unit norm
+    residual_rms: np.ndarray  # per joint
+    residual_max: np.ndarray  # per joint, largest |e|
+    torque_rms: np.ndarray  # per joint, of the regressed torque (for scale)
+
+    @property
+    def std(self) -> np.ndarray:
+        return np.sqrt(np.clip(np.diag(self.covariance), 0.0, None))
+
+    @property
+    def relative_std(self) -> np.ndarray:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            out = self.std / np.abs(self.values)
+        return np.where(self.values != 0, out, np.inf)
+
+
+def _rows(function, base: BaseParameters, states: States, a: int, b: int) -> np.ndarray:
+    dq = states.dq[a:b]
+    y = evaluate(function, {"q": states.q[a:b], "dq": dq, "dq_r": dq, "ddq_r": states.ddq[a:b]})
+    return base.reduce(y).reshape(-1, base.rank)
+
+
+def least_squares(function, base: BaseParameters, states: States, data_path: str) -> Estimate:
+    """OLS of the base parameters on `states` (see the module doc); `DataError` when the data
+    leave a base parameter unexcited (a zero column, or a condition number over
+    `MAX_CONDITION`)."""
+    n, r, count = states.tau.shape[1], base.rank, states.rows
+    names = base.base_names
+    keep = count * n * r * 8 <= KEEP_BYTES
+    kept: list[np.ndarray] = []
+    factor = np.zeros((0, r + 1))
+    for a in range(0, count, CHUNK):
+        b = min(a + CHUNK, count)
+        w = _rows(function, base, states, a, b)
+        if not np.isfinite(w).all():  # pragma: no cover - finite states give a finite Y
+            raise AssertionError("the regressor is not finite at a logged state")
+        block = np.column_stack([w, states.tau[a:b].reshape(-1)])
+        factor = np.linalg.qr(np.vstack([factor, block]), mode="r")
+        if keep:
+            kept.append(w)
+    equations = count * n
+    norms = np.linalg.norm(factor[:, :r], axis=0)
+    scale = norms.max() if r else 1.0
+    for k in range(r):
+        if not norms[k] > 1e-14 * scale:
+            raise DataError(
+                data_path, "", f"the logged motion does not excite the base parameter "
+                f"{names[k]} at all (its regressor column is zero): log a motion that moves "
+                "every joint, at several speeds and accelerations"
+            )  # fmt: skip
+    r11 = factor[:r, :r] / norms
+    _, singular, vt = np.linalg.svd(r11)
+    condition = float(singular[0] / singular[-1]) if singular[-1] > 0 else float("inf")
+    if not condition <= MAX_CONDITION:
+        weakest = np.argsort(-np.abs(vt[-1]))[:3]
+        listed = ", ".join(names[k] for k in weakest)
+        raise DataError(
+            data_path, "", f"the logged motion does not excite every base parameter: the "
+            f"column-scaled regressor's condition number is {condition:.3g} (above "
+            f"{MAX_CONDITION:.0e}); least excited: {listed}. Log a richer motion (every joint "
+            "moving, several frequencies, velocities and accelerations)"
+        )  # fmt: skip
+    scaled = solve_triangular(r11, factor[:r, r])
+    values = scaled / norms
+    rss = float(factor[r, r] ** 2) if factor.shape[0] > r else 0.0
+    sigma2 = rss / (equations - r)
+    inverse = solve_triangular(r11, np.eye(r))
+    covariance = sigma2 * (inverse @ inverse.T) / np.outer(norms, norms)
+
+    squares = np.zeros(n)
+    largest = np.zeros(n)
+    for index, a in enumerate(range(0, count, CHUNK)):
+        b = min(a + CHUNK, count)
+        w = kept[index] if keep else _rows(function, base, states, a, b)
+        e = (states.tau[a:b].reshape(-1) - w @ values).reshape(-1, n)
+        squares += (e**2).sum(axis=0)
+        largest = np.maximum(largest, np.abs(e).max(axis=0))
+    return Estimate(
+        values=values,
+        covariance=covariance,
+        sigma=float(np.sqrt(sigma2)),
+        equations=equations,
+        samples=count,
+        condition=condition,
+        residual_rms=np.sqrt(squares / count),
+        residual_max=largest,
+        torque_rms=np.sqrt((states.tau**2).mean(axis=0)),
+    )
