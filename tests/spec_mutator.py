@@ -188,11 +188,9 @@ def _hostile_value(rng: random.Random, tree: dict):
 
 
 def _random_expression(rng: random.Random, tree: dict, depth: int = 0) -> str:
-    names = (
-        [n for n in (tree.get("parameters") or {}) if isinstance(n, str)]
-        if isinstance(tree, dict)
-        else []
-    )
+    parameters = tree.get("parameters") if isinstance(tree, dict) else None
+    # a mutation may have made `parameters` anything: only a mapping's keys are names
+    names = [n for n in parameters if isinstance(n, str)] if isinstance(parameters, dict) else []
     names += ["pi", "t", "q1", "x", "a", "nope"]
     if depth > 3 or rng.random() < 0.3:
         atom = rng.random()
@@ -405,6 +403,10 @@ def write(m: Mutant, folder: Path) -> Path:
     """The mutant as a file; a lone surrogate becomes the invalid UTF-8 it would be on disk."""
     path = folder / f"fuzz_{m.seed}.yaml"
     path.write_bytes(m.text.encode("utf-8", "surrogatepass"))
+    # a spec that reads a URDF (ur5e.yaml) finds it beside it, so its mutants reach the reader
+    for urdf in DERIVE.glob("*.urdf"):
+        if not (folder / urdf.name).exists():
+            (folder / urdf.name).write_bytes(urdf.read_bytes())
     return path
 
 

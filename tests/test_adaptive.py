@@ -1,6 +1,6 @@
 """The regressor, the adaptive PD+ law (Slotine-Li) and the payload-mismatch scenario (issue 12).
 
-tests/specs/twolink_adaptive.yaml: the paper's two-link arm, its payload (me, lce, Ie) as
+derive/twolink_adaptive.yaml: the paper's two-link arm, its payload (me, lce, Ie) as
 run-time parameters, `controller.adaptive` gains and a simulation whose controllers believe half
 the payload. The generated regressor is checked against Pinocchio's own regressor and inverse
 dynamics, the adaptive law against its formula in C and Python, and the scenario shows the
@@ -22,7 +22,7 @@ from pdcodegen.pipeline import derive_controller
 from pdcodegen.simulate.adaptive import run_mismatch
 
 TESTS = Path(__file__).resolve().parent
-SPEC = TESTS / "specs" / "twolink_adaptive.yaml"
+SPEC = TESTS.parent / "derive" / "twolink_adaptive.yaml"
 STATES = 200
 
 

@@ -410,5 +410,6 @@ def test_dh_inertia_forms_agree():
 def test_shipped_specs_load(path):
     spec = load_spec(path)
     assert spec.name == path.stem
-    expected = {"onelink": 1, "twolink": 2, "puma560": 6, "kinova_gen3": 7, "panda": 7, "ur5e": 6}
+    expected = {"onelink": 1, "twolink": 2, "puma560": 6, "kinova_gen3": 7, "panda": 7, "ur5e": 6,
+                "twolink_adaptive": 2}
     assert spec.ndof == expected[spec.name]

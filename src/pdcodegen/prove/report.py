@@ -120,6 +120,29 @@ def _scope_cited(laws) -> list[str]:
     ]
 
 
+def _base_view(laws) -> dict | None:
+    """The base parameters of a robot whose code has a regressor: count, each one's
+    combination of standard parameters, and how beta was found (exactly or sampled)."""
+    if not (laws.spec.regressor or laws.adaptive is not None):
+        return None
+    from ..emit.casadi_kernels import regressor_chain
+    from ..model import regressor as reg
+
+    chain = regressor_chain(laws.model.chain)
+    base = reg.base_parameters(chain)
+    values = base.values(reg.standard_parameters(chain))
+    return {
+        "rank": base.rank,
+        "size": base.size,
+        "exact": base.exact,
+        "note": base.note,
+        "rows": [
+            {"name": name, "expression": sp.sstr(expr), "value": f"{value:.6g}"}
+            for name, expr, value in zip(base.base_names, base.expressions(), values, strict=True)
+        ],
+    }
+
+
 def _runtime_view(laws) -> list[dict]:
     """The run-time parameters with their defaults and ranges, when the robot has any."""
     from ..emit.c_backend import runtime_ranges
@@ -235,6 +258,7 @@ def render_files(report) -> dict[str, str]:
         notes=list(spec.notes),
         drive=_drive_view(report.laws),
         runtime=_runtime_view(report.laws),
+        base=_base_view(report.laws),
         friction_feedforward=report.laws.friction_feedforward,
     )
     body = {
