@@ -31,6 +31,7 @@ import sympy as sp
 
 from ..control.laws import ControlLaw, ControlLaws
 from ..model import recursive
+from ..model.algebras import SXAlgebra
 from ..model.chain import Chain
 from ..spec import TIME
 
@@ -188,44 +189,6 @@ def _function(name: str, inputs: list[tuple[Port, ca.SX]], outputs: list[tuple[P
         [p.name for p, _ in outputs],
         {"cse": True},
     )
-
-
-class SXAlgebra(recursive.Algebra):
-    """The recursions on CasADi SX: q symbolic, the chain's constants as doubles."""
-
-    def __init__(self, chain: Chain, q: ca.SX, runtime: SympyToSX | None = None):
-        super().__init__(chain)
-        self._trig = {}
-        self.q = q
-        self.runtime = runtime  # translates run-time parameters (inputs p) into SX
-
-    def constant(self, expr):
-        expr = sp.sympify(expr)
-        if self.runtime is not None and expr.free_symbols & set(self.chain.runtime):
-            opaque = {s: sp.Float(v, 40) for s, v in self.chain.constants.values.items()}
-            return self.runtime(sp.expand(expr.xreplace(opaque)))
-        return self.chain.value(expr)
-
-    def cos_sin(self, i: int):
-        if i not in self._trig:
-            self._trig[i] = (ca.cos(self.q[i]), ca.sin(self.q[i]))
-        return self._trig[i]
-
-    def coordinate(self, i: int):
-        return self.q[i]
-
-    def turn(self, previous, constant, i=None, sign=1):
-        """cos and sin of the angle sum itself: one pair per frame (see `Algebra.turn`)."""
-        joints, fixed = previous if previous is not None else (None, sp.Integer(0))
-        fixed = fixed + sp.sympify(constant or 0)
-        if i is not None:
-            term = self.q[i] if sign == 1 else -self.q[i]
-            joints = term if joints is None else joints + term
-        if joints is None:
-            c, s = self.chain.constants.cos_sin(fixed)
-            return (None, fixed), self.number(c), self.number(s)
-        angle = joints if fixed == 0 else joints + self.chain.value(fixed)
-        return (joints, fixed), ca.cos(angle), ca.sin(angle)
 
 
 def plant_friction(model) -> list:

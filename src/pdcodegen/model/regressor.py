@@ -78,9 +78,9 @@ import numpy as np
 import sympy as sp
 from sympy.polys.domains import QQ
 from sympy.polys.matrices import DomainMatrix
-from sympy.polys.rings import PolyElement
 
 from . import recursive
+from .algebras import RingAlgebra, SXAlgebra
 from .chain import Body, Chain
 from .kinematics import variables_of
 from .trigpoly import SizeBudgetExceeded, TrigRing, term_budget
@@ -243,18 +243,13 @@ def _check_numeric(chain: Chain) -> None:
 # --- the regressor on CasADi SX ---------------------------------------------------------------
 
 
-class _ParameterSXAlgebra(recursive.Algebra):
-    """The recursions on CasADi SX: q symbolic, theta symbolic, other constants as doubles.
-
-    The same arithmetic as `emit.casadi_kernels.SXAlgebra` (one sin/cos node per joint and, in
-    base coordinates, per frame), written out here so the regressor does not depend on the
-    emit stage."""
+class _ParameterSXAlgebra(SXAlgebra):
+    """The kernels' SX algebra with theta symbolic: a body constant that is a parameter symbol
+    becomes its SX symbol; every other constant is a double, as in the kernels."""
 
     def __init__(self, chain: Chain, q: ca.SX, theta: dict[sp.Symbol, ca.SX]):
-        super().__init__(chain)
-        self.q = q
+        super().__init__(chain, q)
         self.theta = theta
-        self._trig: dict[int, tuple] = {}
 
     def constant(self, expr):
         if expr in self.theta:
@@ -262,26 +257,6 @@ class _ParameterSXAlgebra(recursive.Algebra):
         if expr.free_symbols & self.theta.keys():
             raise AssertionError(f"a parameter enters the recursion as {expr}, not as a symbol")
         return self.chain.value(expr)
-
-    def cos_sin(self, i: int):
-        if i not in self._trig:
-            self._trig[i] = (ca.cos(self.q[i]), ca.sin(self.q[i]))
-        return self._trig[i]
-
-    def coordinate(self, i: int):
-        return self.q[i]
-
-    def turn(self, previous, constant, i=None, sign=1):
-        joints, fixed = previous if previous is not None else (None, sp.Integer(0))
-        fixed = fixed + sp.sympify(constant or 0)
-        if i is not None:
-            term = self.q[i] if sign == 1 else -self.q[i]
-            joints = term if joints is None else joints + term
-        if joints is None:
-            c, s = self.chain.constants.cos_sin(fixed)
-            return (None, fixed), self.number(c), self.number(s)
-        angle = joints if fixed == 0 else joints + self.chain.value(fixed)
-        return (joints, fixed), ca.cos(angle), ca.sin(angle)
 
 
 def _sx(value) -> ca.SX:
@@ -362,29 +337,18 @@ class _OutOfTime(Exception):
     pass
 
 
-class _RingAlgebra(recursive.Algebra):
-    """The recursions on exact trig polynomials (as the proof stage runs them), with a
-    wall-clock guard (`deadline`, time.monotonic) checked at every settle."""
+class _RingAlgebra(RingAlgebra):
+    """The proof stage's exact algebra with a wall-clock guard (`deadline`, time.monotonic)
+    checked at every settle."""
 
     def __init__(self, chain: Chain, tr: TrigRing, deadline: float | None = None):
-        super().__init__(chain)
-        self.tr = tr
-        self.tv = tr.variables
+        super().__init__(chain, tr)
         self.deadline = deadline
-
-    def constant(self, expr):
-        return self.tr.element(expr)
-
-    def cos_sin(self, i):
-        return self.tr.gen(self.tv.c(i)), self.tr.gen(self.tv.s(i))
-
-    def coordinate(self, i):
-        return self.tr.gen(self.tv.q[i])
 
     def settle(self, values):
         if self.deadline is not None and time.monotonic() > self.deadline:
             raise _OutOfTime
-        return [self.tr.reduce(v) if isinstance(v, PolyElement) else v for v in values]
+        return super().settle(values)
 
 
 @dataclass(frozen=True)

@@ -24,6 +24,7 @@ from sympy.polys.rings import PolyElement
 
 from ..control.laws import ControlLaws
 from ..model import SizeBudgetExceeded, recursive
+from ..model.algebras import RingAlgebra
 from ..model.chain import Chain
 from ..model.trigpoly import TrigRing
 
@@ -31,27 +32,6 @@ STATES = 1000  # seeded states for the numeric check
 SEED = 9
 TOLERANCE = 1e-9  # relative, norm-wise; double rounding of the kernels is ~1e-15
 FLOOR = 1e-6  # where a reference is (near) zero, compare absolutely at this scale
-
-
-class RingAlgebra(recursive.Algebra):
-    """The recursions on exact ring elements: s_i, c_i, q_i generators, constants exact."""
-
-    def __init__(self, chain: Chain, tr: TrigRing):
-        super().__init__(chain)
-        self.tr = tr
-        self.tv = tr.variables
-
-    def constant(self, expr):
-        return self.tr.element(expr)
-
-    def cos_sin(self, i):
-        return self.tr.gen(self.tv.c(i)), self.tr.gen(self.tv.s(i))
-
-    def coordinate(self, i):
-        return self.tr.gen(self.tv.q[i])
-
-    def settle(self, values):
-        return [self.tr.reduce(v) if isinstance(v, PolyElement) else v for v in values]
 
 
 @dataclass(frozen=True)
