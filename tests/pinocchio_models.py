@@ -106,3 +106,40 @@ def pinocchio_configuration(model: pin.Model, q: np.ndarray) -> np.ndarray:
         else:
             out[joint.idx_q] = value
     return out
+
+
+def pinocchio_reference(
+    model: pin.Model, x: dict[str, np.ndarray], configuration=None, viscous=None
+) -> dict[str, np.ndarray]:
+    """Pinocchio's M, C, G, forward dynamics and the PD+ torques (linear; nonlinear when x has
+    alpha and beta) at every state of x: crba, computeCoriolisMatrix, computeGeneralizedGravity,
+    aba (or a solve with M when `viscous` friction b dq joins the plant) and the laws written out.
+    `configuration(q)`: Pinocchio's configuration vector of q (continuous joints), default q."""
+    data = model.createData()
+    nonlinear = "alpha" in x and "beta" in x
+    keys = ["mass_matrix", "coriolis_matrix", "gravity", "forward_dynamics", "pdplus_linear"]
+    out = {k: [] for k in keys + ["pdplus_nonlinear"] * nonlinear}
+    b = np.zeros(x["q"].shape[1]) if viscous is None else np.asarray(viscous, dtype=float)
+    for k in range(len(x["q"])):
+        q, dq = x["q"][k], x["dq"][k]
+        config = q if configuration is None else configuration(q)
+        m = pin.crba(model, data, config).copy()
+        m = np.triu(m) + np.triu(m, 1).T  # crba fills the upper triangle
+        c = pin.computeCoriolisMatrix(model, data, config, dq).copy()
+        g = pin.computeGeneralizedGravity(model, data, config).copy()
+        out["mass_matrix"].append(m)
+        out["coriolis_matrix"].append(c)
+        out["gravity"].append(g)
+        if viscous is None:
+            out["forward_dynamics"].append(pin.aba(model, data, config, dq, x["tau"][k]).copy())
+        else:
+            out["forward_dynamics"].append(np.linalg.solve(m, x["tau"][k] - c @ dq - g - b * dq))
+        feedforward = m @ x["ddq_d"][k] + c @ x["dq_d"][k] + g + b * x["dq_d"][k]
+        e, de = q - x["q_d"][k], dq - x["dq_d"][k]
+        kp, kv = x["kp"][k], x["kv"][k]
+        out["pdplus_linear"].append(feedforward - kp * e - kv * de)
+        if nonlinear:
+            alpha, beta = x["alpha"][k], x["beta"][k]
+            shaped = -kp / (alpha + np.abs(e)) * e - kv / (beta + np.abs(de)) * de
+            out["pdplus_nonlinear"].append(feedforward + shaped)
+    return {k: np.array(v) for k, v in out.items()}

@@ -14,10 +14,9 @@ import subprocess
 import sys
 
 import numpy as np
-import pinocchio as pin
 import pytest
 from emit_helpers import CFunctions, compile_object, import_module, shared_library
-from pinocchio_models import pinocchio_model
+from pinocchio_models import pinocchio_model, pinocchio_reference
 from random_arms import random_dh_arm, random_planar_arm
 
 from pdcodegen.spec import load_spec
@@ -74,27 +73,7 @@ def _states(spec, count: int = STATES, seed: int = 7) -> dict[str, np.ndarray]:
 
 def _pinocchio(spec, x: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     """Pinocchio's M, C, G, forward dynamics and both PD+ torques at every state."""
-    model = pinocchio_model(spec)
-    data = model.createData()
-    out = {k: [] for k in ("mass_matrix", "coriolis_matrix", "gravity", "forward_dynamics")}
-    out["pdplus_linear"], out["pdplus_nonlinear"] = [], []
-    for k in range(len(x["q"])):
-        q, dq = x["q"][k], x["dq"][k]
-        m = pin.crba(model, data, q).copy()
-        m = np.triu(m) + np.triu(m, 1).T
-        c = pin.computeCoriolisMatrix(model, data, q, dq).copy()
-        g = pin.computeGeneralizedGravity(model, data, q).copy()
-        out["mass_matrix"].append(m)
-        out["coriolis_matrix"].append(c)
-        out["gravity"].append(g)
-        out["forward_dynamics"].append(pin.aba(model, data, q, dq, x["tau"][k]).copy())
-        feedforward = m @ x["ddq_d"][k] + c @ x["dq_d"][k] + g
-        e, de = q - x["q_d"][k], dq - x["dq_d"][k]
-        kp, kv, alpha, beta = x["kp"][k], x["kv"][k], x["alpha"][k], x["beta"][k]
-        out["pdplus_linear"].append(feedforward - kp * e - kv * de)
-        nonlinear = -kp / (alpha + np.abs(e)) * e - kv / (beta + np.abs(de)) * de
-        out["pdplus_nonlinear"].append(feedforward + nonlinear)
-    return {k: np.array(v) for k, v in out.items()}
+    return pinocchio_reference(pinocchio_model(spec), x)
 
 
 ARGS = {

@@ -17,11 +17,10 @@ import re
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 import pytest
 import sympy as sp
 from emit_helpers import compile_object, import_module, shared_library
-from pinocchio_models import pinocchio_model
+from pinocchio_models import pinocchio_model, pinocchio_reference
 
 from pdcodegen.cli import main as cli_main
 from pdcodegen.pipeline import derive_controller
@@ -105,26 +104,9 @@ def _relative(ours, theirs) -> float:
 
 def _pinocchio(spec, x):
     """M, C, G, forward dynamics (with the spec's viscous friction) and the linear PD+."""
-    model = pinocchio_model(spec)
-    data = model.createData()
     values = spec.numeric_parameters
-    viscous = np.array([float(sp.sympify(link.viscous).xreplace(values)) for link in spec.links])
-    out = {k: [] for k in ("mass_matrix", "coriolis_matrix", "gravity", "forward_dynamics",
-                           "pdplus_linear")}  # fmt: skip
-    for k in range(STATES):
-        q, dq = x["q"][k], x["dq"][k]
-        m = pin.crba(model, data, q).copy()
-        m = np.triu(m) + np.triu(m, 1).T
-        c = pin.computeCoriolisMatrix(model, data, q, dq).copy()
-        g = pin.computeGeneralizedGravity(model, data, q).copy()
-        out["mass_matrix"].append(m)
-        out["coriolis_matrix"].append(c)
-        out["gravity"].append(g)
-        out["forward_dynamics"].append(np.linalg.solve(m, x["tau"][k] - c @ dq - g - viscous * dq))
-        ff = m @ x["ddq_d"][k] + c @ x["dq_d"][k] + g + viscous * x["dq_d"][k]
-        e, de = q - x["q_d"][k], dq - x["dq_d"][k]
-        out["pdplus_linear"].append(ff - x["kp"][k] * e - x["kv"][k] * de)
-    return {k: np.array(v) for k, v in out.items()}
+    viscous = [float(sp.sympify(link.viscous).xreplace(values)) for link in spec.links]
+    return pinocchio_reference(pinocchio_model(spec), x, viscous=viscous)
 
 
 ARGS = {

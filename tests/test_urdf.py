@@ -30,7 +30,7 @@ import pinocchio as pin
 import pytest
 import yaml
 from emit_helpers import CFunctions, compile_object, import_module, shared_library
-from pinocchio_models import pinocchio_configuration, pinocchio_model_from_urdf
+from pinocchio_models import pinocchio_configuration, pinocchio_model_from_urdf, pinocchio_reference
 from random_urdf import (
     chain_joints,
     random_urdf,
@@ -235,26 +235,7 @@ def _pinocchio(case: Case, x: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     model = pinocchio_model_from_urdf(case.urdf, [j["name"] for j in case.joints], case.gravity)
     if case.gravity is None:
         assert np.array_equal(model.gravity.linear, [0.0, 0.0, -9.81])
-    data = model.createData()
-    out = {k: [] for k in ARGS}
-    for k in range(len(x["q"])):
-        q, dq = x["q"][k], x["dq"][k]
-        config = pinocchio_configuration(model, q)
-        m = pin.crba(model, data, config).copy()
-        m = np.triu(m) + np.triu(m, 1).T
-        c = pin.computeCoriolisMatrix(model, data, config, dq).copy()
-        g = pin.computeGeneralizedGravity(model, data, config).copy()
-        out["mass_matrix"].append(m)
-        out["coriolis_matrix"].append(c)
-        out["gravity"].append(g)
-        out["forward_dynamics"].append(pin.aba(model, data, config, dq, x["tau"][k]).copy())
-        feedforward = m @ x["ddq_d"][k] + c @ x["dq_d"][k] + g
-        e, de = q - x["q_d"][k], dq - x["dq_d"][k]
-        kp, kv, alpha, beta = x["kp"][k], x["kv"][k], x["alpha"][k], x["beta"][k]
-        out["pdplus_linear"].append(feedforward - kp * e - kv * de)
-        nonlinear = -kp / (alpha + np.abs(e)) * e - kv / (beta + np.abs(de)) * de
-        out["pdplus_nonlinear"].append(feedforward + nonlinear)
-    return {k: np.array(v) for k, v in out.items()}
+    return pinocchio_reference(model, x, lambda q: pinocchio_configuration(model, q))
 
 
 ARGS = {
