@@ -143,3 +143,41 @@ def pinocchio_reference(
             shaped = -kp / (alpha + np.abs(e)) * e - kv / (beta + np.abs(de)) * de
             out["pdplus_nonlinear"].append(feedforward + shaped)
     return {k: np.array(v) for k, v in out.items()}
+
+
+# the generated kernels compared with the reference, and the arguments they take, in order
+KERNEL_ARGUMENTS = {
+    "mass_matrix": ("q",),
+    "coriolis_matrix": ("q", "dq"),
+    "gravity": ("q",),
+    "forward_dynamics": ("q", "dq", "tau"),
+    "pdplus_linear": ("q", "dq", "q_d", "dq_d", "ddq_d", "kp", "kv"),
+    "pdplus_nonlinear": ("q", "dq", "q_d", "dq_d", "ddq_d", "kp", "kv", "alpha", "beta"),
+}
+
+
+def relative_residual(ours, theirs, floor: float = 1e-6) -> float:
+    """Largest norm-wise relative difference over the states (rows of the leading axis), with
+    `floor` as the scale where the reference is (near) zero."""
+    ours = np.asarray(ours).reshape(len(ours), -1)
+    theirs = np.asarray(theirs).reshape(len(theirs), -1)
+    scale = np.maximum(np.linalg.norm(theirs, axis=1), floor)
+    return float(np.max(np.linalg.norm(ours - theirs, axis=1) / scale))
+
+
+def worst_residuals(module, c_functions, x: dict[str, np.ndarray], theirs: dict) -> dict:
+    """Per kernel of KERNEL_ARGUMENTS: (the generated Python's batch, the compiled C one state
+    at a time) largest relative residual against `theirs` (`pinocchio_reference`)."""
+    n, count = x["q"].shape[1], len(x["q"])
+    worst = {}
+    for function, keys in KERNEL_ARGUMENTS.items():
+        batch = np.asarray(getattr(module, function)(*[x[k] for k in keys]))
+        sizes = [n * n] if function.endswith("_matrix") else [n]
+        compiled = np.array(
+            [c_functions.call(function, [x[k][s] for k in keys], sizes)[0] for s in range(count)]
+        )
+        worst[function] = (
+            relative_residual(batch, theirs[function]),
+            relative_residual(compiled, theirs[function]),
+        )
+    return worst

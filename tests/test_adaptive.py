@@ -149,3 +149,17 @@ def test_simulate_adaptive_writes_the_scenario(tmp_path, capsys):
     status = cli_main(["simulate", str(twolink), "--controller", "adaptive", "-o", str(tmp_path)])
     err = capsys.readouterr().err
     assert status == 2 and "controller.adaptive" in err, err
+
+
+def test_a_run_time_length_with_the_regressor_exits_2(tmp_path, capsys):
+    """Y is built for one geometry: a run-time parameter may not set a length then."""
+    from pdcodegen.cli import main as cli_main
+
+    text = SPEC.read_text().replace("runtime: [me, lce, Ie]", "runtime: [me, l1]")
+    assert "runtime: [me, l1]" in text
+    path = tmp_path / "length.yaml"
+    path.write_text(text)
+    status = cli_main(["derive", str(path), "-o", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert status == 2 and "runtime[1]" in err and "links[0].length" in err, err
+    assert not (tmp_path / "out").exists()

@@ -257,9 +257,10 @@ def test_friction_is_identified_on_request(tmp_path, capsys, twolink):
 
 @pytest.mark.parametrize("with_ddq", [True, False], ids=["logged-ddq", "savitzky-golay"])
 def test_standard_deviations_match_the_spread_over_noise_draws(tmp_path, twolink, with_ddq):
-    from pdcodegen.identify import identify, numeric_chain
+    from pdcodegen.identify import identify
     from pdcodegen.identify.estimate import least_squares
     from pdcodegen.identify.filtering import states
+    from pdcodegen.model.chain import build_chain
     from pdcodegen.model.regressor import regressor_function
 
     t, q, dq, ddq = _motion(2, 5.0, 250.0, seed=6)
@@ -267,7 +268,7 @@ def test_standard_deviations_match_the_spread_over_noise_draws(tmp_path, twolink
     data = _write_csv(tmp_path / "log.csv", t, q, dq, ddq if with_ddq else None, clean)
     spec = load_spec(TWOLINK)
     first = identify(spec, data)
-    function = regressor_function(numeric_chain(spec))
+    function = regressor_function(build_chain(spec))
     rng = np.random.default_rng(16)
     estimates, stds = [], []
     for _ in range(250):

@@ -16,14 +16,17 @@ import sys
 import numpy as np
 import pytest
 from emit_helpers import CFunctions, compile_object, import_module, shared_library
-from pinocchio_models import pinocchio_model, pinocchio_reference
+from pinocchio_models import (
+    pinocchio_model,
+    pinocchio_reference,
+    worst_residuals,
+)
 from random_arms import random_dh_arm, random_planar_arm
 
 from pdcodegen.spec import load_spec
 
 STATES = 200
 TOLERANCE = 1e-9  # relative, norm-wise per state; double rounding is ~1e-14
-FLOOR = 1e-6
 ARMS = [("dh", 2, 11), ("dh", 3, 12), ("dh", 4, 13), ("dh", 5, 14), ("dh", 6, 15),
         ("dh", 7, 16), ("dh", 7, 17), ("planar", 5, 18)]  # fmt: skip
 
@@ -76,20 +79,8 @@ def _pinocchio(spec, x: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     return pinocchio_reference(pinocchio_model(spec), x)
 
 
-ARGS = {
-    "mass_matrix": ("q",),
-    "coriolis_matrix": ("q", "dq"),
-    "gravity": ("q",),
-    "forward_dynamics": ("q", "dq", "tau"),
-    "pdplus_linear": ("q", "dq", "q_d", "dq_d", "ddq_d", "kp", "kv"),
-    "pdplus_nonlinear": ("q", "dq", "q_d", "dq_d", "ddq_d", "kp", "kv", "alpha", "beta"),
-}
 
 
-def _relative(ours: np.ndarray, theirs: np.ndarray) -> float:
-    ours, theirs = ours.reshape(len(ours), -1), theirs.reshape(len(theirs), -1)
-    scale = np.maximum(np.linalg.norm(theirs, axis=1), FLOOR)
-    return float(np.max(np.linalg.norm(ours - theirs, axis=1) / scale))
 
 
 @pytest.mark.parametrize("kind, n, seed", ARMS, ids=[f"{k}{n}-{s}" for k, n, s in ARMS])
@@ -99,17 +90,7 @@ def test_generated_python_and_c_agree_with_pinocchio(arms, kind, n, seed, tmp_pa
     theirs = _pinocchio(spec, x)
     module = import_module(folder / f"{spec.name}.py", f"random_arm_{kind}{n}_{seed}")
     c = CFunctions(shared_library(compile_object(folder, spec.name)), spec.name, n, "double")
-    worst = {}
-    for function, keys in ARGS.items():
-        batch = np.asarray(getattr(module, function)(*[x[k] for k in keys]))
-        sizes = [n * n] if function.endswith("_matrix") else [n]
-        compiled = np.array(
-            [c.call(function, [x[k][s] for k in keys], sizes)[0] for s in range(STATES)]
-        )
-        worst[function] = (
-            _relative(batch, theirs[function]),
-            _relative(compiled, theirs[function]),
-        )
+    worst = worst_residuals(module, c, x, theirs)
     assert max(max(v) for v in worst.values()) <= TOLERANCE, worst
 
 

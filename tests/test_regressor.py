@@ -24,7 +24,12 @@ import numpy as np
 import pinocchio as pin
 import pytest
 import sympy as sp
-from pinocchio_models import pinocchio_configuration, pinocchio_model, pinocchio_model_from_urdf
+from pinocchio_models import (
+    pinocchio_configuration,
+    pinocchio_model,
+    pinocchio_model_from_urdf,
+    relative_residual,
+)
 from random_arms import random_dh_arm
 from random_urdf import chain_joints, random_urdf
 
@@ -36,7 +41,6 @@ from pdcodegen.spec import load_spec, parse_spec
 ROOT = Path(__file__).resolve().parents[1]
 STATES = 200
 TOLERANCE = 1e-9  # relative, norm-wise per state
-FLOOR = 1e-6
 
 # A standard-DH arm with drives: armature, viscous and smooth Coulomb friction (two widths),
 # theta offsets (so Pinocchio's joint frames are not the chain's), a prismatic joint.
@@ -157,10 +161,6 @@ def cases(tmp_path_factory):
     return get
 
 
-def _relative(ours: np.ndarray, theirs: np.ndarray) -> float:
-    ours, theirs = ours.reshape(len(ours), -1), theirs.reshape(len(theirs), -1)
-    scale = np.maximum(np.linalg.norm(theirs, axis=1), FLOOR)
-    return float(np.max(np.linalg.norm(ours - theirs, axis=1) / scale))
 
 
 # --- the parameter vector -----------------------------------------------------------------
@@ -218,8 +218,8 @@ def test_regressor_times_theta_is_pinocchios_inverse_dynamics(cases, name):
         rnea.append(pin.rnea(case.model, case.data, case.config(q), v, a).copy())
         regressor.append(case.pin_regressor(q, v, a) @ case.pin_theta() + case.model.armature * a)
     friction = _friction(case.chain, x["dq"])
-    assert _relative(ours, np.array(rnea) + friction) <= TOLERANCE
-    assert _relative(ours, np.array(regressor) + friction) <= TOLERANCE
+    assert relative_residual(ours, np.array(rnea) + friction) <= TOLERANCE
+    assert relative_residual(ours, np.array(regressor) + friction) <= TOLERANCE
     assert np.max(np.abs(ours)) > 1.0  # not trivially zero
 
 
@@ -311,9 +311,9 @@ def test_a_reference_velocity_gives_m_ddq_r_plus_c_dq_r_plus_g(cases, name):
         mass, coriolis, gravity = case.pin_dynamics(q, dq)
         theirs.append(mass @ ddq_r + coriolis @ dq_r + gravity)
     theirs = np.array(theirs) + _friction(case.chain, x["dq_r"])
-    assert _relative(ours, theirs) <= TOLERANCE
+    assert relative_residual(ours, theirs) <= TOLERANCE
     x_same = dict(x, dq_r=x["dq"])  # and it is not the velocity product at dq
-    assert _relative(case.ours(x_same) @ case.theta, theirs) > 1e-3
+    assert relative_residual(case.ours(x_same) @ case.theta, theirs) > 1e-3
 
 
 @pytest.mark.parametrize("name", ["twolink", "puma560"])
@@ -335,7 +335,7 @@ def test_a_reference_velocity_agrees_with_the_closed_form(cases, derived, name):
         + np.array(gravity(q, dq), dtype=float).ravel()
         for q, dq, r, a in zip(x["q"], x["dq"], x["dq_r"], x["ddq_r"], strict=True)
     ]
-    assert _relative(ours, np.array(theirs)) <= TOLERANCE
+    assert relative_residual(ours, np.array(theirs)) <= TOLERANCE
 
 
 def test_body_and_base_coordinates_give_the_same_regressor(cases):
@@ -391,7 +391,7 @@ def _check_base(case: Case, base: rg.BaseParameters, seed: int) -> None:
     reduced = base.reduce(y)
     rng = np.random.default_rng(seed)
     for theta in (case.theta, rng.uniform(-1, 1, len(case.theta))):
-        assert _relative(reduced @ base.values(theta), y @ theta) <= TOLERANCE
+        assert relative_residual(reduced @ base.values(theta), y @ theta) <= TOLERANCE
 
 
 # Two-link planar arm, both axes along z, gravity in the plane, link 1 of length l1 = 1: every

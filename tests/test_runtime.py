@@ -20,7 +20,12 @@ import numpy as np
 import pytest
 import sympy as sp
 from emit_helpers import compile_object, import_module, shared_library
-from pinocchio_models import pinocchio_model, pinocchio_reference
+from pinocchio_models import (
+    KERNEL_ARGUMENTS,
+    pinocchio_model,
+    pinocchio_reference,
+    relative_residual,
+)
 
 from pdcodegen.cli import main as cli_main
 from pdcodegen.pipeline import derive_controller
@@ -30,7 +35,6 @@ TESTS = Path(__file__).resolve().parent
 PAYLOAD = TESTS / "specs" / "twolink_payload.yaml"
 STATES = 200
 TOLERANCE = 1e-9
-FLOOR = 1e-6
 
 ARM3 = """
 name: arm3_tool
@@ -96,10 +100,6 @@ def _states(n: int, seed: int = 3) -> dict[str, np.ndarray]:
     }
 
 
-def _relative(ours, theirs) -> float:
-    ours, theirs = np.reshape(ours, (len(ours), -1)), np.reshape(theirs, (len(theirs), -1))
-    scale = np.maximum(np.linalg.norm(theirs, axis=1), FLOOR)
-    return float(np.max(np.linalg.norm(ours - theirs, axis=1) / scale))
 
 
 def _pinocchio(spec, x):
@@ -109,13 +109,8 @@ def _pinocchio(spec, x):
     return pinocchio_reference(pinocchio_model(spec), x, viscous=viscous)
 
 
-ARGS = {
-    "mass_matrix": ("q",),
-    "coriolis_matrix": ("q", "dq"),
-    "gravity": ("q",),
-    "forward_dynamics": ("q", "dq", "tau"),
-    "pdplus_linear": ("q", "dq", "q_d", "dq_d", "ddq_d", "kp", "kv"),
-}
+# the nonlinear law needs alpha, beta, which these states do not draw
+ARGS = {k: v for k, v in KERNEL_ARGUMENTS.items() if k != "pdplus_nonlinear"}
 
 
 def _params_struct(spec):
@@ -152,9 +147,12 @@ def test_changed_values_agree_with_pinocchio_in_python_and_c(derived):
              for s in range(STATES)]
         )  # fmt: skip
         reference = theirs[function]
-        worst[function] = (_relative(batch, reference), _relative(compiled, reference))
+        worst[function] = (
+            relative_residual(batch, reference),
+            relative_residual(compiled, reference),
+        )
         # the values matter: with them, the defaults' dynamics is far off
-        moved = _relative(reference, defaults[function])
+        moved = relative_residual(reference, defaults[function])
         assert moved > 1e-3 or (function == "gravity" and n == 2)
     assert max(max(v) for v in worst.values()) <= TOLERANCE, worst
 
@@ -165,7 +163,8 @@ def test_defaults_are_the_specs_values(derived):
     n = spec.ndof
     x = _states(n, seed=5)
     theirs = _pinocchio(spec, x)
-    assert _relative(np.asarray(module.mass_matrix(x["q"])), theirs["mass_matrix"]) <= TOLERANCE
+    ours = np.asarray(module.mass_matrix(x["q"]))
+    assert relative_residual(ours, theirs["mass_matrix"]) <= TOLERANCE
     params = _params_struct(spec).in_dll(library, f"{spec.name}_default_params")
     assert {s.name: getattr(params, s.name) for s in spec.runtime} == pytest.approx(
         {s.name: float(v) for s, v in spec.runtime_defaults.items()}, rel=1e-15

@@ -30,7 +30,12 @@ import pinocchio as pin
 import pytest
 import yaml
 from emit_helpers import CFunctions, compile_object, import_module, shared_library
-from pinocchio_models import pinocchio_configuration, pinocchio_model_from_urdf, pinocchio_reference
+from pinocchio_models import (
+    pinocchio_configuration,
+    pinocchio_model_from_urdf,
+    pinocchio_reference,
+    worst_residuals,
+)
 from random_urdf import (
     chain_joints,
     random_urdf,
@@ -45,7 +50,6 @@ TESTS = Path(__file__).resolve().parent
 UR5E = ROOT / "derive" / "ur5e.urdf"
 STATES = 200
 TOLERANCE = 1e-9  # relative, norm-wise per state; double rounding is ~1e-14
-FLOOR = 1e-6
 SECONDS = 5.0  # an input that is refused is refused quickly
 DERIVE_TIMEOUT = 600
 WORKERS = 2
@@ -238,20 +242,8 @@ def _pinocchio(case: Case, x: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     return pinocchio_reference(model, x, lambda q: pinocchio_configuration(model, q))
 
 
-ARGS = {
-    "mass_matrix": ("q",),
-    "coriolis_matrix": ("q", "dq"),
-    "gravity": ("q",),
-    "forward_dynamics": ("q", "dq", "tau"),
-    "pdplus_linear": ("q", "dq", "q_d", "dq_d", "ddq_d", "kp", "kv"),
-    "pdplus_nonlinear": ("q", "dq", "q_d", "dq_d", "ddq_d", "kp", "kv", "alpha", "beta"),
-}
 
 
-def _relative(ours: np.ndarray, theirs: np.ndarray) -> float:
-    ours, theirs = ours.reshape(len(ours), -1), theirs.reshape(len(theirs), -1)
-    scale = np.maximum(np.linalg.norm(theirs, axis=1), FLOOR)
-    return float(np.max(np.linalg.norm(ours - theirs, axis=1) / scale))
 
 
 def _c_library(folder: Path, name: str) -> ctypes.CDLL:
@@ -267,17 +259,7 @@ def test_generated_python_and_c_agree_with_pinocchio_on_the_same_urdf(derivation
     module = import_module(folder / f"{built.name}.py", f"urdf_{built.name}")
     assert module.NDOF == n
     c = CFunctions(_c_library(folder, built.name), built.name, n, "double")
-    worst = {}
-    for function, keys in ARGS.items():
-        batch = np.asarray(getattr(module, function)(*[x[k] for k in keys]))
-        sizes = [n * n] if function.endswith("_matrix") else [n]
-        compiled = np.array(
-            [c.call(function, [x[k][s] for k in keys], sizes)[0] for s in range(STATES)]
-        )
-        worst[function] = (
-            _relative(batch, theirs[function]),
-            _relative(compiled, theirs[function]),
-        )
+    worst = worst_residuals(module, c, x, theirs)
     assert max(max(v) for v in worst.values()) <= TOLERANCE, worst
 
 

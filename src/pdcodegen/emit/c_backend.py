@@ -18,16 +18,6 @@ from ..templating import preamble, render
 from .c_printer import c_literal, kernel_function
 from .casadi_kernels import Kernel, Port, Step
 
-_RANGE_NONNEGATIVE = ">= 0 (it sets a mass, a principal inertia or a drive)"
-_RANGE_REAL = "any finite value"
-
-
-def runtime_ranges(laws: ControlLaws) -> list[tuple]:
-    """(symbol, the spec's value, valid range in words) of each run-time parameter."""
-    spec = laws.spec
-    ranges = {True: _RANGE_NONNEGATIVE, False: _RANGE_REAL}
-    return [(s, spec.parameters[s], ranges[s in spec.runtime_nonnegative]) for s in spec.runtime]
-
 PRECISIONS = ("double", "float")
 
 
@@ -117,7 +107,7 @@ def _constant_arrays(laws: ControlLaws, prefix: str, real: str) -> list[dict]:
 
 def _ntheta(laws: ControlLaws) -> dict | None:
     """The size and the names, in order, of theta, when the robot has a regressor."""
-    if not (laws.spec.regressor or laws.adaptive is not None):
+    if not laws.spec.regressor:
         return None
     import textwrap
 
@@ -154,7 +144,7 @@ def emit_c(laws: ControlLaws, kernels: tuple[Kernel, ...], precision: str) -> di
         "ntheta": _ntheta(laws),
         "runtime": [
             {"name": s.name, "default": c_literal(v, real), "range": r}
-            for s, v, r in runtime_ranges(laws)
+            for s, v, r in spec.runtime_ranges
         ],
         "kernels": [Code(kernel_function(k, prefix, real)) for k in _printed_kernels(kernels)],
         "casadi_version": ca.__version__,

@@ -17,24 +17,13 @@ from dataclasses import dataclass
 import casadi as ca
 
 from .casadi_kernels import Kernel
+from .printing import BINARY, MATH_CALLS, strip_parentheses
 
 _MAX_DEPTH = 6  # nesting of a folded expression; deeper ones get a name (readable lines)
 _MAX_TEXT = 90  # characters of a folded expression before it gets a name
 
-_BINARY = {ca.OP_ADD: "+", ca.OP_SUB: "-", ca.OP_MUL: "*", ca.OP_DIV: "/"}
-_CALLS = {
-    ca.OP_SIN: "sin",
-    ca.OP_COS: "cos",
-    ca.OP_TAN: "tan",
-    ca.OP_EXP: "exp",
-    ca.OP_TANH: "tanh",
-    ca.OP_ATAN: "atan",
-    ca.OP_SQRT: "sqrt",
-    ca.OP_FABS: "fabs",
-    ca.OP_FMAX: "fmax",
-    ca.OP_POW: "pow",
-    ca.OP_CONSTPOW: "pow",
-}
+_BINARY = BINARY
+_CALLS = {**MATH_CALLS, ca.OP_FABS: "fabs", ca.OP_FMAX: "fmax"}
 
 
 def c_literal(value: float, real: str) -> str:
@@ -111,19 +100,6 @@ def _template(op: int, real: str) -> str:
     return _UNARY[op].replace("{two}", c_literal(2.0, real)).replace("{one}", c_literal(1.0, real))
 
 
-def _strip(expr: str) -> str:
-    """Drop one pair of outer parentheses when they enclose the whole expression."""
-    if not (expr.startswith("(") and expr.endswith(")")):
-        return expr
-    depth = 0
-    for pos, ch in enumerate(expr):
-        depth += ch == "("
-        depth -= ch == ")"
-        if depth == 0 and pos < len(expr) - 1:
-            return expr
-    return expr[1:-1]
-
-
 def kernel_body(kernel: Kernel, real: str) -> list[str]:
     """The statements of the kernel's C function, indented, in evaluation order."""
     nodes, outputs = _nodes(kernel, real)
@@ -138,7 +114,7 @@ def kernel_body(kernel: Kernel, real: str) -> list[str]:
         if node.uses > 1 or node.depth >= _MAX_DEPTH or len(node.text) > _MAX_TEXT:
             node.name = f"w{counter}"
             counter += 1
-            lines.append(f"  const {real} {node.name} = {_strip(node.text)};")
+            lines.append(f"  const {real} {node.name} = {strip_parentheses(node.text)};")
             node.depth = 0
     read = set()
     for node in nodes:
@@ -147,7 +123,7 @@ def kernel_body(kernel: Kernel, real: str) -> list[str]:
     for output, nonzero, index in outputs:
         node = nodes[index]
         value = node.name or node.text
-        lines.append(f"  {kernel.outputs[output].name}[{nonzero}] = {_strip(value)};")
+        lines.append(f"  {kernel.outputs[output].name}[{nonzero}] = {strip_parentheses(value)};")
     unused = [p.name for p in kernel.inputs if p.name not in read]
     # an input the result does not depend on (a one-link arm's M reads no q) is said to be so
     return [f"  (void){name};" for name in unused] + lines

@@ -375,7 +375,7 @@ def build_kernels(laws: ControlLaws) -> tuple[Kernel, ...]:
                 buffers=(ff_port,),
             )
         )
-    if laws.adaptive is not None or laws.spec.regressor:
+    if laws.spec.regressor:  # implied by the adaptive law
         kernels += _regressor_kernels(laws, x, to_sx, _kernel, port)
     if laws.trajectory is not None:
         traj = laws.trajectory
@@ -450,33 +450,6 @@ def cheapest_frames(chain: Chain, alg: SXAlgebra, column: dict) -> str:
     return "world" if cost("world") < cost("body") else "body"
 
 
-def regressor_chain(chain: Chain) -> Chain:
-    """The chain the regressor is built from: run-time parameters at their defaults in the
-    bodies and drives (the regressor replaces those by theta); the geometry must be numeric."""
-    if not chain.runtime:
-        return chain
-    defaults = chain.runtime_defaults
-
-    def put(x):
-        return sp.sympify(x).xreplace(defaults)
-
-    for joint in chain.joints:
-        geometry = [*joint.rotation, *joint.translation, *joint.axis]
-        if any(sp.sympify(g).free_symbols & set(chain.runtime) for g in geometry):
-            raise ValueError("a run-time parameter sets the geometry")
-    bodies = tuple(
-        dataclasses.replace(b, mass=put(b.mass), com=tuple(put(c) for c in b.com),
-                            inertia=b.inertia.applyfunc(put))
-        for b in chain.bodies
-    )  # fmt: skip
-    joints = tuple(
-        dataclasses.replace(j, armature=put(j.armature), viscous=put(j.viscous),
-                            coulomb=put(j.coulomb), coulomb_velocity=put(j.coulomb_velocity))
-        for j in chain.joints
-    )  # fmt: skip
-    return dataclasses.replace(chain, bodies=bodies, joints=joints, runtime=(), runtime_defaults={})
-
-
 def _regressor_kernels(laws: ControlLaws, x: dict, to_sx, kernel, port) -> list:
     """regressor(q, dq, dq_r, ddq_r) -> Y, parameters() -> theta and, when the spec asks for
     the adaptive law, pdplus_adaptive(...) -> tau, dtheta_hat."""
@@ -486,7 +459,7 @@ def _regressor_kernels(laws: ControlLaws, x: dict, to_sx, kernel, port) -> list:
     n = chain.ndof
     lay = reg.layout(chain)
     size = lay.size
-    function = reg.regressor_function(regressor_chain(chain))
+    function = reg.regressor_function(chain)
     theta_doc = "standard inertial parameters theta (order: see the header)"
     theta_port = Port("theta", size, size, 1, theta_doc, size_macro="NTHETA")
     y_port = Port("Y", n * size, n, size, "regressor Y, n x NTHETA, row-major", matrix=True,

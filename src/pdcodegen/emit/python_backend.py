@@ -40,24 +40,13 @@ from ..control.laws import ControlLaws
 from ..safe_text import Code
 from ..templating import preamble, render
 from .casadi_kernels import Kernel, Port
+from .printing import BINARY, MATH_CALLS, strip_parentheses
 
 _MAX_DEPTH = 24  # nesting of folded expressions; CPython's parser refuses about 200
 
-_BINARY = {ca.OP_ADD: "+", ca.OP_SUB: "-", ca.OP_MUL: "*", ca.OP_DIV: "/"}
+_BINARY = BINARY
 _COMMUTATIVE = {ca.OP_ADD, ca.OP_MUL}  # a op b == b op a, bit for bit, in IEEE arithmetic
-_CALLS = {
-    ca.OP_SIN: "sin",
-    ca.OP_COS: "cos",
-    ca.OP_TAN: "tan",
-    ca.OP_EXP: "exp",
-    ca.OP_TANH: "tanh",
-    ca.OP_ATAN: "atan",
-    ca.OP_SQRT: "sqrt",
-    ca.OP_POW: "pow",
-    ca.OP_CONSTPOW: "pow",
-    ca.OP_FABS: "abs",
-    ca.OP_FMAX: "max",
-}
+_CALLS = {**MATH_CALLS, ca.OP_FABS: "abs", ca.OP_FMAX: "max"}
 _BUILTINS = {"abs", "max"}
 # The function each printing calls: `math`'s (imported as _sin, ...) for one state, numpy's for
 # batches. `abs` is the builtin, which serves floats and arrays alike, so nothing is imported.
@@ -187,7 +176,7 @@ def python_function_body(kernel: Kernel) -> PythonBody:
         else:
             number, count = count, count + 1
         # printed before the target takes its name, which may be that of a value read here
-        lines.append(f"w{number} = {_strip(_nested(nodes, target, _SINGLE, root=True))}")
+        lines.append(f"w{number} = {strip_parentheses(_nested(nodes, target, _SINGLE, root=True))}")
         batch.assign(f"w{number}", target)
         nodes[target].name = f"w{number}"
         if target not in last_read and target not in kept:
@@ -195,7 +184,7 @@ def python_function_body(kernel: Kernel) -> PythonBody:
     results, offset = [], 0
     for port in kernel.outputs:
         part = entries[offset : offset + port.size]
-        results.append([_strip(_nested(nodes, i, _SINGLE)) for i in part])
+        results.append([strip_parentheses(_nested(nodes, i, _SINGLE)) for i in part])
         offset += port.size
     batch_results = [batch.result(i) for i in entries]
     called = set().union(*(nodes[i].calls for i in [*reads, *entries]))
@@ -274,7 +263,8 @@ class _BatchPrinter:
         else:
             number, self._count = self._count, self._count + 1
         temporary = f"t{number}"
-        self.lines.append(f"{temporary} = {_strip(_template(node.op, _BATCH).format(*operands))}")
+        value = strip_parentheses(_template(node.op, _BATCH).format(*operands))
+        self.lines.append(f"{temporary} = {value}")
         self._fresh.add(temporary)
         return temporary
 
@@ -282,19 +272,6 @@ class _BatchPrinter:
         if value in self._fresh:
             self._fresh.discard(value)
             heapq.heappush(self._free, int(value[1:]))
-
-
-def _strip(expr: str) -> str:
-    """Drop one pair of outer parentheses when they enclose the whole expression."""
-    if not (expr.startswith("(") and expr.endswith(")")):
-        return expr
-    depth = 0
-    for pos, ch in enumerate(expr):
-        depth += ch == "("
-        depth -= ch == ")"
-        if depth == 0 and pos < len(expr) - 1:
-            return expr
-    return expr[1:-1]
 
 
 def _return_value(port: Port, entries: list[str]) -> str:

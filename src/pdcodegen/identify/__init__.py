@@ -13,20 +13,19 @@
 4. `report`: identify.md and identify.json; `spec_writer`: `--write-spec`, a spec with the
    standard parameters closest to the spec's own that have the identified base parameters.
 
-The regressor, the standard parameters and the base parameters are `model.regressor`'s; this
-package only adapts the chain it is given (`numeric_chain`: run-time parameters at the spec's
-values, since the regressor needs a numeric chain).
+The regressor, the standard parameters and the base parameters are `model.regressor`'s, on the
+spec's chain (run-time parameters, if any, at the spec's values).
 """
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import PdcodegenError
+from ..model.chain import build_chain
 from .data import MAX_DATA_BYTES, DataError, Log, read_log
 from .filtering import Acceleration, States
 
@@ -73,16 +72,6 @@ class Identification:
         return summary_lines(self)
 
 
-def numeric_chain(spec):
-    """The spec's chain with every parameter at its value, run-time parameters included (the
-    regressor needs numbers; an adapter, as `build_chain` keeps run-time parameters symbolic)."""
-    from ..model.chain import build_chain
-
-    if spec.runtime:
-        spec = dataclasses.replace(spec, runtime=(), runtime_nonnegative=frozenset())
-    return build_chain(spec)
-
-
 def needed_samples(rank: int) -> int:
     """Samples the regression needs for `rank` base parameters: twice as many, plus 10."""
     return 2 * rank + MIN_EXTRA_SAMPLES
@@ -106,7 +95,7 @@ def identify(
 
     say = log or (lambda *a, **k: None)
     spec.require_values("identification")
-    chain = numeric_chain(spec)
+    chain = build_chain(spec)  # run-time parameters at their values: Chain.value
     data = read_log(data_path, chain.ndof)  # the file's format first: fast, before the model
     if data.ddq is None:
         filtering.check_uniform(data)
@@ -157,6 +146,5 @@ __all__ = [
     "IdentifyError",
     "identify",
     "needed_samples",
-    "numeric_chain",
     "read_log",
 ]

@@ -418,9 +418,9 @@ def identified_spec(ident, target: str | Path) -> IdentifiedSpec:
 def _check_read_back(ident, written) -> None:
     """The written spec's base parameters are the estimate (to 1e-8 of the largest)."""
     from ..model import regressor
-    from . import numeric_chain
+    from ..model.chain import build_chain
 
-    chain = numeric_chain(written)
+    chain = build_chain(written)
     lay = ident.layout
     theta = regressor.standard_parameters(chain, lay.armature, lay.friction)
     values = ident.base.values(theta)

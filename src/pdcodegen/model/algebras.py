@@ -31,8 +31,8 @@ class SXAlgebra(recursive.Algebra):
     def constant(self, expr):
         expr = sp.sympify(expr)
         if self.runtime is not None and expr.free_symbols & set(self.chain.runtime):
-            opaque = {s: sp.Float(v, 40) for s, v in self.chain.constants.values.items()}
-            return self.runtime(sp.expand(expr.xreplace(opaque)))
+            # opaque sin/cos constants as their 40-digit values; the parameters as inputs p
+            return self.runtime(sp.expand(expr.xreplace(self.chain.constants.values)))
         return self.chain.value(expr)
 
     def cos_sin(self, i: int):

@@ -317,6 +317,35 @@ def passivity_rnea(
     return alg.settle([add(t, mul(a, x)) for t, a, x in zip(tau, armature, ddq_r, strict=True)])
 
 
+def _body_force(alg: Algebra, body: _Body, velocity, reference, acceleration, moving, same):
+    """Body i's force (n, f) in the frame its inertia, motions and accelerations are given in.
+
+    With `moving` (dq and dq_r given) and dq_r not dq itself: f = I (a - 1/2 v x v_r) +
+    1/2 [v x* (I v_r) + v_r x* (I v)], the factorisation B(v) v_r of the module doc with its two
+    I-products on accelerations merged; with dq_r = dq the ordinary RNEA's I a + v x* (I v);
+    without velocities I a."""
+    (w, v), (wr, vr), (aw, av) = velocity, reference, acceleration
+    if moving and not same:
+        half = alg.number(sp.Rational(1, 2))
+        xw, xv = _motion_cross(w, v, wr, vr)
+        fn, ff = _inertia_times(
+            body,
+            [sub(a, mul(half, x)) for a, x in zip(aw, xw, strict=True)],
+            [sub(a, mul(half, x)) for a, x in zip(av, xv, strict=True)],
+        )
+        rn, rf = _inertia_times(body, wr, vr)
+        hn, hf = _inertia_times(body, w, v)
+        an, af = _motion_cross_force(w, v, rn, rf)
+        bn, bf = _motion_cross_force(wr, vr, hn, hf)
+        return add3(fn, scale3(half, add3(an, bn))), add3(ff, scale3(half, add3(af, bf)))
+    fn, ff = _inertia_times(body, aw, av)
+    if moving:  # the ordinary RNEA: v x* (I v)
+        hn, hf = _inertia_times(body, w, v)
+        bn, bf = _motion_cross_force(w, v, hn, hf)
+        fn, ff = add3(fn, bn), add3(ff, bf)
+    return fn, ff
+
+
 def passivity_rnea_body(alg: Algebra, dq=None, dq_r=None, ddq_r=None, gravity=True) -> list:
     """`passivity_rnea` in body coordinates: each body's motion and force in its own frame."""
     chain = alg.chain
@@ -353,29 +382,8 @@ def passivity_rnea_body(alg: Algebra, dq=None, dq_r=None, ddq_r=None, gravity=Tr
             cw, cv = _motion_cross(w, v, sw, sv)
             aw, av = add3(aw, cw), add3(av, cv)
         aw, av = alg.settle(aw), alg.settle(av)
-        body = bodies[i]
-        if dq is not None and dq_r is not None and not same:
-            # f = I (a - 1/2 v x v_r) + 1/2 [v x* (I v_r) + v_r x* (I v)]: the factorisation
-            # B(v) v_r of the module doc with its two I-products on accelerations merged
-            half = alg.number(sp.Rational(1, 2))
-            xw, xv = _motion_cross(w, v, wr, vr)
-            fn, ff = _inertia_times(
-                body,
-                [sub(a, mul(half, x)) for a, x in zip(aw, xw, strict=True)],
-                [sub(a, mul(half, x)) for a, x in zip(av, xv, strict=True)],
-            )
-            rn, rf = _inertia_times(body, wr, vr)
-            hn, hf = _inertia_times(body, w, v)
-            an, af = _motion_cross_force(w, v, rn, rf)
-            bn, bf = _motion_cross_force(wr, vr, hn, hf)
-            fn = add3(fn, scale3(half, add3(an, bn)))
-            ff = add3(ff, scale3(half, add3(af, bf)))
-        else:
-            fn, ff = _inertia_times(body, aw, av)
-            if dq is not None and dq_r is not None:  # the ordinary RNEA: v x* (I v)
-                hn, hf = _inertia_times(body, w, v)
-                bn, bf = _motion_cross_force(w, v, hn, hf)
-                fn, ff = add3(fn, bn), add3(ff, bf)
+        moving = dq is not None and dq_r is not None
+        fn, ff = _body_force(alg, bodies[i], (w, v), (wr, vr), (aw, av), moving, same)
         forces.append([alg.settle(fn), alg.settle(ff)])
     tau = [0] * n
     for i in reversed(range(n)):
@@ -521,7 +529,6 @@ def passivity_rnea_world(alg: Algebra, dq=None, dq_r=None, ddq_r=None, gravity=T
     velocity, reference = [0] * 6, [0] * 6
     gravity_ = [neg(alg.number(g)) for g in alg.chain.gravity] if gravity else [0, 0, 0]
     acceleration = [0, 0, 0] + gravity_
-    half = alg.number(sp.Rational(1, 2))
     forces = []
     for i, frame in enumerate(frames):
         column = frame.column
@@ -541,25 +548,8 @@ def passivity_rnea_world(alg: Algebra, dq=None, dq_r=None, ddq_r=None, gravity=T
         w, v = velocity[:3], velocity[3:]
         wr, vr = reference[:3], reference[3:]
         aw, av = acceleration[:3], acceleration[3:]
-        if dq is not None and dq_r is not None and not same:
-            xw, xv = _motion_cross(w, v, wr, vr)
-            fn, ff = _inertia_times(
-                body,
-                [sub(a, mul(half, x)) for a, x in zip(aw, xw, strict=True)],
-                [sub(a, mul(half, x)) for a, x in zip(av, xv, strict=True)],
-            )
-            rn, rf = _inertia_times(body, wr, vr)
-            hn, hf = _inertia_times(body, w, v)
-            an, af = _motion_cross_force(w, v, rn, rf)
-            bn, bf = _motion_cross_force(wr, vr, hn, hf)
-            fn = add3(fn, scale3(half, add3(an, bn)))
-            ff = add3(ff, scale3(half, add3(af, bf)))
-        else:
-            fn, ff = _inertia_times(body, aw, av)
-            if dq is not None and dq_r is not None:
-                hn, hf = _inertia_times(body, w, v)
-                bn, bf = _motion_cross_force(w, v, hn, hf)
-                fn, ff = add3(fn, bn), add3(ff, bf)
+        moving = dq is not None and dq_r is not None
+        fn, ff = _body_force(alg, body, (w, v), (wr, vr), (aw, av), moving, same)
         forces.append(alg.settle(fn + ff))
     tau = [0] * n
     total_force = [0] * 6

@@ -197,6 +197,17 @@ def standard_parameters(
 # --- the chain with symbolic inertial constants -----------------------------------------------
 
 
+def body_from_parameters(values) -> Body:
+    """The body with standard parameters (m, m c, inertia about the origin), `body_parameters`'
+    inverse: `Body` holds the COM and the centroidal tensor, theta_h / theta_m and
+    theta_I - theta_m (|c|^2 1 - c c^T)."""
+    m, hx, hy, hz, ixx, ixy, iyy, ixz, iyz, izz = values
+    c = sp.Matrix([hx, hy, hz]) / m
+    about_origin = sp.Matrix([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+    centroidal = about_origin - m * ((c.T * c)[0, 0] * sp.eye(3) - c * c.T)
+    return Body(mass=m, com=tuple(c), inertia=centroidal)
+
+
 def _parametric_chain(chain: Chain, lay: Layout, theta: list[sp.Symbol]) -> Chain:
     """`chain` with body i's mass theta_m, first moment theta_h and inertia about the origin
     theta_I (symbols), armature theta_Ia (or 0) and no friction; kinematics unchanged.
@@ -207,11 +218,7 @@ def _parametric_chain(chain: Chain, lay: Layout, theta: list[sp.Symbol]) -> Chai
     """
     bodies = []
     for i in range(chain.ndof):
-        m, hx, hy, hz, ixx, ixy, iyy, ixz, iyz, izz = theta[10 * i : 10 * i + 10]
-        c = sp.Matrix([hx, hy, hz]) / m
-        about_origin = sp.Matrix([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
-        centroidal = about_origin - m * ((c.T * c)[0, 0] * sp.eye(3) - c * c.T)
-        body = Body(mass=m, com=tuple(c), inertia=centroidal)
+        body = body_from_parameters(theta[10 * i : 10 * i + 10])
         if body_parameters(body) != theta[10 * i : 10 * i + 10]:  # pragma: no cover - SymPy
             raise AssertionError("the symbolic body does not give back its parameters")
         bodies.append(body)
@@ -230,11 +237,17 @@ def _theta_symbols(lay: Layout) -> list[sp.Symbol]:
 
 
 def _check_numeric(chain: Chain) -> None:
+    """The geometry must be numbers; the bodies and drives may hold run-time parameters (the
+    regressor replaces them by theta; `Chain.value` gives their defaults)."""
     opaque = set(chain.constants.values)
     for joint, body in zip(chain.joints, chain.bodies, strict=True):
-        exprs = [*joint.rotation, *joint.translation, *joint.axis, body.mass, *body.com]
-        exprs += [*body.inertia, joint.armature, joint.viscous, joint.coulomb]
-        free = set().union(*(sp.sympify(e).free_symbols for e in exprs)) - opaque
+        geometry = [*joint.rotation, *joint.translation, *joint.axis]
+        inertial = [body.mass, *body.com, *body.inertia, joint.armature, joint.viscous]
+        inertial += [joint.coulomb, joint.coulomb_velocity]
+        free = set().union(*(sp.sympify(e).free_symbols for e in geometry)) - opaque
+        free |= set().union(*(sp.sympify(e).free_symbols for e in inertial)) - opaque - set(
+            chain.runtime
+        )
         if free:
             names = ", ".join(sorted(map(str, free)))
             raise ValueError(f"the chain keeps symbolic parameters ({names}): build it numeric")
@@ -532,14 +545,6 @@ class BaseParameters:
     def values(self, theta) -> np.ndarray:
         """theta_base = beta theta (theta: p numbers, or (..., p) arrays)."""
         return np.asarray(theta, dtype=float) @ self.beta.T
-
-    def exact_values(self, theta) -> list[sp.Expr]:
-        """beta theta with exact arithmetic (theta: SymPy numbers); floats where beta has them."""
-        theta = [sp.sympify(x) for x in theta]
-        return [
-            sp.expand(sp.Add(*(_number(x) * t for x, t in zip(row, theta, strict=True) if x != 0)))
-            for row in self.coefficients
-        ]
 
     def reduce(self, y: np.ndarray) -> np.ndarray:
         """Y_base: the independent columns of Y (..., n, p) -> (..., n, r)."""

@@ -22,7 +22,14 @@ import sympy as sp
 
 from ..model.chain import Body
 from . import lemmas
-from .kernels import FLOOR, TOLERANCE, EnergyModel, _batch, seeded_states
+from .kernels import (
+    TOLERANCE,
+    EnergyModel,
+    _batch,
+    evaluate_kernel,
+    relative_residual,
+    seeded_states,
+)
 from .records import EXACT, LEMMA, NOT_PROVEN, PROVEN, REFUTED, Obligation, sampled
 
 STATES = 300  # per theta: the spec's and three random ones
@@ -48,14 +55,12 @@ def _physical_theta(rng, chain, lay) -> np.ndarray:
 
 def _chain_with(chain, lay, theta: np.ndarray):
     """The chain with bodies (and drives) from theta: what Y theta must be the dynamics of."""
-    bodies = []
-    for i in range(chain.ndof):
-        values = theta[10 * i : 10 * i + 10]
-        m, hx, hy, hz, ixx, ixy, iyy, ixz, iyz, izz = (sp.Float(v, 17) for v in values)
-        c = sp.Matrix([hx, hy, hz]) / m
-        about = sp.Matrix([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
-        inertia = about - m * ((c.T * c)[0, 0] * sp.eye(3) - c * c.T)
-        bodies.append(Body(mass=m, com=tuple(c), inertia=inertia))
+    from ..model.regressor import body_from_parameters
+
+    bodies = [
+        body_from_parameters([sp.Float(v, 17) for v in theta[10 * i : 10 * i + 10]])
+        for i in range(chain.ndof)
+    ]
     joints = []
     for i, joint in enumerate(chain.joints):
         changes = {}
@@ -66,12 +71,6 @@ def _chain_with(chain, lay, theta: np.ndarray):
             changes["coulomb"] = sp.Float(theta[lay.coulomb_index(i)], 17)
         joints.append(dataclasses.replace(joint, **changes))
     return dataclasses.replace(chain, bodies=tuple(bodies), joints=tuple(joints))
-
-
-def _relative(ours, theirs) -> float:
-    ours, theirs = ours.reshape(len(ours), -1), theirs.reshape(len(theirs), -1)
-    scale = np.maximum(np.linalg.norm(theirs, axis=1), FLOOR)
-    return float(np.max(np.linalg.norm(ours - theirs, axis=1) / scale))
 
 
 def _inverse_dynamics(chain, x, dq_r, ddq_r) -> np.ndarray:
@@ -98,23 +97,18 @@ def _numeric(laws, kernels) -> dict:
     rng = np.random.default_rng(12)
     x["dq_r"] = rng.uniform(-2, 2, (STATES, n))
     x["ddq_r"] = rng.uniform(-5, 5, (STATES, n))
-    if chain.runtime:
-        x["p"] = np.tile([chain.value(s) for s in chain.runtime], (STATES, 1))
 
     def call(name, *keys):
-        k = by_name[name]
-        keys = ("p", *keys) if k.inputs and k.inputs[0].runtime else keys
-        out = k.function.map(STATES)(*[x[key].T for key in keys])
-        return [np.asarray(o).T for o in (out if isinstance(out, tuple | list) else [out])]
+        return evaluate_kernel(by_name[name], x, *keys)
 
     y = call("regressor", "q", "dq", "dq_r", "ddq_r")[0].reshape(STATES, n, lay.size)
-    thetas = [np.array(reg.standard_parameters(reg_chain(chain)))]
+    thetas = [np.array(reg.standard_parameters(chain))]
     thetas += [_physical_theta(rng, chain, lay) for _ in range(3)]
     worst = {"regressor": 0.0}
     for theta in thetas:
-        reference = _inverse_dynamics(_chain_with(reg_chain(chain), lay, theta), x, x["dq_r"],
+        reference = _inverse_dynamics(_chain_with(chain, lay, theta), x, x["dq_r"],
                                       x["ddq_r"])  # fmt: skip
-        worst["regressor"] = max(worst["regressor"], _relative(y @ theta, reference))
+        worst["regressor"] = max(worst["regressor"], relative_residual(y @ theta, reference))
     if laws.adaptive is not None and "pdplus_adaptive" in by_name:
         lam = rng.uniform(0.5, 5.0, (STATES, n))
         kd = rng.uniform(0.5, 20.0, (STATES, n))
@@ -128,21 +122,17 @@ def _numeric(laws, kernels) -> dict:
             e, de = x["q"] - x["q_d"], x["dq"] - x["dq_d"]
             dq_r, ddq_r = x["dq_d"] - lam * e, x["ddq_d"] - lam * de
             s = de + lam * e
-            chain_hat = _chain_with(reg_chain(chain), lay, theta)
+            chain_hat = _chain_with(chain, lay, theta)
             expected = _inverse_dynamics(chain_hat, x, dq_r, ddq_r) - kd * s
             x["dq_r"], x["ddq_r"] = dq_r, ddq_r
             y_r = call("regressor", "q", "dq", "dq_r", "ddq_r")[0].reshape(STATES, n, lay.size)
             expected_rate = -gamma[:, None] * np.einsum("kij,ki->kj", y_r, s)
             worst["pdplus_adaptive"] = max(
-                worst["pdplus_adaptive"], _relative(tau, expected), _relative(rate, expected_rate)
+                worst["pdplus_adaptive"],
+                relative_residual(tau, expected),
+                relative_residual(rate, expected_rate),
             )
     return worst
-
-
-def reg_chain(chain):
-    from ..emit.casadi_kernels import regressor_chain
-
-    return regressor_chain(chain)
 
 
 def regressor_obligations(laws, kernels, generic, friction) -> list:
@@ -214,7 +204,7 @@ def _kernel_adaptive(laws, worst) -> Obligation:
     return Obligation(method=sampled(STATES), status=status, detail=measured, **fields)
 
 
-def _text(laws, friction) -> tuple[str, str]:
+def _friction_text(friction) -> tuple[str, str]:
     if friction is None:
         return "", ""
     return (" - s^T (F(dq) - F(dq_r))", r" - s^\top(F(\dot q) - F(\dot q_r))")
@@ -245,7 +235,7 @@ def _lyapunov(laws, generic, friction) -> Obligation:
     law = laws.adaptive
     kd = sp.diag(*law.kd)
     residual = lemmas.adaptive_lyapunov_residual(generic, kd, friction)
-    extra, extra_latex = _text(laws, friction)
+    extra, extra_latex = _friction_text(friction)
     fields = dict(
         id="lyapunov-adaptive",
         claim="adaptive law: V = 1/2 s^T M s + 1/2 theta~^T Gamma^-1 theta~ has "
@@ -283,5 +273,3 @@ def _generic(generic) -> str:
         "to this robot's code by M-symmetric, C-christoffel and kernel-regressor."
     )
 
-
-__all__ = ["regressor_obligations", "PROVEN"]

@@ -229,7 +229,29 @@ def seeded_states(chain: Chain, count: int = STATES, seed: int = SEED) -> dict[s
         "kv": rng.uniform(0.5, 20.0, (count, n)),
         "alpha": rng.uniform(0.2, 3.0, (count, n)),
         "beta": rng.uniform(0.2, 3.0, (count, n)),
+        # run-time parameters at the spec's values, which the energy model has too
+        **({"p": np.tile([chain.value(s) for s in chain.runtime], (count, 1))}
+           if chain.runtime else {}),  # fmt: skip
     }
+
+
+def relative_residual(ours: np.ndarray, theirs: np.ndarray) -> float:
+    """Largest norm-wise relative difference over the states (rows), `FLOOR` where the
+    reference is (near) zero."""
+    ours, theirs = ours.reshape(len(ours), -1), theirs.reshape(len(theirs), -1)
+    scale = np.maximum(np.linalg.norm(theirs, axis=1), FLOOR)
+    return float(np.max(np.linalg.norm(ours - theirs, axis=1) / scale))
+
+
+def evaluate_kernel(kernel, x: dict[str, np.ndarray], *keys: str) -> list[np.ndarray]:
+    """Every output of a generated kernel at every state of x, each (count, size); the
+    run-time parameters (x["p"]) go first when the kernel takes them."""
+    if kernel.inputs and kernel.inputs[0].runtime:
+        keys = ("p", *keys)
+    count = len(x["q"])
+    out = kernel.function.map(count)(*[x[key].T for key in keys])
+    return [np.asarray(o).T.reshape(count, -1) for o in (out if isinstance(out, tuple | list)
+                                                          else [out])]  # fmt: skip
 
 
 def _batch(function: ca.Function, args: list[np.ndarray]) -> np.ndarray:
@@ -259,22 +281,13 @@ def numeric_checks(laws: ControlLaws, kernels) -> NumericCheck:
     g = _batch(energy.gravity, [x["q"]])
     by_name = {k.name: k for k in kernels}
 
-    if chain.runtime:  # the generated code at the spec's values, which the energy model has
-        defaults = [chain.value(s) for s in chain.runtime]
-        x["p"] = np.tile(defaults, (len(x["q"]), 1))
-
     def kernel(name, *keys):
-        k = by_name[name]
-        keys = ("p", *keys) if k.inputs and k.inputs[0].runtime else keys
-        return _batch(k.function, [x[key] for key in keys])
+        return evaluate_kernel(by_name[name], x, *keys)[0]
 
     def row_major(a):
         return a.reshape(-1, n, n)
 
-    def residual(ours, theirs) -> float:
-        ours, theirs = ours.reshape(len(ours), -1), theirs.reshape(len(theirs), -1)
-        scale = np.maximum(np.linalg.norm(theirs, axis=1), FLOOR)
-        return float(np.max(np.linalg.norm(ours - theirs, axis=1) / scale))
+    residual = relative_residual
 
     out = {
         "mass_matrix": residual(row_major(kernel("mass_matrix", "q")), m),

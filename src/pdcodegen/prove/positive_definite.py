@@ -98,24 +98,9 @@ def _runtime_joint_axis_lemma(model: RobotModel) -> Obligation:
         for s in chain.runtime
     }
     values, conditions, failing = [], [], []
-    for i, (joint, body) in enumerate(zip(chain.joints, chain.bodies, strict=True)):
-        a = sp.Matrix(joint.axis)
-        parts = []
-        if joint.revolute:
-            c = sp.Matrix(body.com)
-            parts.append(sp.expand((a.T * body.inertia * a)[0, 0]))  # >= 0: tensor PSD
-            lever = a.cross(c)
-            parts.append((body.mass, sp.expand((lever.T * lever)[0, 0])))  # m >= 0 times |.|^2
-            what = f"I_{i + 1} about axis {i + 1}"
-        else:
-            parts.append((body.mass, sp.expand((a.T * a)[0, 0])))
-            what = f"m_{i + 1}"
-        if joint.armature != 0:
-            parts.append(joint.armature)
-            what += f" + armature_{i + 1}"
+    for i, (what, parts) in enumerate(_axis_quantities(chain)):
         total, bound = sp.Integer(0), sp.Integer(0)
-        for k, part in enumerate(parts):
-            factor, square = part if isinstance(part, tuple) else (part, sp.Integer(1))
+        for k, (factor, square) in enumerate(parts):
             total += factor * square
             depends = sp.sympify(factor).free_symbols & runtime
             unknown = sp.Symbol(f"u{i}_{k}", nonnegative=True) if depends else factor
@@ -181,20 +166,35 @@ def certified_sign(value: sp.Expr, exact: dict) -> int | None:
     return 1 if number > 0 else -1
 
 
-def _joint_axis_lemma(model: RobotModel) -> tuple[bool, str]:
-    chain = model.chain
-    values, failing = [], []
+def _axis_quantities(chain) -> list[tuple[str, list[tuple]]]:
+    """Per joint, what the joint-axis lemma needs positive and its parts, each a product
+    (factor, square) of two nonnegative quantities for a physical body: body i's inertia about
+    its own axis a, a^T I_c a (the tensor PSD) + m |a x c|^2 (revolute), or m |a|^2
+    (prismatic), plus the joint's armature (the rotor's own kinetic energy)."""
+    out = []
+    one = sp.Integer(1)
     for i, (joint, body) in enumerate(zip(chain.joints, chain.bodies, strict=True)):
         a = sp.Matrix(joint.axis)
         if joint.revolute:
-            value = sp.expand((a.T * body.inertia_at_origin * a)[0, 0])
+            lever = a.cross(sp.Matrix(body.com))
+            parts = [(sp.expand((a.T * body.inertia * a)[0, 0]), one),
+                     (body.mass, sp.expand((lever.T * lever)[0, 0]))]  # fmt: skip
             what = f"I_{i + 1} about axis {i + 1}"
         else:
-            value = sp.expand(body.mass * (a.T * a)[0, 0])
+            parts = [(body.mass, sp.expand((a.T * a)[0, 0]))]
             what = f"m_{i + 1}"
-        if joint.armature != 0:  # the rotor adds its own kinetic energy armature_i dq_i^2 / 2
-            value = sp.expand(value + joint.armature)
+        if joint.armature != 0:
+            parts.append((joint.armature, one))
             what += f" + armature_{i + 1}"
+        out.append((what, parts))
+    return out
+
+
+def _joint_axis_lemma(model: RobotModel) -> tuple[bool, str]:
+    chain = model.chain
+    values, failing = [], []
+    for what, parts in _axis_quantities(chain):
+        value = sp.expand(sp.Add(*(factor * square for factor, square in parts)))
         sign = certified_sign(value, chain.constants.exact)
         shown = f"{what} = {sp.sstr(sp.N(value.xreplace(chain.constants.values), 6))}"
         values.append(shown)

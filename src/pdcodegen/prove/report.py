@@ -123,12 +123,11 @@ def _scope_cited(laws) -> list[str]:
 def _base_view(laws) -> dict | None:
     """The base parameters of a robot whose code has a regressor: count, each one's
     combination of standard parameters, and how beta was found (exactly or sampled)."""
-    if not (laws.spec.regressor or laws.adaptive is not None):
+    if not laws.spec.regressor:
         return None
-    from ..emit.casadi_kernels import regressor_chain
     from ..model import regressor as reg
 
-    chain = regressor_chain(laws.model.chain)
+    chain = laws.model.chain
     base = reg.base_parameters(chain)
     values = base.values(reg.standard_parameters(chain))
     return {
@@ -145,9 +144,8 @@ def _base_view(laws) -> dict | None:
 
 def _runtime_view(laws) -> list[dict]:
     """The run-time parameters with their defaults and ranges, when the robot has any."""
-    from ..emit.c_backend import runtime_ranges
-
-    return [{"name": s.name, "default": sp.sstr(v), "range": r} for s, v, r in runtime_ranges(laws)]
+    ranges = laws.spec.runtime_ranges
+    return [{"name": s.name, "default": sp.sstr(v), "range": r} for s, v, r in ranges]
 
 
 def _drive_view(laws) -> list[dict]:

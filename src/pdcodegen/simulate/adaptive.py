@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import PdcodegenError, SpecError
+from .closed_loop import spec_gains
 
 TAIL = 0.25  # the last quarter of the horizon: the steady error
 
@@ -56,11 +57,8 @@ def run_mismatch(laws, module, log=print) -> MismatchResult:
     sim = spec.simulation
     t_final = _float(sim.t_final.xreplace(values))
     x0 = np.array([_float(v.xreplace(values)) for v in sim.q0 + sim.dq0])
-    gains = spec.controllers.get("linear")
-    if gains is None:
-        raise SpecError(spec.path, "controller.linear", "missing: the scenario compares with it")
-    kp = np.array([_float(v.xreplace(values)) for v in gains.kp])
-    kv = np.array([_float(v.xreplace(values)) for v in gains.kv])
+    gains = spec_gains(laws, "linear")  # the scenario compares with linear PD+
+    kp, kv = np.array(gains.kp), np.array(gains.kv)
     a = spec.adaptive
     lam = np.array([_float(v.xreplace(values)) for v in a.lam])
     kd = np.array([_float(v.xreplace(values)) for v in a.kd])

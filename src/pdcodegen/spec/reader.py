@@ -265,6 +265,15 @@ class RobotSpec:
         return {s: v for s, v in self.numeric_parameters.items() if s not in self.runtime}
 
     @property
+    def runtime_ranges(self) -> list[tuple[sp.Symbol, sp.Expr, str]]:
+        """(symbol, the spec's value, valid range in words) of each run-time parameter: what
+        the generated header documents and the proofs cover."""
+        nonnegative = ">= 0 (it sets a mass, a principal inertia or a drive)"
+        ranges = {True: nonnegative, False: "any finite value"}
+        chosen = self.runtime_nonnegative
+        return [(s, self.parameters[s], ranges[s in chosen]) for s in self.runtime]
+
+    @property
     def runtime_defaults(self) -> dict[sp.Symbol, sp.Expr]:
         """The spec's values of the run-time parameters (the generated code's defaults)."""
         return {s: self.parameters[s] for s in self.runtime}
@@ -945,8 +954,11 @@ def _parse_spec(text: str, path: str) -> RobotSpec:
     if "torque_limits" in tree:
         torque_limits = r.vector(tree["torque_limits"], "torque_limits", n, positive=True)
     references = _read_references(r, tree, n)
-    runtime, nonnegative = _read_runtime(r, tree.get("runtime"), parameters, links, gravity)
     adaptive = _read_adaptive(r, (tree.get("controller") or {}).get("adaptive"), n)
+    regressor = _read_flag(bootstrap, tree, "regressor") or adaptive is not None
+    runtime, nonnegative = _read_runtime(
+        r, tree.get("runtime"), parameters, links, gravity, regressor
+    )
     believed = _read_believed(r, tree.get("simulation"), runtime, nonnegative)
 
     return RobotSpec(
@@ -972,7 +984,7 @@ def _parse_spec(text: str, path: str) -> RobotSpec:
         runtime_nonnegative=nonnegative,
         adaptive=adaptive,
         believed=believed,
-        regressor=_read_flag(bootstrap, tree, "regressor") or adaptive is not None,
+        regressor=regressor,
     )
 
 
@@ -1019,11 +1031,13 @@ _C_KEYWORDS = {
 }  # fmt: skip
 
 
-def _runtime_roles(links, gravity) -> tuple[dict, dict]:
+def _runtime_roles(links, gravity) -> tuple[dict, dict, dict]:
     """Where each parameter symbol enters the model: {symbol: [field, ...]} of the fields whose
-    value must stay >= 0 (masses, principal inertias, drives) and of the angle fields."""
+    value must stay >= 0 (masses, principal inertias, drives), of the angle fields and of the
+    other geometry (lengths, gravity), which the regressor needs as numbers."""
     nonnegative: dict = {}
     angles: dict = {}
+    geometry: dict = {}
 
     def note(target: dict, expr, where: str):
         if expr is None:
@@ -1043,10 +1057,14 @@ def _runtime_roles(links, gravity) -> tuple[dict, dict]:
         for key, label in (("offset", "offset"), ("com_angle", "com.angle"), ("alpha", "alpha"),
                            ("theta", "theta")):  # fmt: skip
             note(angles, getattr(link, key), f"{where}.{label}")
-    return nonnegative, angles
+        for key in ("length", "a", "d"):
+            note(geometry, getattr(link, key), f"{where}.{key}")
+    for i, g in enumerate(gravity):
+        note(geometry, g, f"gravity[{i}]")
+    return nonnegative, angles, geometry
 
 
-def _read_runtime(r: _Reader, node, parameters: dict, links, gravity):
+def _read_runtime(r: _Reader, node, parameters: dict, links, gravity, regressor: bool):
     """`runtime: [name, ...]`: parameters the generated code takes as inputs."""
     if node is None:
         return (), frozenset()
@@ -1054,7 +1072,7 @@ def _read_runtime(r: _Reader, node, parameters: dict, links, gravity):
         raise r.fail("runtime", f"expected a non-empty list of parameter names, got {_kind(node)}")
     _check_count(r, node, "runtime", limits.MAX_PARAMETERS)
     by_name = {s.name: s for s in parameters}
-    nonnegative, angles = _runtime_roles(links, gravity)
+    nonnegative, angles, geometry = _runtime_roles(links, gravity)
     out: list[sp.Symbol] = []
     for i, name in enumerate(node):
         where = f"runtime[{i}]"
@@ -1081,6 +1099,10 @@ def _read_runtime(r: _Reader, node, parameters: dict, links, gravity):
             raise r.fail(where, f"{name!r} sets an angle ({angles[symbol][0]}); a run-time "
                          "parameter may set masses, lengths, centres of mass, inertias, gravity "
                          "and drives, not a constant angle of the geometry")  # fmt: skip
+        if regressor and symbol in geometry:
+            raise r.fail(where, f"{name!r} sets {geometry[symbol][0]}; with the regressor (or "
+                         "the adaptive law) a run-time parameter may set masses, centres of "
+                         "mass, inertias and drives only: Y is built for one geometry")  # fmt: skip
         if symbol in nonnegative and sp.sympify(parameters[symbol]) < 0:
             raise r.fail(where, f"{name!r} sets {nonnegative[symbol][0]}, so it must be >= 0, "
                          f"but its value is {parameters[symbol]}")  # fmt: skip
