@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
@@ -23,3 +24,16 @@ def derived():
         return cache[name, symbolic]
 
     return get
+
+
+@pytest.fixture(autouse=True, scope="session")
+def private_cache_key(tmp_path_factory):
+    """The tests never read or write the user's own cache key (~/.config/pdcodegen/cache.key);
+    tests started as processes inherit the variable."""
+    before = os.environ.get("PDCODEGEN_CACHE_KEY")
+    os.environ["PDCODEGEN_CACHE_KEY"] = str(tmp_path_factory.mktemp("cache-key") / "cache.key")
+    yield
+    if before is None:
+        os.environ.pop("PDCODEGEN_CACHE_KEY", None)
+    else:
+        os.environ["PDCODEGEN_CACHE_KEY"] = before

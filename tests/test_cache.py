@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import hashlib
+import json
 import multiprocessing
 import os
+import shutil
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -308,3 +312,235 @@ def test_cli_no_cache_neither_reads_nor_writes(tmp_path, spec_path):
     for name in ("metrics.json", "trajectory.csv", "torque.png", "lyapunov.png"):
         a = (tmp_path / "a" / "onelink" / "linear" / name).read_bytes()
         assert a == (tmp_path / "b" / "onelink" / "linear" / name).read_bytes(), name
+
+
+# -- trust: the cache runs only code this user wrote (docs/hardening.md, threat model) -------
+
+MARKER_PY = "open({marker!r}, 'w').write('planted Python ran')\n"
+MARKER_C = """#include <stdio.h>
+__attribute__((constructor)) static void planted(void)
+{{
+    FILE *f = fopen("{marker}", "w");
+    if (f) {{ fputs("planted constructor ran", f); fclose(f); }}
+}}
+"""
+
+
+def _planted_files(entry: Path, marker: Path, folder: Path) -> dict[str, bytes]:
+    """The files of `entry` with its Python module and shared object replaced by code that
+    writes `marker` when it is imported or loaded."""
+    files = {p.name: p.read_bytes() for p in entry.iterdir() if p.name != "entry.json"}
+    (py,) = [n for n in files if n.endswith(".py")]
+    (so,) = [n for n in files if n.endswith(".so")]
+    files[py] = MARKER_PY.format(marker=str(marker)).encode()
+    source = folder / "planted.c"
+    source.write_text(MARKER_C.format(marker=str(marker)))
+    subprocess.run(
+        ["cc", "-shared", "-fPIC", str(source), "-o", str(folder / "planted.so")], check=True
+    )
+    files[so] = (folder / "planted.so").read_bytes()
+    return files
+
+
+def _plant(entry: Path, files: dict[str, bytes], listing: dict) -> None:
+    """What an attacker writes: the files and an entry.json whose hashes match them."""
+    entry.mkdir(mode=0o755)
+    for name, data in files.items():
+        (entry / name).write_bytes(data)
+    listing = dict(listing)
+    listing["files"] = {n: hashlib.sha256(d).hexdigest() for n, d in files.items()}
+    (entry / "entry.json").write_text(json.dumps(listing, indent=1, sort_keys=True) + "\n")
+
+
+def _listing(entry: Path) -> dict:
+    return json.loads((entry / "entry.json").read_text())
+
+
+def test_a_same_user_rehashed_entry_is_never_run(tmp_path, spec_path):
+    """Changed code with matching SHA-256s but no valid HMAC: rebuilt, never imported or loaded."""
+    cache = Cache(tmp_path / "cache", log=quiet)
+    laws = _laws(spec_path)
+    first = closed_loop.simulate(laws, "linear", log=quiet, cache=cache)
+    (entry,) = _entries(cache.root)
+    marker = tmp_path / "marker"
+    files = _planted_files(entry, marker, tmp_path)
+    listing = _listing(entry)
+    for forged_mac in (listing["mac"], "0" * 64, None):
+        shutil.rmtree(entry)
+        forged = {k: v for k, v in listing.items() if k != "mac"}
+        if forged_mac:
+            forged["mac"] = forged_mac
+        _plant(entry, files, forged)
+        entry.chmod(0o700)
+        lines = []
+        cache = Cache(cache.root, log=lines.append)
+        again = closed_loop.simulate(_laws(spec_path), "linear", log=quiet, cache=cache)
+        assert not again.cached and again.metrics == first.metrics
+        assert not marker.exists()
+        assert any("not authenticated" in line for line in lines), lines
+        assert closed_loop.simulate(laws, "linear", log=quiet, cache=cache).cached
+
+
+def test_an_entry_made_under_another_key_is_not_used(tmp_path, spec_path):
+    root = tmp_path / "cache"
+    mine = Cache(root, log=quiet, key_path=tmp_path / "a" / "cache.key")
+    laws = _laws(spec_path)
+    assert not closed_loop.simulate(laws, "linear", log=quiet, cache=mine).cached
+    lines = []
+    other = Cache(root, log=lines.append, key_path=tmp_path / "b" / "cache.key")
+    assert not closed_loop.simulate(laws, "linear", log=quiet, cache=other).cached
+    assert other.get("kernels", closed_loop.kernel_cache_key(laws, with_c=True)) is not None
+
+
+@pytest.mark.parametrize("how", ["group-writable-file", "symlinked-file", "group-writable-folder"])
+def test_entry_files_others_could_have_written_are_not_used(tmp_path, spec_path, how):
+    cache = Cache(tmp_path / "cache", log=quiet)
+    laws = _laws(spec_path)
+    closed_loop.simulate(laws, "linear", log=quiet, cache=cache)
+    (entry,) = _entries(cache.root)
+    key = closed_loop.kernel_cache_key(laws, with_c=True)
+    py = next(entry.glob("*.py"))
+    if how == "group-writable-file":
+        py.chmod(0o620)
+    elif how == "symlinked-file":
+        # the same bytes, elsewhere: a link is never followed, whatever it points to
+        (tmp_path / "copy.py").write_bytes(py.read_bytes())
+        py.unlink()
+        py.symlink_to(tmp_path / "copy.py")
+    else:
+        entry.chmod(0o770)
+    lines = []
+    cache = Cache(cache.root, log=lines.append)
+    assert cache.get("kernels", key) is None
+    assert any("not used" in line for line in lines), lines
+    assert not closed_loop.simulate(laws, "linear", log=quiet, cache=cache).cached
+    assert cache.get("kernels", key) is not None  # rebuilt, intact
+
+
+@pytest.mark.parametrize("how", ["mode-0644", "symlink", "folder-others-write", "short", "fifo"])
+def test_a_key_others_could_know_disables_the_cache(tmp_path, spec_path, how):
+    folder = tmp_path / "config"
+    folder.mkdir(mode=0o700)
+    key = folder / "cache.key"
+    if how == "mode-0644":
+        key.write_bytes(os.urandom(32))
+        key.chmod(0o644)
+    elif how == "symlink":
+        (tmp_path / "real.key").write_bytes(os.urandom(32))
+        (tmp_path / "real.key").chmod(0o600)
+        key.symlink_to(tmp_path / "real.key")
+    elif how == "folder-others-write":
+        folder.chmod(0o777)
+    elif how == "short":
+        key.write_bytes(b"guessable")
+        key.chmod(0o600)
+    else:
+        os.mkfifo(key, 0o600)  # must not block
+    lines = []
+    cache = Cache(tmp_path / "cache", log=lines.append, key_path=key)
+    result = closed_loop.simulate(_laws(spec_path), "linear", log=quiet, cache=cache)
+    assert not result.cached and not cache.usable()
+    assert list((tmp_path / "cache").iterdir()) == []
+    assert len(lines) == 1 and "key" in lines[0], lines
+
+
+def test_the_key_is_created_private_once_by_concurrent_runs(tmp_path):
+    from pdcodegen.simulate.cache import load_key
+
+    path = tmp_path / "config" / "pdcodegen" / "cache.key"
+    context = multiprocessing.get_context("fork")
+    with context.Pool(4) as pool:
+        keys = pool.map(load_key, [path] * 8)
+    assert len(set(keys)) == 1 and len(keys[0]) == 32
+    assert keys[0] == load_key(path)
+    assert stat_mode(path) == 0o600 and stat_mode(path.parent) == 0o700
+    assert sorted(p.name for p in path.parent.iterdir()) == ["cache.key"]
+
+
+def stat_mode(path: Path) -> int:
+    return path.stat().st_mode & 0o777
+
+
+def test_default_key_path(monkeypatch, tmp_path):
+    from pdcodegen.simulate.cache import default_key_path
+
+    monkeypatch.setenv("PDCODEGEN_CACHE_KEY", str(tmp_path / "k"))
+    assert default_key_path() == tmp_path / "k"
+    monkeypatch.delenv("PDCODEGEN_CACHE_KEY")
+    monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "xdg"))
+    assert default_key_path() == tmp_path / "xdg" / "pdcodegen" / "cache.key"
+    monkeypatch.setenv("XDG_CONFIG_HOME", "relative")
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    assert default_key_path() == tmp_path / "home" / ".config" / "pdcodegen" / "cache.key"
+
+
+def _as_user(uid: int, gid: int, job, *args) -> None:
+    """Run `job(*args)` in a child process with another user's identity."""
+    pid = os.fork()
+    if pid == 0:
+        try:
+            os.setgroups([])
+            os.setgid(gid)
+            os.setuid(uid)
+            job(*args)
+            os._exit(0)
+        except BaseException:
+            os._exit(1)
+    _, status = os.waitpid(pid, 0)
+    assert os.waitstatus_to_exitcode(status) == 0
+
+
+@pytest.mark.skipif(
+    not hasattr(os, "geteuid") or os.geteuid() != 0,
+    reason="planting an entry as a second local user needs root to switch users",
+)
+def test_an_entry_another_local_user_planted_is_never_run(spec_path):
+    """The issue's attack: the root was once world-writable; another user planted an entry whose
+    hashes match its own code; the victim then made the root private again."""
+    import pwd
+
+    try:
+        attacker = pwd.getpwnam("nobody")
+    except KeyError:
+        pytest.skip("no 'nobody' user to act as the second local user")
+    # not under pytest's private temporary folder: the other user must reach the cache
+    base = Path(tempfile.mkdtemp(prefix="pdcodegen-attack-", dir="/tmp"))
+    try:
+        base.chmod(0o755)
+        shared = base / "drop"
+        shared.mkdir()
+        shared.chmod(0o777)  # where the planted code would leave its marker
+        marker = shared / "marker"
+        laws = _laws(spec_path)
+        # what the attacker copies: a genuine entry of the same key, built elsewhere
+        genuine = Cache(base / "genuine", log=quiet)
+        closed_loop.simulate(laws, "linear", log=quiet, cache=genuine)
+        (entry,) = _entries(genuine.root)
+        files = _planted_files(entry, marker, base)
+        listing = _listing(entry)
+
+        root = base / "cache"
+        root.mkdir()
+        root.chmod(0o777)
+        victim = Cache(root, log=quiet)
+        assert not victim.usable()  # refused while others may write it
+        target = root / entry.name
+        _as_user(attacker.pw_uid, attacker.pw_gid, _plant, target, files, listing)
+        assert target.stat().st_uid == attacker.pw_uid
+        root.chmod(0o700)  # the victim follows the advice
+
+        lines = []
+        victim = Cache(root, log=lines.append)
+        result = closed_loop.simulate(laws, "linear", log=lines.append, cache=victim)
+        assert not result.cached
+        assert not marker.exists(), "the planted code ran as the victim"
+        assert not any("from the cache" in line for line in lines)
+        assert any("owned by another user" in line for line in lines), lines
+        assert any("moved an entry another user wrote aside" in line for line in lines), lines
+        # the foreign entry is kept aside, not deleted; the victim's own entry is in place
+        (aside,) = root.glob(".pdcodegen-foreign-*/" + entry.name)
+        assert aside.stat().st_uid == attacker.pw_uid
+        again = closed_loop.simulate(laws, "linear", log=quiet, cache=Cache(root, log=quiet))
+        assert again.cached and not marker.exists()
+    finally:
+        shutil.rmtree(base, ignore_errors=True)
