@@ -697,6 +697,8 @@ def load_spec(path: str | Path) -> RobotSpec:
     path = Path(path)
     if path.suffix.lower() == ".urdf":
         return urdf_spec(str(path), _read_urdf_file(str(path), "", path))
+    if path.suffix.lower() == ".xml":
+        return mjcf_spec(str(path), _read_urdf_file(str(path), "", path))
     try:
         with path.open("rb") as file:
             data = file.read(limits.MAX_SPEC_BYTES + 1)  # bounded: even /dev/zero ends
@@ -791,6 +793,8 @@ def _urdf_links(
             defaults["viscous"] = segment.damping
         if segment.friction:
             defaults["coulomb"] = segment.friction
+        if segment.armature:
+            defaults["armature"] = segment.armature
         entry = overlay.get(segment.joint, {}) or {}
         spot = _join(where, segment.joint)
         entry = r.mapping(entry, spot, set(), set(DRIVE_FIELDS))
@@ -832,6 +836,39 @@ def urdf_spec(path: str, data: bytes) -> RobotSpec:
         description=description,
         kinematics="urdf",
         gravity=tuple(sp.Rational(repr(g)) for g in ROS_GRAVITY),  # type: ignore[arg-type]
+        parameters={},
+        links=links,
+        torque_limits=efforts,
+        notes=chain.notes,
+    )
+
+
+def mjcf_spec(path: str, data: bytes) -> RobotSpec:
+    """The spec an MJCF file alone gives: its chain from the world to the single arm's last
+    moving body, the model's gravity, armature, damping and frictionloss, actuator force limits,
+    the model's name made a C identifier; no gains, trajectory or simulation."""
+    from . import mjcf
+
+    chain, gravity = mjcf.read_mjcf(path, data)
+    name = urdf.c_identifier(chain.robot or Path(path).stem)
+    if not name or len(name) > MAX_NAME:
+        raise SpecError(
+            path, "<mujoco model>",
+            f"the model's name {_show(chain.robot)} gives no C identifier; write a spec with "
+            "name: and mjcf: {file: ...}",
+        )  # fmt: skip
+    r = _Reader(path, {})
+    links, efforts = _urdf_links(r, chain, None, "joints")
+    description = f"from the MJCF {Path(path).name}, {chain.base} to {chain.tip}"
+    if check_free_text(description):
+        description = "from an MJCF file"
+    return RobotSpec(
+        path=path,
+        source_text=data.decode("utf-8"),
+        name=name,
+        description=description,
+        kinematics="urdf",
+        gravity=tuple(sp.Rational(repr(g)) if g else sp.Integer(0) for g in gravity),
         parameters={},
         links=links,
         torque_limits=efforts,

@@ -80,6 +80,7 @@ class Segment:
     damping: sp.Expr | None  # <dynamics damping>: viscous friction, N m s/rad (N s/m)
     friction: sp.Expr | None  # <dynamics friction>: Coulomb friction, N m (N)
     parts: tuple[Part, ...]
+    armature: sp.Expr | None = None  # a rotor's reflected inertia (MJCF's armature)
 
 
 @dataclass(frozen=True)
@@ -133,7 +134,9 @@ def _checked_text(path: str, data: bytes) -> str:
     return text
 
 
-def _xml_root(path: str, text: str):
+def _xml_root(path: str, text: str, expected: str = "robot"):
+    """The root element of `text`, parsed once by a hardened lxml parser; it must be `expected`
+    (`robot` for URDF, `mujoco` for MJCF)."""
     from lxml import etree
 
     parser = etree.XMLParser(
@@ -146,8 +149,8 @@ def _xml_root(path: str, text: str):
         line = getattr(exc, "lineno", None)
         where = f"line {line}" if line else ""
         raise _fail(path, where, f"malformed XML: {visible(str(exc))[:200]}") from None
-    if root.tag != "robot":
-        raise _fail(path, f"<{visible(str(root.tag))[:40]}>", "expected a <robot> element")
+    if root.tag != expected:
+        raise _fail(path, f"<{visible(str(root.tag))[:40]}>", f"expected a <{expected}> element")
     return root
 
 
