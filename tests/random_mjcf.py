@@ -91,7 +91,8 @@ def random_mjcf(seed: int, n: int, meshes: bool = True) -> str:
         if i % 3 == 2:  # inertia from primitive geoms (MuJoCo computes it)
             end, density = _vec(rng.uniform(-0.2, 0.2, 3)), _num(rng.uniform(500, 3000))
             lines.append(
-                f'{pad}  <geom type="capsule" size="0.04" fromto="0 0 0 {end}" density="{density}"/>'
+                f'{pad}  <geom type="capsule" size="0.04" fromto="0 0 0 {end}" '
+                f'density="{density}"/>'
             )
         else:
             lines.append(f"{pad}  {_inertial(rng, i)}")
