@@ -20,15 +20,14 @@ import subprocess
 import sys
 from pathlib import Path
 
+import mujoco
 import numpy as np
 import pytest
 import sympy as sp
 from random_mjcf import random_mjcf
 from spec_mutator import load_only, run_cli
 
-mujoco = pytest.importorskip("mujoco")
-
-from pdcodegen.spec import mjcf  # noqa: E402
+from pdcodegen.spec import mjcf
 
 STATES = 200
 TOLERANCE = 1e-9  # relative, norm-wise per state; double rounding is ~1e-14

@@ -268,6 +268,8 @@ def _load_library(library: Path) -> ctypes.CDLL:
         ctypes.c_long,
         dbl,
     ]
+    lib.pdcodegen_control.restype = None
+    lib.pdcodegen_control.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_double] + [dbl] * 9
     return lib
 
 

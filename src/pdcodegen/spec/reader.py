@@ -210,6 +210,8 @@ class RobotSpec:
     friction_feedforward: bool = True
     # other files the robot was read from (a URDF): (file name, sha256 of its bytes)
     inputs: tuple[tuple[str, str], ...] = ()
+    # the URDF or MJCF file the chain was read from (an outside simulator builds its plant from it)
+    description_file: str | None = None
     # how the input was interpreted where a reader should know (URDF angles taken as exact ...)
     notes: tuple[str, ...] = ()
     # parameters the generated code takes at run time (`runtime:`), in the spec's order, and
@@ -840,6 +842,7 @@ def urdf_spec(path: str, data: bytes) -> RobotSpec:
         links=links,
         torque_limits=efforts,
         notes=chain.notes,
+        description_file=path,
     )
 
 
@@ -873,6 +876,7 @@ def mjcf_spec(path: str, data: bytes) -> RobotSpec:
         links=links,
         torque_limits=efforts,
         notes=chain.notes,
+        description_file=path,
     )
 
 
@@ -945,11 +949,13 @@ def _parse_spec(text: str, path: str) -> RobotSpec:
     inputs: tuple[tuple[str, str], ...] = ()
     notes: tuple[str, ...] = ()
     urdf_limits = None
+    description_file = None
     if from_urdf:
         kinematics = "urdf"
         chain, data = _read_urdf_section(r, tree["urdf"])
         links, urdf_limits = _urdf_links(r, chain, tree.get("joints"), "joints")
         inputs = ((Path(chain.file).name, hashlib.sha256(data).hexdigest()),)
+        description_file = chain.file
         notes = chain.notes
         gravity = r.vector(tree.get("gravity", list(ROS_GRAVITY)), "gravity", 3)
     else:
@@ -1016,6 +1022,7 @@ def _parse_spec(text: str, path: str) -> RobotSpec:
         paper_findings=_read_flag(bootstrap, tree, "paper_findings"),
         friction_feedforward=friction_feedforward,
         inputs=inputs,
+        description_file=description_file,
         notes=notes,
         runtime=runtime,
         runtime_nonnegative=nonnegative,

@@ -145,3 +145,17 @@ long pdcodegen_closed_loop(int nonlinear, int hold, int saturate, long steps, do
     }
     return rows;
 }
+
+/*
+ * One controller sample for an outside plant (MuJoCo): the law's torque at (t, x) and what the
+ * plant receives, with the desired motion at t; the same `control` and `applied` as above.
+ */
+void pdcodegen_control(int nonlinear, int saturate, double t, const double x[2 * NDOF],
+                       const double kp[NDOF], const double kv[NDOF], const double alpha[NDOF],
+                       const double beta[NDOF], double q_d[NDOF], double dq_d[NDOF],
+                       double tau[NDOF], double tau_applied[NDOF])
+{
+    const struct gains g = {nonlinear, saturate, kp, kv, alpha, beta};
+    control(&g, t, x, q_d, dq_d, tau);
+    applied(&g, tau, tau_applied);
+}

@@ -1,0 +1,102 @@
+"""MuJoCo as the plant (simulate/mujoco_plant.py): the generated C controller on MuJoCo's model.
+
+MuJoCo builds its plant from the same description file as the spec (here the vendor URDF of
+the UR5e in derive/ and an MJCF arm written for the test); where the models agree (drives told
+to MuJoCo, contacts and limits off) the sampled closed loops on both plants track alike: peak
+errors per joint within 1 % (plus 1e-4 rad for joints that barely move), final errors of the
+same small size, and the trajectories within the first-order integrator's error.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from pdcodegen.control.laws import build_control_laws
+from pdcodegen.model import build_model
+from pdcodegen.simulate import closed_loop
+from pdcodegen.simulate.mujoco_plant import MujocoPlantError, mujoco_model, simulate_mujoco
+from pdcodegen.spec import load_spec
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _both_plants(spec, controller: str, tmp_path):
+    laws = build_control_laws(build_model(spec))
+    code = closed_loop.build_generated(laws, tmp_path / spec.name)
+    gains = closed_loop.spec_gains(laws, controller)
+    values = spec.numeric_parameters
+    sim = spec.simulation
+    t_final = float(sim.t_final.xreplace(values))
+    rate = float(sim.rate_hz.xreplace(values))
+    x0 = np.array([float(v.xreplace(values)) for v in sim.q0 + sim.dq0])
+    steps, _ = closed_loop._time_grid(t_final, rate)
+    saturate = spec.torque_limits is not None
+    lines: list[str] = []
+    ours = closed_loop.simulate_c(code, controller, gains, x0, steps, rate, lines.append,
+                                  saturate=saturate)  # fmt: skip
+    theirs = simulate_mujoco(code, spec, controller, gains, x0, steps, rate, lines.append,
+                             saturate=saturate)  # fmt: skip
+    return ours, theirs, lines
+
+
+@pytest.mark.parametrize("controller", ["linear", "nonlinear"])
+def test_ur5e_tracks_alike_on_mujoco_and_pdcodegen_plants(tmp_path, controller):
+    ours, theirs, lines = _both_plants(
+        load_spec(ROOT / "derive" / "ur5e.yaml"), controller, tmp_path
+    )
+    assert any("MuJoCo" in line and "plant" in line for line in lines), lines
+    peak_ours, peak_theirs = np.abs(ours.e).max(axis=0), np.abs(theirs.e).max(axis=0)
+    assert np.all(np.abs(peak_ours - peak_theirs) <= 0.01 * peak_ours + 1e-4), (
+        peak_ours,
+        peak_theirs,
+    )
+    assert np.abs(ours.q - theirs.q).max() < 1e-3  # Euler at 1e-4 s against RK4 at 1e-3 s
+    assert np.abs(theirs.e[-1]).max() < 10 * np.abs(ours.e[-1]).max() + 1e-3
+    np.testing.assert_array_equal(ours.q_d, theirs.q_d)  # the same desired motion and clock
+
+
+ARM_MJCF = """<mujoco model="plant_arm"><compiler angle="radian"/><worldbody>
+  <body name="l1" pos="0 0 0.2"><joint name="j1" axis="0 0 1" damping="0.2" armature="0.05"/>
+    <inertial pos="0.1 0 0" mass="2" diaginertia="0.01 0.02 0.02"/>
+    <body name="l2" pos="0.3 0 0" euler="1.5707963267948966 0 0">
+      <joint name="j2" axis="0 0 1" pos="0 0 0.02" damping="0.1"/>
+      <inertial pos="0.15 0 0" mass="1" diaginertia="0.005 0.01 0.01"/>
+      <body name="tool" pos="0.3 0 0"><joint name="j3" type="slide" axis="1 0 0"/>
+        <inertial pos="0 0 0" mass="0.5" diaginertia="0.001 0.001 0.001"/></body>
+    </body></body></worldbody></mujoco>
+"""
+
+
+def test_a_spec_without_a_description_file_is_refused():
+    spec = load_spec(ROOT / "derive" / "twolink.yaml")
+    with pytest.raises(MujocoPlantError, match="URDF or MJCF"):
+        mujoco_model(spec)
+
+
+def test_a_model_with_joints_beyond_the_chain_is_refused(tmp_path):
+    """A sub-chain of the UR5e (base to wrist 2): MuJoCo's model of the URDF has wrist 3 too."""
+    (tmp_path / "ur5e.urdf").write_bytes((ROOT / "derive" / "ur5e.urdf").read_bytes())
+    spec_path = tmp_path / "five.yaml"
+    spec_path.write_text(
+        "name: five\nurdf: {file: ur5e.urdf, base: base_link, tip: wrist_2_link}\n"
+        "gravity: [0, 0, -9.81]\n"
+    )
+    with pytest.raises(MujocoPlantError, match="wrist_3_joint"):
+        mujoco_model(load_spec(spec_path))
+
+
+def test_mujoco_is_told_the_spec_drives_and_gravity(tmp_path):
+    path = tmp_path / "arm.xml"
+    path.write_text(ARM_MJCF)
+    from pdcodegen.spec.reader import mjcf_spec
+
+    spec = mjcf_spec(str(path), ARM_MJCF.encode())
+    model, qpos, dof, _ = mujoco_model(spec)
+    assert list(model.dof_armature[dof]) == [0.05, 0.0, 0.0]
+    assert list(model.dof_damping[dof]) == [0.2, 0.1, 0.0]
+    assert list(model.opt.gravity) == [0.0, 0.0, -9.81]
+    assert model.opt.disableflags & int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
