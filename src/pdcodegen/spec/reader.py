@@ -18,7 +18,7 @@ import re
 import reprlib
 import tokenize
 from contextvars import ContextVar
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from fractions import Fraction
 from pathlib import Path
 from typing import Any
@@ -694,13 +694,19 @@ def _join(where: str, key: Any) -> str:
     return f"{where}.{key}" if where else key
 
 
-def load_spec(path: str | Path) -> RobotSpec:
-    """Read and validate a spec file; raises `SpecError` naming the file and the field."""
+def load_spec(path: str | Path, xacro_args: dict[str, str] | None = None) -> RobotSpec:
+    """Read and validate a spec file (YAML, URDF, xacro or MJCF); raises `SpecError` naming the
+    file and the field. `xacro_args`: the `NAME:=VALUE` arguments of a `.xacro` file."""
     path = Path(path)
     if path.suffix.lower() == ".urdf":
         return urdf_spec(str(path), _read_urdf_file(str(path), "", path))
     if path.suffix.lower() == ".xml":
         return mjcf_spec(str(path), _read_urdf_file(str(path), "", path))
+    if path.suffix.lower() == ".xacro":
+        from .xacro_input import expand
+
+        # the plant of an outside simulator is built from a URDF, not from the xacro source
+        return replace(urdf_spec(str(path), expand(path, xacro_args)), description_file=None)
     try:
         with path.open("rb") as file:
             data = file.read(limits.MAX_SPEC_BYTES + 1)  # bounded: even /dev/zero ends
