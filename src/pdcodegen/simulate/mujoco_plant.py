@@ -60,7 +60,9 @@ def _urdf_for_mujoco(path: str, data: bytes) -> str:
 def mujoco_model(spec):
     """MuJoCo's model of the spec's robot, set up as the plant (see the module docstring), and
     the qpos/dof index of each chain joint in chain order."""
-    import mujoco
+    from ..mujoco_import import import_mujoco
+
+    mujoco = import_mujoco()
 
     from ..spec import mjcf
 
@@ -114,7 +116,9 @@ def _number(expr, values) -> float:
 def simulate_mujoco(code, spec, controller: str, gains, x0, steps: int, rate_hz: float, log,
                     saturate: bool = False):  # fmt: skip
     """The sampled closed loop on MuJoCo's plant: a `closed_loop.Run` of path "mujoco"."""
-    import mujoco
+    from ..mujoco_import import import_mujoco
+
+    mujoco = import_mujoco()
 
     from .closed_loop import Run, SimulationError
 

@@ -142,7 +142,9 @@ def _inertia_from_geoms(root):
 
 def compile_model(path: str, data: bytes):
     """`mujoco.MjModel` of the description after `strip`, and the `Stripped` record."""
-    import mujoco
+    from ..mujoco_import import import_mujoco
+
+    mujoco = import_mujoco()
 
     stripped = strip(path, data)
     try:
@@ -231,7 +233,9 @@ class _Model:
     """Names and relations of a compiled model, read once."""
 
     def __init__(self, model, path: str):
-        import mujoco
+        from ..mujoco_import import import_mujoco
+
+        mujoco = import_mujoco()
 
         self.model, self.path = model, path
         self.mujoco = mujoco
