@@ -105,7 +105,7 @@ def identify(
     need = needed_samples(base.rank)
     if data.ddq is None:
         step = filtering.check_uniform(data)
-        window = filtering.window_samples(step, window_s)
+        window = filtering.window_samples(step, window_s, data.path)
         raw = filtering.needed_samples(need, window)
         if data.rows < raw:
             raise DataError(

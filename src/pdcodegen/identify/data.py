@@ -3,8 +3,9 @@
 The file is comma-separated UTF-8 text: one header row naming the columns, then one row per
 sample. The columns are `t`, `q1..qn`, `dq1..dqn`, optionally `ddq1..ddqn`, and `tau1..taun`
 (n = the spec's joints), in any order, each exactly once, and no others. Every field is a finite
-decimal number (`float` syntax; `nan`, `inf` and empty fields are refused), `t` strictly
-increases. The file is at most `MAX_DATA_BYTES`. Every problem is one `DataError`:
+decimal number (`float` syntax; `nan`, `inf` and empty fields are refused) of magnitude at most
+`MAX_MAGNITUDE`, `t` strictly increases by steps of at least `MIN_STEP_S`. The file is at most
+`MAX_DATA_BYTES` and `MAX_SAMPLES` rows. Every problem is one `DataError`:
 
     FILE: line L, column NAME: what was expected, and what was found
 
@@ -25,6 +26,18 @@ from ..errors import PdcodegenError
 from ..safe_text import visible
 
 MAX_DATA_BYTES = 50_000_000  # a 10-minute log of 7 joints at 1 kHz with ddq is about 30 MB
+# Rows. A 10-minute log at 1 kHz has 600,000; the regression evaluates the regressor at every
+# sample, so time grows with the rows (about 0.5 s per 100,000 samples for the 6-joint PUMA 560).
+MAX_SAMPLES = 1_000_000
+# Every field's magnitude (s, rad, m, rad/s, N m, ...): 1e10 rad/s or N m is beyond any machine,
+# and 1e10 s is 317 years (a Unix time in seconds fits). The regressor is at most quadratic in dq
+# and linear in ddq, times the spec's lengths (at most 1e30, spec.limits): with every logged
+# value at most 1e10 each entry stays below ~1e90 and each sum of squares over the largest log
+# below ~1e190, far inside the double range (1e308); 1e300 torques overflowed those sums.
+MAX_MAGNITUDE = 1e10
+# The smallest time step: no logger samples faster than 1 GHz. The derivative filter divides by
+# the step and sizes its window from it (a step of 5e-324 made that window infinite).
+MIN_STEP_S = 1e-9
 MAX_FIELD_CHARS = 64  # of one number (shown clipped in messages)
 _BLOCK = 20_000  # rows converted to floats at a time (numpy), then checked for finiteness
 # a field: a decimal number, optionally with an exponent, spaces around it allowed
@@ -182,11 +195,18 @@ def read_log(path: str | Path, ndof: int) -> Log:
             else:
                 bad = int(np.argwhere(~np.isfinite(block))[0][0])
             raise _bad_field(path, pending_lines[bad], names, pending[bad])
+        _check_magnitudes(path, block, names, pending_lines)
         blocks.append(block)
         numbers.extend(pending_lines)
         pending.clear()
         pending_lines.clear()
 
+    if len(lines) - 1 > MAX_SAMPLES:
+        raise DataError(
+            path, f"line {MAX_SAMPLES + 2}", f"more than {MAX_SAMPLES:,} samples; identify reads "
+            "logs up to that many rows (decimate the log, or keep an excerpt that moves every "
+            "joint)"
+        )  # fmt: skip
     for k in range(1, len(lines)):
         line = lines[k]
         if not line.strip():
@@ -211,13 +231,7 @@ def read_log(path: str | Path, ndof: int) -> Log:
     line_numbers = np.asarray(numbers)
     column = {name: table[:, k] for k, name in enumerate(names)}
     t = column["t"]
-    steps = np.diff(t)
-    if steps.size and not (steps > 0).all():
-        bad = int(np.argmax(~(steps > 0))) + 1
-        raise DataError(
-            path, f"line {line_numbers[bad]}, column t", f"expected t to increase strictly, got "
-            f"{t[bad]!r} after {t[bad - 1]!r} on line {line_numbers[bad - 1]}"
-        )  # fmt: skip
+    _check_steps(path, t, line_numbers)
 
     def stack(prefix: str) -> np.ndarray:
         return np.stack([column[f"{prefix}{i + 1}"] for i in range(ndof)], axis=1)
@@ -234,8 +248,50 @@ def read_log(path: str | Path, ndof: int) -> Log:
     )
 
 
+def _check_magnitudes(path: Path, table: np.ndarray, names: list[str], lines: list[int]):
+    """Every value at most `MAX_MAGNITUDE` in magnitude (the first one over it named)."""
+    over = np.abs(table) > MAX_MAGNITUDE
+    if over.any():
+        row, k = (int(i) for i in np.argwhere(over)[0])
+        raise DataError(
+            path, f"line {lines[row]}, column {names[k]}", f"expected a magnitude of at most "
+            f"{MAX_MAGNITUDE:.0e}, got {float(table[row, k]):.6g} (check the units: s, rad or m, "
+            "rad/s, N m or N)"
+        )  # fmt: skip
+
+
+def _check_steps(path: Path, t: np.ndarray, lines: np.ndarray) -> None:
+    """t increases strictly, by at least `MIN_STEP_S` a step (the first step that does not
+    named)."""
+    steps = np.diff(t)
+    bad_steps = ~(steps >= MIN_STEP_S)
+    if not bad_steps.any():
+        return
+    bad = int(np.argmax(bad_steps)) + 1
+    now, before = float(t[bad]), float(t[bad - 1])
+    if now > before:
+        problem = (
+            f"a time step of {now - before:.3g} s from line {lines[bad - 1]}; expected steps "
+            f"of at least {MIN_STEP_S:.0e} s (t in seconds)"
+        )
+    else:
+        problem = f"expected t to increase strictly, got {now!r} after {before!r} on line " + str(
+            lines[bad - 1]
+        )
+    raise DataError(path, f"line {lines[bad]}, column t", problem)
+
+
 def _all_numbers(row: list[str]) -> bool:
     return all(_NUMBER.fullmatch(text) for text in row)
 
 
-__all__ = ["MAX_DATA_BYTES", "DataError", "Log", "expected_columns", "read_log"]
+__all__ = [
+    "MAX_DATA_BYTES",
+    "MAX_MAGNITUDE",
+    "MAX_SAMPLES",
+    "MIN_STEP_S",
+    "DataError",
+    "Log",
+    "expected_columns",
+    "read_log",
+]

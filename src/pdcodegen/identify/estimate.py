@@ -9,8 +9,10 @@ joint by joint) and the torques into tau (N n), and
 solved by QR (never the normal equations): the samples are taken in chunks, each chunk's rows
 appended to the triangular factor of the rows before (`qr([R; W_k tau_k])`), so memory stays
 small whatever the log's length, and the augmented factor R = qr([W tau]) gives at once the
-solution (R_11 theta_b = R_12) and the residual norm (|R_22|). W's columns are scaled to unit
-norm for the solution and the condition number (QR keeps column norms: those of R's columns).
+solution (R_11 theta_b = R_12) and the residual norm (|R_22|). Each column of [W tau] is
+divided by a power of two at or above its largest entry before it enters the factor (exact, and
+no overflow whatever the units), and W's columns are scaled to unit norm for the solution and
+the condition number (QR keeps column norms: those of R's columns).
 
 With e = tau - W theta_b the residual and m = N n equations,
 
@@ -66,35 +68,69 @@ class Estimate:
         return np.where(self.values != 0, out, np.inf)
 
 
-def _rows(function, base: BaseParameters, states: States, a: int, b: int) -> np.ndarray:
+def _rows(function, base: BaseParameters, states: States, a: int, b: int, path: str):
     dq = states.dq[a:b]
     y = evaluate(function, {"q": states.q[a:b], "dq": dq, "dq_r": dq, "ddq_r": states.ddq[a:b]})
-    return base.reduce(y).reshape(-1, base.rank)
+    w = base.reduce(y).reshape(-1, base.rank)
+    if not np.isfinite(w).all():  # the data's bounds keep it finite; this says where if not
+        row = int(np.argwhere(~np.isfinite(w))[0][0]) // states.tau.shape[1]
+        raise DataError(
+            path, f"line {states.lines[a + row]}", "the regressor is not finite at this "
+            "sample: its q, dq and ddq are too large for the spec's geometry"
+        )  # fmt: skip
+    return w
+
+
+def _power_of_two(x: np.ndarray) -> np.ndarray:
+    """The least power of two >= each x (1 for 0): a column scale that divides exactly."""
+    positive = x > 0
+    exponent = np.ceil(np.log2(np.where(positive, x, 1.0)))
+    return np.where(positive, np.ldexp(1.0, exponent.astype(int)), 1.0)
 
 
 def least_squares(function, base: BaseParameters, states: States, data_path: str) -> Estimate:
     """OLS of the base parameters on `states` (see the module doc); `DataError` when the data
     leave a base parameter unexcited (a zero column, or a condition number over
-    `MAX_CONDITION`)."""
+    `MAX_CONDITION`), or when their magnitudes would overflow the arithmetic.
+
+    Floating-point overflow, division by zero and invalid operations raise instead of warning
+    (underflow is harmless: it rounds a negligible term to 0)."""
+    try:
+        with np.errstate(over="raise", divide="raise", invalid="raise", under="ignore"):
+            return _least_squares(function, base, states, data_path)
+    except FloatingPointError as exc:
+        raise DataError(
+            data_path, "", f"the logged values are too large for the least squares in double "
+            f"precision ({exc}); check the units of the log (s, rad or m, N m or N)"
+        ) from None  # fmt: skip
+
+
+def _least_squares(function, base: BaseParameters, states: States, data_path: str) -> Estimate:
     n, r, count = states.tau.shape[1], base.rank, states.rows
     names = base.base_names
     keep = count * n * r * 8 <= KEEP_BYTES
     kept: list[np.ndarray] = []
+    # The factor is R of [W tau] with each column divided by a power of two at or above its
+    # largest entry so far (exact: R of [W tau] S is R S), so no column's squares overflow or
+    # drown the others in the Householder steps, whatever the units.
     factor = np.zeros((0, r + 1))
+    column_scale = np.ones(r + 1)
     for a in range(0, count, CHUNK):
         b = min(a + CHUNK, count)
-        w = _rows(function, base, states, a, b)
-        if not np.isfinite(w).all():  # pragma: no cover - finite states give a finite Y
-            raise AssertionError("the regressor is not finite at a logged state")
+        w = _rows(function, base, states, a, b, data_path)
         block = np.column_stack([w, states.tau[a:b].reshape(-1)])
-        factor = np.linalg.qr(np.vstack([factor, block]), mode="r")
+        scale = np.maximum(column_scale, _power_of_two(np.abs(block).max(axis=0)))
+        factor = np.linalg.qr(np.vstack([factor * (column_scale / scale), block / scale]), "r")
+        column_scale = scale
         if keep:
             kept.append(w)
     equations = count * n
-    norms = np.linalg.norm(factor[:, :r], axis=0)
-    scale = norms.max() if r else 1.0
+    w_scale, tau_scale = column_scale[:r], column_scale[r]
+    norms = np.linalg.norm(factor[:, :r], axis=0)  # of the scaled columns: each >= 1/2 or 0
+    physical = norms * w_scale
+    largest = physical.max() if r else 1.0
     for k in range(r):
-        if not norms[k] > 1e-14 * scale:
+        if not physical[k] > 1e-14 * largest:
             raise DataError(
                 data_path, "", f"the logged motion does not excite the base parameter "
                 f"{names[k]} at all (its regressor column is zero): log a motion that moves "
@@ -113,28 +149,28 @@ def least_squares(function, base: BaseParameters, states: States, data_path: str
             "moving, several frequencies, velocities and accelerations)"
         )  # fmt: skip
     scaled = solve_triangular(r11, factor[:r, r])
-    values = scaled / norms
-    rss = float(factor[r, r] ** 2) if factor.shape[0] > r else 0.0
-    sigma2 = rss / (equations - r)
+    values = scaled / norms / w_scale * tau_scale
+    residual = float(abs(factor[r, r])) * tau_scale if factor.shape[0] > r else 0.0
+    sigma = residual / np.sqrt(equations - r)
     inverse = solve_triangular(r11, np.eye(r))
-    covariance = sigma2 * (inverse @ inverse.T) / np.outer(norms, norms)
+    covariance = sigma**2 * (inverse @ inverse.T) / np.outer(physical, physical)
 
     squares = np.zeros(n)
-    largest = np.zeros(n)
+    worst = np.zeros(n)
     for index, a in enumerate(range(0, count, CHUNK)):
         b = min(a + CHUNK, count)
-        w = kept[index] if keep else _rows(function, base, states, a, b)
+        w = kept[index] if keep else _rows(function, base, states, a, b, data_path)
         e = (states.tau[a:b].reshape(-1) - w @ values).reshape(-1, n)
         squares += (e**2).sum(axis=0)
-        largest = np.maximum(largest, np.abs(e).max(axis=0))
+        worst = np.maximum(worst, np.abs(e).max(axis=0))
     return Estimate(
         values=values,
         covariance=covariance,
-        sigma=float(np.sqrt(sigma2)),
+        sigma=float(sigma),
         equations=equations,
         samples=count,
         condition=condition,
         residual_rms=np.sqrt(squares / count),
-        residual_max=largest,
+        residual_max=worst,
         torque_rms=np.sqrt((states.tau**2).mean(axis=0)),
     )

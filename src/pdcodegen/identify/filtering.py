@@ -35,6 +35,10 @@ POLYORDER = 3
 MIN_WINDOW = 5  # samples (odd, > POLYORDER)
 MIN_DEFAULT_WINDOW = 7  # the default window never has fewer samples (slow logs)
 MAX_WINDOW_S = 10.0  # --window at most this
+# The filter is a direct convolution: its time grows with window x samples (a 10,001-sample
+# window over 1e6 samples of 2 joints took 17 s per signal, 1,001 samples 0.8 s). 1,001 samples
+# are 1 s at 1 kHz, 25 times the default window.
+MAX_WINDOW_SAMPLES = 1001
 UNIFORM_TOLERANCE = 0.01  # relative: every step within 1 % of the median step
 
 
@@ -95,11 +99,21 @@ class States:
         return len(self.q)
 
 
-def window_samples(step: float, window_s: float | None) -> int:
+def window_samples(step: float, window_s: float | None, path: str = "") -> int:
     """The odd number of samples nearest `window_s` (default `DEFAULT_WINDOW_S`, then at least
-    `MIN_DEFAULT_WINDOW`), at least `MIN_WINDOW`."""
+    `MIN_DEFAULT_WINDOW` and at most `MAX_WINDOW_SAMPLES`), at least `MIN_WINDOW`; `DataError`
+    when a given `window_s` needs more than `MAX_WINDOW_SAMPLES`."""
     seconds = DEFAULT_WINDOW_S if window_s is None else window_s
-    count = int(round(seconds / step))
+    ratio = seconds / step  # step >= data.MIN_STEP_S and seconds <= MAX_WINDOW_S: finite
+    if ratio > MAX_WINDOW_SAMPLES:
+        if window_s is not None:
+            raise DataError(
+                path, "", f"--window {window_s:g} s is {ratio:.4g} samples at the log's step of "
+                f"{step:.6g} s; the derivative filter takes at most {MAX_WINDOW_SAMPLES} "
+                f"samples ({MAX_WINDOW_SAMPLES * step:.4g} s here): give a shorter --window"
+            )  # fmt: skip
+        return MAX_WINDOW_SAMPLES
+    count = int(round(ratio))
     count += 1 - count % 2  # odd: a centred window
     least = MIN_DEFAULT_WINDOW if window_s is None else MIN_WINDOW
     return max(count, least)
@@ -139,7 +153,7 @@ def states(log: Log, window_s: float | None = None) -> States:
     from scipy.signal import savgol_filter
 
     step = check_uniform(log)
-    window = window_samples(step, window_s)
+    window = window_samples(step, window_s, log.path)
     if window > log.rows:
         raise DataError(
             log.path, "", f"{log.rows} samples, fewer than the {window} of the derivative "
