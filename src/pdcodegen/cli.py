@@ -219,12 +219,20 @@ def cmd_identify(args) -> int:
         log("identify: --window not used: the log has ddq, which is taken as logged")
     written = identified_spec(result, target) if target is not None else None
     files = result.files(written)
-    write_result(out, files, **manifest_fields(spec, command="identify", data=result.data_record()))
+    if written is not None:  # first the new file, which is removed again if the folder fails
+        write_new_file(target, written.text)
+    try:
+        write_result(
+            out, files, **manifest_fields(spec, command="identify", data=result.data_record())
+        )
+    except BaseException:
+        if written is not None:
+            Path(target).unlink(missing_ok=True)
+        raise
     for line in result.summary_lines():
         log(f"identify: {line}")
-    log(f"identify: wrote {out}/ ({', '.join(sorted([*files, 'manifest.json']))})")
+    log(f"identify: wrote {visible(str(out))}/ ({', '.join(sorted([*files, 'manifest.json']))})")
     if written is not None:
-        write_new_file(target, written.text)
         log(f"identify: wrote {visible(str(target))}")
     return 0
 

@@ -4,8 +4,14 @@ The one model, for every command: a command writes one *result folder* (`derive`
 `OUTDIR/<name>/`; `prove`: `OUTDIR/<name>/proof/`; `simulate`: `OUTDIR/<name>/<controller>/`;
 `report`: `OUTDIR/`) holding its files and a `manifest.json` that lists each file with its
 SHA-256. An existing result folder is replaced only when it holds exactly what its manifest
-lists, unmodified: a file pdcodegen did not write, an edited file, a symbolic link or a folder
-without a pdcodegen manifest makes the command refuse (exit 2) and touch nothing.
+lists, unmodified: a file pdcodegen did not write, an edited file, a folder that holds no listed
+file (an empty folder a user made there too), a symbolic link or a folder without a pdcodegen
+manifest makes the command refuse (exit 2) and touch nothing. Every name is checked before any
+work (a file name longer than the file system takes would fail only at the end).
+
+A write that fails (a full disk, a quota) leaves what was there before: the new files are
+removed, and so are the folders above the result that this write created, if still empty;
+a folder that existed before is never removed.
 
 Replacement is atomic: the new folder is written next to the old one under a name only
 pdcodegen uses, then swapped in with one `renameat2(RENAME_EXCHANGE)` (Linux), so at every
@@ -35,6 +41,8 @@ MANIFEST = "manifest.json"
 GENERATOR = "pdcodegen"
 _STAGING = ".pdcodegen-new-"  # prefixes of names only pdcodegen creates, inside the parent
 _RETIRED = ".pdcodegen-old-"
+_STEM_CHARS = 100  # of the result's name kept in a staging name (then a hash of the rest)
+_NAME_MAX, _PATH_MAX = 255, 4096  # Linux's; pathconf gives the file system's where it can
 
 
 class OutputError(PdcodegenError):
@@ -70,6 +78,56 @@ def _refuse(target: Path, why: str) -> OutputError:
     )
 
 
+def _stem(leaf: str) -> str:
+    """The result's name as staging and retired names carry it: bounded, so that they fit in a
+    file name whatever the result's name (and distinct for distinct names)."""
+    if len(leaf.encode()) <= _STEM_CHARS:
+        return leaf
+    return leaf[: _STEM_CHARS // 2] + "~" + sha256(leaf.encode())[:16]
+
+
+def _limit(folder: Path, name: str, default: int) -> int:
+    try:
+        return os.pathconf(folder, name)
+    except (OSError, ValueError):
+        return default
+
+
+def _is_folder(path: Path) -> bool:
+    try:
+        return path.is_dir()
+    except OSError:  # a name too long, among others: no folder to ask
+        return False
+
+
+def check_name_lengths(path: str | Path, label: str = "") -> None:
+    """Raise `OutputError` when a component of `path` is longer than the file system takes, or
+    the whole path is (`label`: what the path is, for the message)."""
+    full = Path(os.path.abspath(path))
+    existing = next((p for p in full.parents if _is_folder(p)), Path("/"))
+    name_max = _limit(existing, "PC_NAME_MAX", _NAME_MAX)
+    path_max = _limit(existing, "PC_PATH_MAX", _PATH_MAX)
+    what = f"{label} " if label else ""
+    for part in full.parts:
+        size = len(os.fsencode(part))
+        if size > name_max:
+            raise OutputError(
+                f"{_clipped(full.parent / part)}: the {what}name has {size} bytes; the file "
+                f"system takes at most {name_max}: choose a shorter name"
+            )
+    if len(os.fsencode(str(full))) >= path_max:
+        raise OutputError(
+            f"{_clipped(Path(path))}: the {what}path has {len(os.fsencode(str(full)))} bytes; "
+            f"the system takes fewer than {path_max}: choose a shorter one"
+        )
+
+
+def _clipped(path: Path, most: int = 120) -> str:
+    """A path for a one-line message: a long one as its start and its end."""
+    text = _shown(path)
+    return text if len(text) <= most else f"{text[: most // 2 - 2]}...{text[-(most // 2 - 1):]}"
+
+
 def _check_ancestors(target: Path) -> None:
     """The nearest existing folder above `target` must be a folder we may write in."""
     for ancestor in Path(os.path.abspath(target)).parents:
@@ -88,6 +146,7 @@ def check_replaceable(target: str | Path) -> None:
     again, under the lock, before it replaces anything.
     """
     target = Path(target)
+    check_name_lengths(target, "output")
     if not os.path.lexists(target):
         _check_ancestors(target)
         return
@@ -107,16 +166,42 @@ def check_replaceable(target: str | Path) -> None:
     except (OSError, ValueError, KeyError, TypeError):
         first = visible(entries[0].name)
         raise _refuse(target, f"holds {first} and no {MANIFEST} written by pdcodegen") from None
+    folders = {parent.as_posix() for rel in listed for parent in Path(rel).parents}
     for path in sorted(target.rglob("*")):
         rel = path.relative_to(target).as_posix()
         if path.is_symlink():
             raise _refuse(target, f"holds a symbolic link, {visible(rel)}")
-        if path.is_dir() or rel == MANIFEST:
+        if path.is_dir():
+            if rel not in folders:  # even empty: the user made it, and may want it
+                raise _refuse(target, f"holds the folder {visible(rel)}, which pdcodegen did not "
+                              "write")  # fmt: skip
+            continue
+        if rel == MANIFEST:
             continue
         if rel not in listed:
             raise _refuse(target, f"holds {visible(rel)}, which pdcodegen did not write")
         if sha256(path.read_bytes()) != listed[rel]:
             raise _refuse(target, f"holds {visible(rel)}, changed since pdcodegen wrote it")
+
+
+def _missing_folders(parent: Path) -> list[Path]:
+    """`parent` and the folders above it that do not exist, deepest first."""
+    missing = []
+    for folder in (parent, *parent.parents):
+        if os.path.lexists(folder):
+            break
+        missing.append(folder)
+    return missing
+
+
+def _remove_created(created: list[Path]) -> None:
+    """Remove the folders this write created (deepest first), each only if still empty: another
+    run may have put its result there meanwhile."""
+    for folder in created:
+        try:
+            folder.rmdir()
+        except OSError:
+            return
 
 
 def _prepare_parent(parent: Path) -> None:
@@ -165,7 +250,8 @@ def _owned_debris(parent: Path, leaf: str) -> list[Path]:
     return [
         p
         for p in parent.iterdir()
-        if p.name.startswith((f"{_STAGING}{leaf}-", f"{_RETIRED}{leaf}-")) and not p.is_symlink()
+        if p.name.startswith((f"{_STAGING}{_stem(leaf)}-", f"{_RETIRED}{_stem(leaf)}-"))
+        and not p.is_symlink()
     ]
 
 
@@ -192,11 +278,14 @@ def _recover(parent: Path, target: Path) -> None:
 def _write_tree(folder: Path, files: dict[str, bytes]) -> None:
     for rel, data in sorted(files.items()):
         path = folder / rel
-        path.parent.mkdir(parents=True, exist_ok=True)
-        with open(path, "wb") as handle:
-            handle.write(data)
-            handle.flush()
-            os.fsync(handle.fileno())
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            with open(path, "wb") as handle:
+                handle.write(data)
+                handle.flush()
+                os.fsync(handle.fileno())
+        except OSError as exc:  # a write's error names no file: name the one being written
+            raise OSError(exc.errno, exc.strerror, str(path)) from None
     os.chmod(folder, 0o755)
 
 
@@ -227,12 +316,17 @@ def write_result(target: str | Path, files: dict[str, bytes | str], **about) -> 
     data = {rel: _bytes(content) for rel, content in files.items()}
     data[MANIFEST] = manifest_text(data, **about).encode("utf-8")
     parent = target.parent
+    check_name_lengths(target, "output")
+    for rel in data:
+        check_name_lengths(target / rel, "output")
+    created = _missing_folders(parent)
+    staging = None
     try:
         _prepare_parent(parent)
         with _locked(parent):
             _recover(parent, target)
             check_replaceable(target)
-            staging = Path(tempfile.mkdtemp(prefix=f"{_STAGING}{target.name}-", dir=parent))
+            staging = Path(tempfile.mkdtemp(prefix=f"{_STAGING}{_stem(target.name)}-", dir=parent))
             try:
                 _write_tree(staging, data)
                 old = _swap_in(staging, target)
@@ -241,9 +335,25 @@ def write_result(target: str | Path, files: dict[str, bytes | str], **about) -> 
                 raise
             if old is not None:
                 shutil.rmtree(old, ignore_errors=True)
-    except OSError as exc:
-        where = exc.filename or parent
+    except BaseException as exc:
+        _remove_created(created)
+        if not isinstance(exc, OSError):
+            raise
         raise OutputError(
-            f"{_shown(Path(where))}: cannot write the output ({exc.strerror or exc})"
+            f"{_shown(_user_path(exc.filename, staging, target, parent))}: cannot write the "
+            f"output ({exc.strerror or exc})"
         ) from None
     return target
+
+
+def _user_path(filename, staging: Path | None, target: Path, parent: Path) -> Path:
+    """The path a user knows for an OS error's file: inside the staging folder, the same file
+    in the result folder (the staging name is pdcodegen's own)."""
+    if not filename:
+        return parent
+    where = Path(os.fsdecode(filename))
+    if staging is not None and where.is_relative_to(staging):
+        return target / where.relative_to(staging)
+    if where.name.startswith((_STAGING, _RETIRED)):
+        return target
+    return where

@@ -34,6 +34,7 @@ name, which fails if the name exists.
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import json
 import math
@@ -74,18 +75,24 @@ def _shown(path: Path) -> str:
 
 
 def check_target(path: str | Path, result_folder: str | Path) -> Path:
-    """Refuse (`IdentifyError`, exit 2) a --write-spec target that exists, is not .yaml, lies
-    in a folder that does not exist, or inside the result folder; called before any work."""
+    """Refuse (`IdentifyError` or `OutputError`, exit 2) a --write-spec target that exists (a
+    file, a folder or a link), is not .yaml, has a name or path longer than the file system
+    takes, lies in a folder that does not exist or is not writable, or inside the result
+    folder; called before any work, so that a refusal comes before anything is written."""
+    from ..output import check_name_lengths
+
     target = Path(path)
-    if target.suffix.lower() not in SUFFIXES:
+    if target.suffix.lower() not in SUFFIXES or target.name in SUFFIXES:
         raise IdentifyError(
             f"{_shown(target)}: --write-spec needs a .yaml (or .yml) file name: the written "
             "file is a spec"
         )
+    check_name_lengths(target, "--write-spec")
     if os.path.lexists(target):
+        kind = "a folder" if target.is_dir() and not target.is_symlink() else "exists"
         raise IdentifyError(
-            f"{_shown(target)}: exists; --write-spec never replaces a file (choose another "
-            "name, or move it away)"
+            f"{_shown(target)}: {'is ' + kind if kind == 'a folder' else kind}; --write-spec "
+            "never replaces anything (choose another name, or move it away)"
         )
     folder = Path(os.path.abspath(result_folder))
     if Path(os.path.abspath(target)).is_relative_to(folder):
@@ -95,7 +102,8 @@ def check_target(path: str | Path, result_folder: str | Path) -> Path:
         )
     parent = Path(os.path.abspath(target)).parent
     if not parent.is_dir():
-        raise IdentifyError(f"{_shown(target)}: the folder {_shown(parent)} does not exist")
+        what = "is not a folder" if os.path.lexists(parent) else "does not exist"
+        raise IdentifyError(f"{_shown(target)}: the folder {_shown(parent)} {what}")
     if not os.access(parent, os.W_OK | os.X_OK):
         raise IdentifyError(f"{_shown(parent)}: cannot write the spec there (not writable)")
     return target
@@ -433,14 +441,16 @@ def _check_read_back(ident, written) -> None:
 
 
 def write_new_file(path: str | Path, text: str) -> None:
-    """Create `path` holding `text`; `IdentifyError` if anything is there already (the file
-    is written under a temporary name in the same folder, then hard-linked to `path`, which
-    never replaces; where hard links are not available, created with O_EXCL)."""
+    """Create `path` holding `text`; `IdentifyError` if anything is there already or the
+    system refuses (naming `path`, never the temporary file: it is written under a short
+    temporary name in the same folder, then hard-linked to `path`, which never replaces; where
+    hard links are not available, created with O_EXCL)."""
     target = Path(path)
     data = text.encode("utf-8")
     folder = Path(os.path.abspath(target)).parent
-    fd, temporary = tempfile.mkstemp(prefix=f".{target.name}.pdcodegen-", dir=folder)
+    temporary = None
     try:
+        fd, temporary = tempfile.mkstemp(prefix=".pdcodegen-spec-", dir=folder)
         with os.fdopen(fd, "wb") as handle:
             handle.write(data)
             handle.flush()
@@ -450,20 +460,32 @@ def write_new_file(path: str | Path, text: str) -> None:
             os.link(temporary, target)
         except FileExistsError:
             raise _exists(target) from None
-        except OSError:  # no hard links here (some file systems): O_EXCL never replaces either
+        except OSError as exc:
+            if exc.errno not in (errno.EPERM, errno.EOPNOTSUPP, errno.EXDEV, errno.EMLINK):
+                raise
+            # no hard links here (some file systems): O_EXCL never replaces either
             try:
                 out = os.open(target, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
             except FileExistsError:
                 raise _exists(target) from None
-            with os.fdopen(out, "wb") as handle:
-                handle.write(data)
-                handle.flush()
-                os.fsync(handle.fileno())
+            try:
+                with os.fdopen(out, "wb") as handle:
+                    handle.write(data)
+                    handle.flush()
+                    os.fsync(handle.fileno())
+            except OSError:
+                os.unlink(target)  # ours: created above
+                raise
+    except OSError as exc:
+        raise IdentifyError(
+            f"{_shown(target)}: cannot write the spec ({exc.strerror or exc})"
+        ) from None
     finally:
-        try:
-            os.unlink(temporary)
-        except FileNotFoundError:
-            pass
+        if temporary is not None:
+            try:
+                os.unlink(temporary)
+            except FileNotFoundError:
+                pass
 
 
 def _exists(target: Path) -> IdentifyError:
