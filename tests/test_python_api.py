@@ -165,3 +165,115 @@ def test_import_stays_light():
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == "[]"
+
+
+# --- every name the docs give exists ---------------------------------------------------------
+
+DOCS = sorted((ROOT / "docs").glob("*.md")) + [ROOT / "README.md"]
+_DOTTED = re.compile(r"\bpdcodegen(?:\.[A-Za-z_]\w*)+")
+_FROM_IMPORT = re.compile(r"^\s*from (pdcodegen(?:\.\w+)*) import \(?([\w, \n]+)\)?", re.M)
+_SOURCE_PATH = re.compile(r"\bsrc/pdcodegen/[\w/]+\.py\b")
+_INLINE = re.compile(r"`([^`\n]+)`")
+_CALL = re.compile(r"(?<![\w.])([a-z_][a-z0-9_]*)\(")
+
+
+def _code(text: str) -> list[str]:
+    """What a doc shows as code: fenced blocks and inline `code`."""
+    fenced = re.findall(r"^```\w*\n(.*?)^```", text, re.S | re.M)
+    rest = re.sub(r"^```\w*\n.*?^```", "", text, flags=re.S | re.M)
+    return fenced + _INLINE.findall(rest)
+
+
+def _resolve(dotted: str):
+    """The object `pdcodegen.a.b.c` names: the longest importable module, then attributes."""
+    import importlib
+
+    parts = dotted.split(".")
+    for cut in range(len(parts), 0, -1):
+        try:
+            obj = importlib.import_module(".".join(parts[:cut]))
+        except ModuleNotFoundError:
+            continue
+        for attr in parts[cut:]:
+            obj = getattr(obj, attr)
+        return obj
+    raise ModuleNotFoundError(dotted)
+
+
+def _package_names() -> set[str]:
+    """Every name defined in a pdcodegen module (functions, classes, methods, constants)."""
+    import importlib
+    import inspect
+    import pkgutil
+
+    names: set[str] = set()
+    for info in pkgutil.walk_packages(pdcodegen.__path__, "pdcodegen."):
+        if info.name.endswith("__main__"):
+            continue
+        module = importlib.import_module(info.name)
+        for name, obj in vars(module).items():
+            names.add(name)
+            if inspect.isclass(obj):
+                names.update(vars(obj))
+    return names
+
+
+def _generated_names() -> set[str]:
+    """The functions of the generated code (generated/), also without the robot's prefix
+    (`<name>_saturate` in the docs), and of the firmware example and the tests' helpers."""
+    names: set[str] = set()
+    for path in (ROOT / "generated").glob("*/*"):
+        if path.suffix in (".py", ".h"):
+            found = set(re.findall(r"\b(\w+)\s*\(", path.read_text()))
+            prefix = f"{path.parent.name}_"
+            names |= found | {n.removeprefix(prefix) for n in found if n.startswith(prefix)}
+    for path in [*(ROOT / "examples").rglob("*.[ch]"), *(ROOT / "tests").glob("*.py")]:
+        names.update(re.findall(r"^(?:def |[a-z][\w ]*\b)(\w+)\(", path.read_text(), re.M))
+    return names
+
+
+def _declared(block: str) -> set[str]:
+    """Functions a doc's own block defines (`def f(`, a C prototype `void f(`)."""
+    return set(re.findall(r"^\s*(?:def|void|int|double|float|bool)\s+\**(\w+)\(", block, re.M))
+
+
+@pytest.mark.parametrize("doc", DOCS, ids=[d.name for d in DOCS])
+def test_every_pdcodegen_name_in_the_docs_exists(doc):
+    text = doc.read_text(encoding="utf-8")
+    missing = []
+    for block in _code(text):
+        for dotted in _DOTTED.findall(block):
+            try:
+                _resolve(dotted)
+            except (ImportError, AttributeError):
+                missing.append(dotted)
+        for module, names in _FROM_IMPORT.findall(block):
+            for name in (n.strip() for n in names.replace("\n", ",").split(",")):
+                if name:
+                    try:
+                        _resolve(f"{module}.{name}")
+                    except (ImportError, AttributeError):
+                        missing.append(f"{module}.{name}")
+    missing += [p for p in _SOURCE_PATH.findall(text) if not (ROOT / p).is_file()]
+    assert not missing, f"{doc.name} names what does not exist: {sorted(set(missing))}"
+
+
+def test_every_function_called_in_the_docs_code_exists():
+    """A call `name(...)` in the docs' code is a pdcodegen function or method, a function of
+    the generated code, or Python's / numpy's: a renamed or removed function shows here."""
+    import builtins
+
+    known = _package_names() | _generated_names() | set(dir(builtins)) | set(dir(np))
+    known |= set(dir(sp)) | set(pdcodegen.__all__)
+    known |= {"renameat2"}  # the Linux system call the README names
+    robots = [p.name for p in (ROOT / "generated").iterdir() if p.is_dir()]
+    known |= {f"{robot}_{name}" for robot in robots for name in known}  # <name>_saturate
+    unknown = {}
+    for doc in DOCS:
+        blocks = _code(doc.read_text(encoding="utf-8"))
+        defined = set().union(*map(_declared, blocks))
+        for block in blocks:
+            for name in _CALL.findall(block):
+                if name not in known and name not in defined:
+                    unknown.setdefault(doc.name, set()).add(name)
+    assert not unknown, unknown

@@ -125,7 +125,8 @@ def check_name_lengths(path: str | Path, label: str = "") -> None:
 def _clipped(path: Path, most: int = 120) -> str:
     """A path for a one-line message: a long one as its start and its end."""
     text = _shown(path)
-    return text if len(text) <= most else f"{text[: most // 2 - 2]}...{text[-(most // 2 - 1):]}"
+    half = most // 2 - 2
+    return text if len(text) <= most else f"{text[:half]}...{text[-half:]}"
 
 
 def _check_ancestors(target: Path) -> None:

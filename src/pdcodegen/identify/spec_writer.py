@@ -18,7 +18,12 @@ chain's frame origin, in the chain's joint frame i) become the spec's fields:
   the far end of link i's fixed part Rz(theta) Tz(d) Tx(a) Rx(alpha) = [R, t] (`chain.build_chain`
   moved com and inertia into the joint frame as R c + t and R I R^T); inverted here:
   com = R^T (c - t), inertia = R^T I_c R;
-- urdf: refused (the links are the URDF's, not fields of the spec).
+- urdf: the spec's frame is the URDF link frame U_i of the joint's child link, the chain's
+  F_i = U_i A_i (`chain.urdf_body_frames`): the overlay spec gets, under `joints: {JOINT:
+  {mass, com, inertia}}`, com = A_i c and inertia = A_i I_c A_i^T, which replace the whole
+  body the joint moves (its links and those fixed to them; docs/spec-format.md), and
+  `urdf.file` names the URDF relative to the written spec (which must lie in a folder above
+  the URDF's).
 
 With armature or friction identified, each link's `armature`, `viscous`, `coulomb` too. A body
 that comes out non-physical (mass < 0, a first moment without mass, a centroidal tensor that is
@@ -109,15 +114,34 @@ def check_target(path: str | Path, result_folder: str | Path) -> Path:
     return target
 
 
-def check_spec(spec) -> None:
-    """Refuse (`IdentifyError`) a spec --write-spec cannot write truthfully: a URDF robot, or
-    run-time parameters; called before any work, and again before writing."""
-    if spec.kinematics == "urdf":
+def urdf_file(spec) -> Path:
+    """The URDF file a URDF robot's spec reads (the spec itself for a URDF given alone)."""
+    if Path(spec.path).suffix.lower() == ".urdf":
+        return Path(os.path.abspath(spec.path))
+    tree = yaml.safe_load(spec.source_text)
+    return Path(os.path.abspath(Path(spec.path).parent / tree["urdf"]["file"]))
+
+
+def _urdf_reference(spec, target: Path) -> str:
+    """`urdf.file` as the written spec at `target` names the URDF: relative to its folder,
+    which must hold the URDF (the spec reader takes no path out of the spec's folder)."""
+    source = Path(os.path.realpath(urdf_file(spec)))
+    folder = Path(os.path.realpath(Path(os.path.abspath(target)).parent))
+    if not source.is_relative_to(folder):
         raise IdentifyError(
-            "--write-spec: the robot comes from a URDF, whose links are not fields of the spec; "
-            "--write-spec writes planar, dh and mdh specs (identify without it: the estimates "
-            "are in identify.json)"
+            f"{_shown(target)}: --write-spec for a URDF robot writes a spec whose urdf.file "
+            f"names {_shown(source)}, which must be in the spec's folder or below it: write "
+            "the spec beside the URDF"
         )
+    return source.relative_to(folder).as_posix()
+
+
+def check_spec(spec, target: str | Path | None = None) -> None:
+    """Refuse (`IdentifyError`) a spec --write-spec cannot write truthfully: run-time
+    parameters, or a URDF robot whose URDF the spec at `target` could not name; called before
+    any work, and again before writing."""
+    if spec.kinematics == "urdf" and target is not None:
+        _urdf_reference(spec, Path(target))
     if spec.runtime:
         names = ", ".join(s.name for s in spec.runtime)
         raise IdentifyError(
@@ -340,13 +364,20 @@ def _scales(ident, theta: np.ndarray) -> dict:
         "mass": max(float(np.abs(bodies[:, 0]).max()), 1e-12),
         "moment": max(float(np.abs(bodies[:, 1:4]).max()), 1e-12),
         "inertia": max(float(np.abs(bodies[:, 4:10]).max()), 1e-12),
-        "length": max(max(_lengths(ident.spec), default=0.0), 1e-12),
+        "length": max(max(_lengths(ident), default=0.0), 1e-12),
         "drive": max(float(drives.max(initial=0.0)), 1e-12),
     }
 
 
-def _lengths(spec):
-    """The spec's lengths (link geometry and centres of mass), for the scale of a position."""
+def _lengths(ident):
+    """The robot's lengths (link geometry and centres of mass), for the scale of a position."""
+    spec = ident.spec
+    if spec.kinematics == "urdf":  # the URDF's geometry, as the chain holds it
+        chain = ident.chain
+        for joint, body in zip(chain.joints, chain.bodies, strict=True):
+            for x in (*joint.translation, *body.com):
+                yield abs(chain.value(x))
+        return
     for link in spec.links:
         fields = [link.length, link.com_distance] if spec.kinematics == "planar" else [
             link.a, link.d, *link.com]  # fmt: skip
@@ -361,51 +392,38 @@ def identified_spec(ident, target: str | Path) -> IdentifiedSpec:
     from ..spec import parse_spec
 
     spec = ident.spec
-    check_spec(spec)
-    # through JSON: a YAML alias shared by two links becomes two copies, so that changing one
-    # link's fields changes no other (a valid spec has string keys and plain values only)
-    tree = json.loads(json.dumps(yaml.safe_load(spec.source_text)))
+    target = Path(target)
+    check_spec(spec, target)
     theta = closest_standard(ident)
     scale = _scales(ident, theta)
-    lay = ident.layout
-    changed, kept, adjusted = [], [], []
-    for i, link in enumerate(spec.links):
-        node = tree["links"][i]
-        body = _Body(ident, i, theta, scale)
-        old = _link_values(spec, link)
-        fields = _fields(spec, link, body, old)
-        if lay.armature:
-            fields["armature"] = _drive(body, theta[lay.armature_index(i)], "armature", "kg m^2")
-        if lay.friction:
-            fields["viscous"] = _drive(body, theta[lay.viscous_index(i)], "viscous friction",
-                                       "N m s/rad")  # fmt: skip
-            fields["coulomb"] = _drive(body, theta[lay.coulomb_index(i)], "Coulomb friction",
-                                       "N m")  # fmt: skip
-        for key, value in fields.items():
-            where = f"links[{i}].{key}"
-            compare = _cartesian(value) if key == "com" and spec.kinematics == "planar" else value
-            if _close(compare, old[key]):
-                kept.append(where)
-                continue
-            if key == "com" and spec.kinematics == "planar" and _close(value[1], old["angle"]):
-                node[key] = {**node[key], "distance": value[0]}  # the spec's angle, as written
-            else:
-                node[key] = _node(spec, key, value)
-            changed.append(where)
-        adjusted += body.adjusted
+    if spec.kinematics == "urdf":
+        tree, changed, kept, adjusted = _urdf_overlay(ident, theta, scale, target)
+    else:
+        tree, changed, kept, adjusted = _link_fields(ident, theta, scale)
+    if spec.kinematics == "urdf":
+        what = [
+            "# The joints' bodies under joints: (mass, com, inertia, replacing the URDF's) hold",
+            "# the standard parameters closest to the URDF's own that have the identified base",
+            "# parameters (only those are identifiable); the rest is the spec's, its comments not",
+            "# kept. See identify.md in the result folder.",
+        ]
+    else:
+        what = [
+            "# The links' inertial fields hold the standard parameters closest to the spec's own"
+            " that",
+            "# have the identified base parameters (only those are identifiable); the rest is the",
+            "# spec's, its comments not kept. See identify.md in the result folder.",
+        ]
     header = [
         f"# Written by pdcodegen identify from {visible(Path(spec.path).name)} (sha256 "
         f"{spec.sha256})",
         f"# and the log {visible(Path(ident.log.path).name)} (sha256 {ident.log.sha256}).",
-        "# The links' inertial fields hold the standard parameters closest to the spec's own that",
-        "# have the identified base parameters (only those are identifiable); the rest is the",
-        "# spec's, its comments not kept. See identify.md in the result folder.",
+        *what,
     ]
     body_text = yaml.safe_dump(
         tree, sort_keys=False, allow_unicode=True, default_flow_style=None, width=100
     )
     text = "\n".join(header) + "\n" + body_text
-    target = Path(target)
     try:
         written = parse_spec(text, str(target))
     except SpecError as exc:  # pragma: no cover - every value was checked as the reader does
@@ -421,6 +439,96 @@ def identified_spec(ident, target: str | Path) -> IdentifiedSpec:
         kept=kept,
         adjusted=adjusted,
     )
+
+
+def _drives(ident, body: _Body, theta: np.ndarray, i: int) -> dict:
+    """Joint i's identified drive coefficients, when identified."""
+    lay, fields = ident.layout, {}
+    if lay.armature:
+        fields["armature"] = _drive(body, theta[lay.armature_index(i)], "armature", "kg m^2")
+    if lay.friction:
+        fields["viscous"] = _drive(body, theta[lay.viscous_index(i)], "viscous friction",
+                                   "N m s/rad")  # fmt: skip
+        fields["coulomb"] = _drive(body, theta[lay.coulomb_index(i)], "Coulomb friction",
+                                   "N m")  # fmt: skip
+    return fields
+
+
+def _urdf_overlay(ident, theta: np.ndarray, scale: dict, target: Path):
+    """The overlay spec of a URDF robot: `urdf:` naming the file, and under `joints:` each
+    changed body (mass, com in the child link's frame, inertia about the com in its axes:
+    the chain's body in F_i = U_i A_i turned back by A_i) and drive coefficient."""
+    from ..model.chain import urdf_body_frames
+
+    spec = ident.spec
+    if Path(spec.path).suffix.lower() == ".urdf":  # a URDF alone: the spec it stands for
+        tree = {"name": spec.name, "urdf": {}}
+    else:  # through JSON: plain values, no YAML aliases shared by two entries
+        tree = json.loads(json.dumps(yaml.safe_load(spec.source_text)))
+    tree["urdf"] = {**tree["urdf"], "file": _urdf_reference(spec, target)}
+    joints = tree.get("joints") or {}
+    frames = urdf_body_frames(spec)
+    changed, kept, adjusted = [], [], []
+    for i, link in enumerate(spec.links):
+        joint = link.segment.joint
+        where = f"joints.{joint}"
+        body = _Body(ident, i, theta, scale)
+        body.where = where
+        fields = {}
+        if _close(theta[10 * i : 10 * i + 10], ident.theta_spec[10 * i : 10 * i + 10]):
+            kept.append(f"{where}.mass, com, inertia")
+        else:
+            if body.mass == 0:
+                body.refuse("its mass would be 0; a URDF body needs a positive mass")
+            frame = np.array(frames[i].evalf(30), dtype=float)  # A_i: F_i in U_i
+            com = _snap_length(frame @ body.com, body)
+            tensor = body.psd(frame @ body.centroidal @ frame.T, "inertia")
+            fields["mass"] = _float(body.mass)
+            fields["com"] = [_float(x) for x in com]
+            fields["inertia"] = {k: _float(tensor[a, b]) for k, (a, b) in
+                                 zip(_KEYS, _MAPPING, strict=True)}  # fmt: skip
+            changed.append(f"{where}.mass, com, inertia")
+        old = {key: _value(spec, getattr(link, key)) for key in ("armature", "viscous", "coulomb")}
+        for key, value in _drives(ident, body, theta, i).items():
+            if _close(value, old[key]):
+                kept.append(f"{where}.{key}")
+            else:
+                fields[key] = value
+                changed.append(f"{where}.{key}")
+        if fields:
+            joints[joint] = {**(joints.get(joint) or {}), **fields}
+        adjusted += body.adjusted
+    if joints:
+        tree["joints"] = joints
+    return tree, changed, kept, adjusted
+
+
+def _link_fields(ident, theta: np.ndarray, scale: dict):
+    """The spec (planar, dh, mdh) with the links' inertial fields and drive coefficients
+    identified (module doc)."""
+    spec = ident.spec
+    # through JSON: a YAML alias shared by two links becomes two copies, so that changing one
+    # link's fields changes no other (a valid spec has string keys and plain values only)
+    tree = json.loads(json.dumps(yaml.safe_load(spec.source_text)))
+    changed, kept, adjusted = [], [], []
+    for i, link in enumerate(spec.links):
+        node = tree["links"][i]
+        body = _Body(ident, i, theta, scale)
+        old = _link_values(spec, link)
+        fields = {**_fields(spec, link, body, old), **_drives(ident, body, theta, i)}
+        for key, value in fields.items():
+            where = f"links[{i}].{key}"
+            compare = _cartesian(value) if key == "com" and spec.kinematics == "planar" else value
+            if _close(compare, old[key]):
+                kept.append(where)
+                continue
+            if key == "com" and spec.kinematics == "planar" and _close(value[1], old["angle"]):
+                node[key] = {**node[key], "distance": value[0]}  # the spec's angle, as written
+            else:
+                node[key] = _node(spec, key, value)
+            changed.append(where)
+        adjusted += body.adjusted
+    return tree, changed, kept, adjusted
 
 
 def _check_read_back(ident, written) -> None:

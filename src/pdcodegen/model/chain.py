@@ -289,6 +289,17 @@ class _UrdfFrames:
         return placement, translation, z_angle, body
 
 
+def urdf_body_frames(spec: RobotSpec) -> tuple[sp.Matrix, ...]:
+    """A_i for each moving joint of a URDF spec: the chain's body frame F_i = U_i A_i in the
+    URDF link frame U_i (exact numbers), as `build_chain` places the bodies."""
+    frames = _UrdfFrames(ConstantTable())
+    out = []
+    for index, link in enumerate(spec.links, start=1):
+        frames.joint(index, link.segment)
+        out.append(frames.frame)
+    return tuple(out)
+
+
 def _transform(rotation: sp.Matrix, translation) -> sp.Matrix:
     out = sp.eye(4)
     out[:3, :3] = rotation

@@ -10,6 +10,7 @@ The format is documented in ``docs/spec-format.md``.
 from __future__ import annotations
 
 import builtins
+import dataclasses
 import hashlib
 import io
 import keyword
@@ -793,7 +794,8 @@ def _urdf_links(
             defaults["coulomb"] = segment.friction
         entry = overlay.get(segment.joint, {}) or {}
         spot = _join(where, segment.joint)
-        entry = r.mapping(entry, spot, set(), set(DRIVE_FIELDS))
+        entry = r.mapping(entry, spot, set(), set(DRIVE_FIELDS) | set(BODY_FIELDS))
+        segment = _body_override(r, segment, entry, spot)
         links.append(
             LinkSpec(
                 name=name,
@@ -806,6 +808,47 @@ def _urdf_links(
     efforts = [segment.effort for segment in chain.segments]
     limits_ = tuple(efforts) if all(e is not None for e in efforts) else None
     return tuple(links), limits_
+
+
+BODY_FIELDS = ("mass", "com", "inertia")  # a URDF joint's body, replaced (`joints:`)
+
+
+def _body_override(r: _Reader, segment: Segment, entry: dict, where: str) -> Segment:
+    """`segment` with its body replaced by `entry`'s mass, com and inertia, when given (all
+    three): the whole body the joint moves (its child link and every link fixed to it), with
+    the centre of mass in the child link's URDF frame and the inertia about the centre of mass
+    in that frame's axes, as a URDF <inertial> with rpy 0 (what `identify --write-spec` writes).
+    Numbers only: the URDF's bodies take no parameters."""
+    given = [key for key in BODY_FIELDS if key in entry]
+    if not given:
+        return segment
+    if len(given) != len(BODY_FIELDS):
+        absent = next(key for key in BODY_FIELDS if key not in entry)
+        raise r.fail(
+            _join(where, absent), "missing: a joint's body is replaced as a whole (mass, com "
+            "and inertia together, in the child link's frame)"
+        )  # fmt: skip
+
+    def number(value: sp.Expr, spot: str, node: Any) -> sp.Expr:
+        if value.free_symbols:
+            raise r.fail(spot, f"expected a number, got {_show(node)} (a URDF body takes no "
+                         "parameters)")  # fmt: skip
+        return value
+
+    mass = number(r.scalar(entry["mass"], f"{where}.mass", positive=True), f"{where}.mass",
+                  entry["mass"])  # fmt: skip
+    com = r.vector(entry["com"], f"{where}.com", 3)
+    com = tuple(number(x, f"{where}.com[{k}]", x) for k, x in enumerate(com))
+    inertia = _read_inertia_tensor(r, entry["inertia"], f"{where}.inertia")
+    for x in inertia:
+        number(x, f"{where}.inertia", x)
+    zero = (sp.Integer(0),) * 3
+    body = urdf.Part(
+        link=segment.parts[0].link if segment.parts else segment.joint,
+        path=(),
+        inertial=urdf.Inertial(mass=mass, origin=urdf.Origin(com, zero), inertia=inertia),
+    )
+    return dataclasses.replace(segment, parts=(body,))
 
 
 def urdf_spec(path: str, data: bytes) -> RobotSpec:
