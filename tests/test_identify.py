@@ -592,12 +592,18 @@ def test_a_spec_with_runtime_parameters_is_identified_at_their_defaults(tmp_path
     assert not (tmp_path / "x.yaml").exists() and not (tmp_path / "out2").exists()
 
 
-def test_write_spec_refuses_a_urdf_robot_before_any_work(tmp_path, capsys):
+def test_write_spec_refuses_a_urdf_robot_whose_urdf_it_could_not_name(tmp_path, capsys):
+    # the written spec names its URDF relative to itself, inside its folder: a target beside
+    # or below another folder is refused before any work (the data file does not even exist)
+    (tmp_path / "elsewhere").mkdir()
+    target = tmp_path / "elsewhere" / "x.yaml"
     run = _identify(capsys, ROOT / "derive" / "ur5e.yaml", tmp_path / "absent.csv",
-                    tmp_path / "out", "--write-spec", str(tmp_path / "x.yaml"))  # fmt: skip
-    assert run.status == 2 and "the robot comes from a URDF" in run.stderr
+                    tmp_path / "out", "--write-spec", str(target))  # fmt: skip
+    assert run.status == 2, run.stderr
+    assert "must be in the spec's folder or below it" in run.stderr
     assert len(run.stderr.strip().splitlines()) == 1
-    assert sorted(tmp_path.iterdir()) == []
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["elsewhere"]
+    assert not any((tmp_path / "elsewhere").iterdir())
 
 
 def test_write_spec_refuses_a_non_physical_result(tmp_path, capsys, twolink):
@@ -642,3 +648,330 @@ def test_an_existing_result_folder_is_replaced_only_when_pdcodegen_wrote_it(
     assert run.status == 2 and "notes.txt, which pdcodegen did not write" in run.stderr
     assert (out / "twolink" / "identify" / "notes.txt").read_text() == "mine"
     assert not (tmp_path / "x.yaml").exists()
+
+
+# --- hostile values: bounds on magnitudes, the time step and the rows (issue 23) --------------
+
+
+def _scaled(lines: list[str], prefix: str, factor: float) -> list[str]:
+    header = lines[0].split(",")
+    columns = [k for k, n in enumerate(header) if n.rstrip("0123456789") == prefix]
+    out = [lines[0]]
+    for line in lines[1:]:
+        fields = line.split(",")
+        for k in columns:
+            try:  # a field an earlier mutation made hostile, or a short row: left as it is
+                fields[k] = repr(float(fields[k]) * factor)
+            except (ValueError, IndexError):
+                pass
+        out.append(",".join(fields))
+    return out
+
+
+def _times(lines: list[str], step: float) -> list[str]:
+    out = [lines[0]]
+    for k, line in enumerate(lines[1:]):
+        fields = line.split(",")
+        fields[0] = repr(k * step)
+        out.append(",".join(fields))
+    return out
+
+
+HOSTILE_VALUES = {
+    "tau-1e308": (lambda: _replace_field(_log_text(), 5, "tau1", "1e308"),
+                  "line 5, column tau1: expected a magnitude of at most 1e+10, got 1e+308"),
+    "tau-1e300": (lambda: _replace_field(_log_text(), 9, "tau2", "-1e300"),
+                  "line 9, column tau2: expected a magnitude of at most 1e+10, got -1e+300"),
+    "dq-times-1e200": (lambda: _scaled(_log_text(), "dq", 1e200), "line 2, column dq1: expected "
+                       "a magnitude of at most 1e+10"),
+    "t-beyond-1e10-s": (lambda: _replace_field(_log_text(), 400, "t", "2e10"),
+                        "line 400, column t: expected a magnitude of at most 1e+10"),
+    "denormal-step-without-ddq": (
+        lambda: _times(_log_text(ddq=False), 5e-324),
+        "line 3, column t: a time step of 4.94e-324 s from line 2; expected steps of at least "
+        "1e-09 s",
+    ),
+    "denormal-step-with-ddq": (lambda: _times(_log_text(), 5e-324), "line 3, column t: a time "
+                               "step of 4.94e-324 s"),
+    "repeated-time-message-has-plain-numbers": (
+        lambda: _replace_field(_log_text(), 4, "t", _log_text()[2].split(",")[0]),
+        "line 4, column t: expected t to increase strictly, got 0.01 after 0.01 on line 3",
+    ),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("case", sorted(HOSTILE_VALUES))
+def test_finite_but_hostile_values_exit_2_naming_line_and_column(tmp_path, capsys, case):
+    make, expected = HOSTILE_VALUES[case]
+    data = tmp_path / "hostile.csv"
+    data.write_text("\n".join(make()) + "\n")
+    run = _identify(capsys, TWOLINK, data, tmp_path / "out", "--write-spec",
+                    str(tmp_path / "x.yaml"))  # fmt: skip
+    assert run.status == 2, run.stderr
+    assert run.stderr.startswith(f"pdcodegen: error: {data}: ")
+    assert expected in run.stderr, run.stderr
+    assert len(run.stderr.strip().splitlines()) == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["hostile.csv"]
+
+
+def test_a_window_of_too_many_samples_is_refused(tmp_path, capsys):
+    # 10 s at 1 kHz would be 10,001 samples: a direct convolution of minutes
+    lines = _times(_log_text(ddq=False, rows=2000), 0.001)
+    data = tmp_path / "log.csv"
+    data.write_text("\n".join(lines) + "\n")
+    run = _identify(capsys, TWOLINK, data, tmp_path / "out", "--window", "10")
+    assert run.status == 2, run.stderr
+    assert "--window 10 s is 1e+04 samples" in run.stderr and "at most 1001" in run.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def test_more_rows_than_the_limit_are_refused_before_parsing(tmp_path, capsys):
+    from pdcodegen.identify.data import MAX_SAMPLES
+
+    header = _log_text(rows=3)[0]
+    data = tmp_path / "long.csv"  # 18 bytes a row: within the size limit, over the rows
+    data.write_text("\n".join([header, *(["0,0,0,0,0,0,0,0,0"] * (MAX_SAMPLES + 1))]) + "\n")
+    run = _identify(capsys, TWOLINK, data, tmp_path / "out")
+    assert run.status == 2, run.stderr
+    assert f"line {MAX_SAMPLES + 2}: more than {MAX_SAMPLES:,} samples" in run.stderr
+    assert len(run.stderr.strip().splitlines()) == 1
+
+
+def test_least_squares_is_exact_under_scaling_and_never_warns(tmp_path, capsys, twolink):
+    # torques in other units: the estimate scales with them (power-of-two column scaling is
+    # exact, so the estimates agree to round-off), and no numpy warning is ever printed
+    import warnings
+
+    t, q, dq, ddq = _motion(2, 6.0, 200.0, seed=3)
+    tau = _torque(twolink, q, dq, ddq) + 0.01 * np.random.default_rng(3).standard_normal(q.shape)
+    estimates = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a numpy RuntimeWarning would be an internal error
+        for factor in (1.0, 2.0**20, 1e-250):
+            data = _write_csv(tmp_path / f"log{factor}.csv", t, q, dq, ddq, tau * factor)
+            run = _identify(capsys, TWOLINK, data, tmp_path / f"out{factor}")
+            assert run.status == 0, run.stderr
+            rows = run.record["base_parameters"]["parameters"]
+            estimates[factor] = np.array([r["estimate"] for r in rows]) / factor
+    assert np.abs(estimates[2.0**20] - estimates[1.0]).max() <= 1e-12 * np.abs(estimates[1.0]).max()
+    assert np.abs(estimates[1e-250] - estimates[1.0]).max() <= 1e-9 * np.abs(estimates[1.0]).max()
+
+
+def test_an_overflow_in_the_least_squares_is_bad_input_not_a_crash(tmp_path, capsys, twolink,
+                                                                   monkeypatch):  # fmt: skip
+    # beyond the data bound (lifted here), the arithmetic itself overflows: exit 2, one line,
+    # no warning text
+    import warnings
+
+    from pdcodegen.identify import data as data_module
+
+    monkeypatch.setattr(data_module, "MAX_MAGNITUDE", 1e308)
+    t, q, dq, ddq = _motion(2, 6.0, 200.0, seed=3)
+    tau = _torque(twolink, q, dq, ddq) * 1e300
+    data = _write_csv(tmp_path / "log.csv", t, q, dq, ddq, tau)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        run = _identify(capsys, TWOLINK, data, tmp_path / "out")
+    assert run.status == 2, run.stderr
+    assert "too large for the least squares in double precision" in run.stderr
+    assert len(run.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "out").exists()
+
+
+_HOSTILE_TOKENS = (
+    "1e308", "-1e300", "1e200", "1e11", "5e-324", "-4.9e-324", "1e-310", "2.2e-308", "0", "-0",
+    "nan", "NaN", "-nan", "inf", "-inf", "Infinity", "1e999", "", " ", "\u0661\u0662",
+    "\uff11", "\u0663.\u0665", "0x1p3", "1_0", "+", "-", ".", "e5", "1e", "1.2.3", "\u00a0",
+    "9" * 70, "1" + "0" * 400, "1,5", "\"1\"", "#", "\x00",
+)  # fmt: skip
+
+
+def _hostile(rng: np.random.Generator, lines: list[str]) -> list[str]:
+    """One to three random mutations of a valid log (values, times, rows, header, shape)."""
+    lines = list(lines)
+    for _ in range(int(rng.integers(1, 4))):
+        kind = int(rng.integers(0, 11))
+        header = lines[0].split(",") if lines else []
+        rows = len(lines) - 1
+        if kind <= 2 and rows > 0:  # a hostile token in a random field
+            k = int(rng.integers(1, rows + 1))
+            fields = lines[k].split(",")
+            fields[int(rng.integers(0, len(fields)))] = str(rng.choice(_HOSTILE_TOKENS))
+            lines[k] = ",".join(fields)
+        elif kind == 3 and header:  # a whole column scaled by a huge or tiny power of ten
+            prefix = str(rng.choice(["t", "q", "dq", "ddq", "tau"]))
+            lines = _scaled(lines, prefix, 10.0 ** int(rng.integers(-320, 320)))
+        elif kind == 4 and rows > 2:  # a time repeated or going back
+            k = int(rng.integers(2, rows + 1))
+            fields = lines[k].split(",")
+            fields[0] = lines[k - int(rng.integers(1, 2 + (k > 2)))].split(",")[0]
+            lines[k] = ",".join(fields)
+        elif kind == 5 and rows > 0:  # a row one field short or long
+            k = int(rng.integers(1, rows + 1))
+            lines[k] = lines[k].rsplit(",", 1)[0] if rng.random() < 0.5 else lines[k] + ",1"
+        elif kind == 6 and header:  # a header name dropped, doubled or unknown
+            j = int(rng.integers(0, len(header)))
+            header[j] = str(rng.choice(["", header[j - 1], "torque", header[j].upper()]))
+            lines[0] = ",".join(header)
+        elif kind == 7:  # empty or header only
+            lines = [] if rng.random() < 0.5 else lines[:1]
+        elif kind == 8 and rows > 0:  # the file cut short in a row
+            k = int(rng.integers(1, rows + 1))
+            lines = [*lines[:k], lines[k][: int(rng.integers(0, len(lines[k]) + 1))]]
+        elif kind == 9 and header:  # the time step made denormal, tiny or huge
+            lines = _times(lines, float(rng.choice([5e-324, 1e-300, 1e-10, 1e-9, 1e9])))
+        elif kind == 10 and rows > 0:  # blank or whitespace lines
+            lines.insert(int(rng.integers(1, rows + 1)), str(rng.choice(["", " ", "\t", ","])))
+    return lines
+
+
+@pytest.mark.parametrize("with_ddq", [True, False], ids=["ddq", "no-ddq"])
+def test_random_hostile_logs_never_crash(tmp_path, capsys, twolink, with_ddq):
+    """Seeded random hostile CSVs: exit 0 or 2, never 3; one line on stderr; nothing written
+    for 2; no warning printed."""
+    import warnings
+
+    t, q, dq, ddq = _motion(2, 2.0, 200.0, seed=4)
+    tau = _torque(twolink, q, dq, ddq) + 0.01 * np.random.default_rng(4).standard_normal(q.shape)
+    path = _write_csv(tmp_path / "base.csv", t, q, dq, ddq if with_ddq else None, tau)
+    base = path.read_text().splitlines()
+    rng = np.random.default_rng(2311 + with_ddq)
+    statuses = []
+    for case in range(14):
+        folder = tmp_path / f"case{case}"
+        folder.mkdir()
+        lines = _hostile(rng, base)
+        data = folder / "log.csv"
+        data.write_text("\n".join(lines) + ("\n" if lines else ""), encoding="utf-8")
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            run = _identify(capsys, TWOLINK, data, folder / "out", "--write-spec",
+                            str(folder / "x.yaml"))  # fmt: skip
+        assert run.status in (0, 2), (case, run.stderr, lines[:3])
+        statuses.append(run.status)
+        if run.status == 2:
+            assert len(run.stderr.strip().splitlines()) == 1, (case, run.stderr)
+            # the data's fault, or the closest physical robot's (a column scaled away)
+            assert run.stderr.startswith((f"pdcodegen: error: {data}: ",
+                                          "pdcodegen: error: --write-spec: ")), (case, run.stderr)  # fmt: skip
+            assert sorted(p.name for p in folder.iterdir()) == ["log.csv"], case
+        else:
+            assert run.stderr == "", (case, run.stderr)
+    assert 2 in statuses  # the mutations do reach the checks
+
+
+# --- --write-spec: every path checked before any work (issue 23) ------------------------------
+
+
+def test_write_spec_names_are_checked_before_any_work(tmp_path, capsys):
+    # a data file that does not exist: each refusal must come before the data are read
+    absent = tmp_path / "absent.csv"
+    (tmp_path / "folder.yaml").mkdir()
+    (tmp_path / "afile").write_text("x")
+    cases = {
+        "n" * 251 + ".yaml": "the --write-spec name has 256 bytes; the file system takes at most 255",
+        "folder.yaml": "folder.yaml: is a folder; --write-spec never replaces anything",
+        "afile/x.yaml": "is not a folder",
+        "missing/x.yaml": "does not exist",
+        ".yaml": "needs a .yaml (or .yml) file name",
+    }  # fmt: skip
+    for name, expected in cases.items():
+        run = _identify(capsys, TWOLINK, absent, tmp_path / "out", "--write-spec",
+                        str(tmp_path / name))  # fmt: skip
+        assert run.status == 2, (name, run.stderr)
+        assert expected in run.stderr, (name, run.stderr)
+        assert len(run.stderr.strip().splitlines()) == 1 and len(run.stderr) < 300, run.stderr
+        assert ".pdcodegen" not in run.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["afile", "folder.yaml"]
+
+
+def test_write_spec_with_a_long_name_writes_it_and_no_temporary_file(tmp_path, capsys, twolink):
+    # 240 characters + .yaml fits a file name, but not with a temporary name built from it
+    t, q, dq, ddq = _motion(2, 6.0, 200.0, seed=10)
+    data = _write_csv(tmp_path / "log.csv", t, q, dq, ddq, _torque(twolink, q, dq, ddq))
+    target = tmp_path / ("s" * 240 + ".yaml")
+    run = _identify(capsys, TWOLINK, data, tmp_path / "out", "--write-spec", str(target))
+    assert run.status == 0, run.stderr
+    assert load_spec(target).name == "twolink"
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["log.csv", "out", target.name])
+
+
+def test_a_result_folder_that_fails_takes_the_written_spec_back(tmp_path, capsys, twolink,
+                                                                 monkeypatch):  # fmt: skip
+    import errno
+
+    from pdcodegen import output
+
+    t, q, dq, ddq = _motion(2, 6.0, 200.0, seed=10)
+    data = _write_csv(tmp_path / "log.csv", t, q, dq, ddq, _torque(twolink, q, dq, ddq))
+
+    def full(folder, files):
+        raise OSError(errno.ENOSPC, "No space left on device", str(folder / "identify.md"))
+
+    monkeypatch.setattr(output, "_write_tree", full)
+    run = _identify(capsys, TWOLINK, data, tmp_path / "out", "--write-spec",
+                    str(tmp_path / "x.yaml"))  # fmt: skip
+    assert run.status == 2, run.stderr
+    assert f"{tmp_path / 'out' / 'twolink' / 'identify' / 'identify.md'}: cannot write the " \
+           "output (No space left on device)" in run.stderr  # fmt: skip
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["log.csv"]
+
+
+# --- --write-spec for a URDF robot: the overlay spec (issue 21) --------------------------------
+
+
+def _heavier_urdf(text: str, factor: float) -> str:
+    """The URDF with every link's mass but the first times `factor` (a heavier arm)."""
+    import re
+
+    count = [0]
+
+    def scale(match):
+        count[0] += 1
+        return f'<mass value="{float(match.group(1)) * (factor if count[0] > 1 else 1.0)!r}"'
+
+    return re.sub(r'<mass value="([^"]+)"', scale, text)
+
+
+@pytest.mark.parametrize("given", ["urdf-alone", "yaml-spec-with-urdf"])
+def test_write_spec_for_a_urdf_robot_reproduces_the_data(tmp_path, capsys, given):
+    from random_urdf import random_urdf, random_urdf_spec_yaml
+
+    from pdcodegen.model import build_model
+    from pdcodegen.model.regressor import evaluate, regressor_function, standard_parameters
+
+    text = random_urdf(5, 3)
+    robot = tmp_path / "robot"
+    robot.mkdir()
+    (robot / "arm.urdf").write_text(text)
+    (tmp_path / "truth").mkdir()
+    (tmp_path / "truth" / "arm.urdf").write_text(_heavier_urdf(text, 1.3))
+    truth = _module(tmp_path / "truth" / "arm.urdf", tmp_path / "truth-module")
+    t, q, dq, ddq = _motion(3, 6.0, 200.0, seed=9)
+    tau = _torque(truth, q, dq, ddq)  # noise-free: the written spec must give these torques
+    data = _write_csv(tmp_path / "log.csv", t, q, dq, ddq, tau)
+    if given == "urdf-alone":
+        source = robot / "arm.urdf"
+    else:
+        source = robot / "arm.yaml"
+        # ROS gravity, as the URDF alone that made the data
+        source.write_text(random_urdf_spec_yaml("arm.urdf", "base_link", "tool0", name="arm",
+                                                ndof=3, gravity=False))  # fmt: skip
+    # the written spec one folder above the URDF: urdf.file becomes robot/arm.urdf
+    written = tmp_path / "identified.yaml"
+    run = _identify(capsys, source, data, tmp_path / "out", "--write-spec", str(written))
+    assert run.status == 0, run.stderr
+    spec = load_spec(written)
+    assert "urdf: {file: robot/arm.urdf" in written.read_text()
+    assert spec.kinematics == "urdf" and spec.inputs[0][0] == "arm.urdf"
+    assert run.record["written_spec"]["changed"]
+    # re-derived: the written spec's regressor times its standard parameters is the data
+    chain = build_model(spec).chain
+    y = evaluate(regressor_function(chain), {"q": q, "dq": dq, "dq_r": dq, "ddq_r": ddq})
+    predicted = y @ np.asarray(standard_parameters(chain))
+    assert np.abs(predicted - tau).max() <= 1e-8 * np.abs(tau).max()
+    # and its generated code is the heavier arm's, which the URDF alone is not
+    identified = _module(written, tmp_path / "identified-module")
+    assert _same_dynamics(truth, identified, 3) < 1e-6
+    original = _module(robot / "arm.urdf", tmp_path / "original-module")
+    assert _same_dynamics(truth, original, 3) > 1e-3

@@ -205,8 +205,8 @@ def cmd_identify(args) -> int:
     check_replaceable(out)
     target = None
     if args.write_spec:
-        check_spec(spec)
         target = check_target(args.write_spec, out)
+        check_spec(spec, target)
     result = identify(
         spec,
         args.data,
