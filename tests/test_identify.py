@@ -800,7 +800,7 @@ def _hostile(rng: np.random.Generator, lines: list[str]) -> list[str]:
             lines[k] = ",".join(fields)
         elif kind == 3 and header:  # a whole column scaled by a huge or tiny power of ten
             prefix = str(rng.choice(["t", "q", "dq", "ddq", "tau"]))
-            lines = _scaled(lines, prefix, 10.0 ** int(rng.integers(-320, 320)))
+            lines = _scaled(lines, prefix, float(f"1e{int(rng.integers(-320, 309))}"))
         elif kind == 4 and rows > 2:  # a time repeated or going back
             k = int(rng.integers(2, rows + 1))
             fields = lines[k].split(",")

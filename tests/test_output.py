@@ -246,3 +246,105 @@ def test_eight_concurrent_derives_into_one_folder(tmp_path):
     assert sorted(manifest["files"]) == sorted(
         p.name for p in (out / "onelink").iterdir() if p.name != MANIFEST
     )
+
+
+# --- folders the user made, and a full disk (issue 23) -----------------------------------------
+
+
+def _result_with_a_user_folder(target: Path) -> Path:
+    """A result folder pdcodegen wrote (one listed file in a sub-folder) plus an empty folder
+    the user made in it."""
+    write_result(target, {"a.txt": "mine to replace", "figures/b.txt": "also"})
+    check_replaceable(target)  # a folder holding listed files is pdcodegen's
+    made = target / "figures" / "drafts"
+    made.mkdir()
+    return made
+
+
+@pytest.mark.parametrize("command", ["derive", "simulate", "identify", "report"])
+def test_an_empty_folder_the_user_made_in_a_result_is_refused(tmp_path, command):
+    spec = _short_onelink(tmp_path)
+    out = tmp_path / "out"
+    args = {
+        "derive": (["derive", spec], out / "onelink"),
+        "simulate": (["simulate", spec, "--controller", "linear", "--path", "python"],
+                     out / "onelink" / "linear"),
+        "identify": (["identify", spec, tmp_path / "absent.csv"], out / "onelink" / "identify"),
+        "report": (["report", spec], out),
+    }  # fmt: skip
+    argv, target = args[command]
+    made = _result_with_a_user_folder(target)
+    done = _run(*argv, "-o", out, "--quiet")
+    assert done.returncode == 2, done.stderr
+    _one_clean_line(done)
+    assert "holds the folder figures/drafts, which pdcodegen did not write" in done.stderr
+    assert made.is_dir() and (target / "a.txt").read_text() == "mine to replace"
+
+
+def test_a_failed_write_removes_only_the_folders_it_created(tmp_path, monkeypatch):
+    import errno
+
+    from pdcodegen import output
+
+    def full(folder, files):  # the disk fills up while the files are written
+        (folder / "half.txt").write_text("x")
+        raise OSError(errno.ENOSPC, "No space left on device", str(folder / "half.txt"))
+
+    existing = tmp_path / "existing"
+    existing.mkdir()
+    monkeypatch.setattr(output, "_write_tree", full)
+    with pytest.raises(PdcodegenError) as caught:
+        write_result(existing / "new" / "deeper" / "robot", {"f.txt": "x"})
+    message = str(caught.value)
+    assert message.startswith(f"{existing / 'new' / 'deeper' / 'robot' / 'half.txt'}: ")
+    assert "No space left on device" in message and ".pdcodegen" not in message
+    assert existing.is_dir() and list(existing.iterdir()) == []
+    # a folder that existed before, even empty, stays; so does a result already in place
+    (existing / "kept").mkdir()
+    with pytest.raises(PdcodegenError):
+        write_result(existing / "kept" / "robot", {"f.txt": "x"})
+    assert (existing / "kept").is_dir()
+    monkeypatch.undo()
+    write_result(existing / "kept" / "robot", {"f.txt": "old"})
+    monkeypatch.setattr(output, "_write_tree", full)
+    with pytest.raises(PdcodegenError):
+        write_result(existing / "kept" / "robot", {"f.txt": "new"})
+    assert _contents(existing / "kept" / "robot") == {"f.txt": "old"}
+    assert sorted(p.name for p in (existing / "kept").iterdir()) == ["robot"]
+
+
+def test_a_file_size_limit_leaves_no_new_folders(tmp_path):
+    # the real thing: RLIMIT_FSIZE makes a write fail with EFBIG, as a full disk would
+    import resource
+
+    def limit():
+        resource.setrlimit(resource.RLIMIT_FSIZE, (4096, 4096))
+
+    spec = _short_onelink(tmp_path)
+    parent = tmp_path / "existing"
+    parent.mkdir()
+    done = subprocess.run(
+        [sys.executable, "-m", "pdcodegen", "derive", str(spec), "-o", str(parent / "a" / "b"),
+         "--quiet"],
+        capture_output=True, text=True, timeout=300, preexec_fn=limit,
+    )  # fmt: skip
+    assert done.returncode == 2, done.stderr
+    _one_clean_line(done)
+    assert f"{parent / 'a' / 'b' / 'onelink'}/" in done.stderr and ".pdcodegen" not in done.stderr
+    assert "File too large" in done.stderr
+    assert list(parent.iterdir()) == []
+
+
+def test_names_longer_than_the_file_system_takes_are_refused_before_work(tmp_path):
+    long = "r" * 256
+    done = _run("prove", _short_onelink(tmp_path), "-o", tmp_path / long, "--quiet")
+    assert done.returncode == 2
+    _one_clean_line(done)
+    assert "the output name has 256 bytes; the file system takes at most 255" in done.stderr
+    assert len(done.stderr) < 300
+    # a name that fits, whose staging name would not if it were built from the whole name
+    target = tmp_path / ("s" * 250)
+    write_result(target, {"f.txt": "x"})
+    write_result(target, {"f.txt": "y"})
+    assert _contents(target) == {"f.txt": "y"}
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["onelink.yaml", target.name])

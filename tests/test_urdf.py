@@ -599,3 +599,71 @@ def test_a_robot_name_that_is_no_c_identifier_is_refused(tmp_path, name):
         status, err, seconds = run_cli(["derive", str(path), "-o", str(out), "--quiet"])
     _assert_one_line(status, err, seconds, [path], out)
     _contains(err, ["name"])
+
+
+# --- a joint's body replaced from the spec (`joints: {J: {mass, com, inertia}}`) ---------------
+
+
+def _body_override_case(tmp_path: Path):
+    """A random URDF without fixed links, a spec over it replacing joint2's body, and the URDF
+    with that body written into link2's <inertial> instead."""
+    text = random_urdf(12, 3, fixed_joints=False)
+    (tmp_path / "arm.urdf").write_text(text)
+    body = {"mass": 2.5, "com": [0.01, -0.02, 0.15],
+            "inertia": {"xx": 0.03, "yy": 0.025, "zz": 0.01, "xy": 0.001, "xz": -0.002, "yz": 0.0}}
+    root = ET.fromstring(text)
+    link = next(e for e in root.iter("link") if e.get("name") == "link2")
+    inertial = link.find("inertial")
+    inertial.find("mass").set("value", repr(body["mass"]))
+    origin = inertial.find("origin")
+    if origin is None:
+        origin = ET.SubElement(inertial, "origin")
+    origin.set("xyz", " ".join(map(repr, body["com"])))
+    origin.set("rpy", "0 0 0")
+    inertia = inertial.find("inertia")
+    for key, value in body["inertia"].items():
+        inertia.set(f"i{key}", repr(value))
+    (tmp_path / "edited.urdf").write_text(ET.tostring(root, encoding="unicode"))
+    spec = {"name": "arm", "urdf": {"file": "arm.urdf"}, "joints": {"joint2": body}}
+    return spec
+
+
+def test_a_body_override_is_the_urdf_with_that_inertial(tmp_path):
+    from pdcodegen.model.chain import build_chain
+    from pdcodegen.model.regressor import standard_parameters_exact
+    from pdcodegen.spec import load_spec
+
+    spec = _body_override_case(tmp_path)
+    (tmp_path / "over.yaml").write_text(yaml.safe_dump(spec))
+    overridden = standard_parameters_exact(build_chain(load_spec(tmp_path / "over.yaml")))
+    edited = standard_parameters_exact(build_chain(load_spec(tmp_path / "edited.urdf")))
+    original = standard_parameters_exact(build_chain(load_spec(tmp_path / "arm.urdf")))
+    assert overridden == edited  # exact: the same rationals
+    assert overridden[:10] == original[:10] and overridden[10:20] != original[10:20]
+
+
+@pytest.mark.parametrize(
+    "change, expected",
+    [
+        (lambda b: b.pop("com"), "joints.joint2.com: missing: a joint's body is replaced as a whole"),
+        (lambda b: b.update(mass="m2"), "joints.joint2.mass: expected a number, got 'm2' (a "
+         "URDF body takes no parameters)"),
+        (lambda b: b.update(mass=-1.0), "joints.joint2.mass: expected a positive value"),
+        (lambda b: b["inertia"].update(xy=0.5), "joints.joint2.inertia: inertia tensor must be "
+         "positive semi-definite"),
+        (lambda b: b.update(com=[0, 0]), "joints.joint2.com"),
+    ],
+    ids=["partial", "parameter", "negative-mass", "not-psd", "short-com"],
+)
+def test_a_bad_body_override_is_one_line_naming_the_field(tmp_path, change, expected):
+    from pdcodegen.errors import SpecError
+    from pdcodegen.spec import load_spec
+
+    spec = _body_override_case(tmp_path)
+    spec["parameters"] = {"m2": 2.0}  # a parameter with a value is still not a number here
+    change(spec["joints"]["joint2"])
+    (tmp_path / "over.yaml").write_text(yaml.safe_dump(spec))
+    with pytest.raises(SpecError) as caught:
+        load_spec(tmp_path / "over.yaml")
+    assert expected in str(caught.value), str(caught.value)
+    assert "\n" not in str(caught.value)
