@@ -852,8 +852,8 @@ def test_random_hostile_logs_never_crash(tmp_path, capsys, twolink, with_ddq):
         if run.status == 2:
             assert len(run.stderr.strip().splitlines()) == 1, (case, run.stderr)
             # the data's fault, or the closest physical robot's (a column scaled away)
-            assert run.stderr.startswith((f"pdcodegen: error: {data}: ",
-                                          "pdcodegen: error: --write-spec: ")), (case, run.stderr)  # fmt: skip
+            starts = (f"pdcodegen: error: {data}: ", "pdcodegen: error: --write-spec: ")
+            assert run.stderr.startswith(starts), (case, run.stderr)
             assert sorted(p.name for p in folder.iterdir()) == ["log.csv"], case
         else:
             assert run.stderr == "", (case, run.stderr)
@@ -869,7 +869,8 @@ def test_write_spec_names_are_checked_before_any_work(tmp_path, capsys):
     (tmp_path / "folder.yaml").mkdir()
     (tmp_path / "afile").write_text("x")
     cases = {
-        "n" * 251 + ".yaml": "the --write-spec name has 256 bytes; the file system takes at most 255",
+        "n" * 251 + ".yaml": "the --write-spec name has 256 bytes; the file system takes at "
+        "most 255",
         "folder.yaml": "folder.yaml: is a folder; --write-spec never replaces anything",
         "afile/x.yaml": "is not a folder",
         "missing/x.yaml": "does not exist",

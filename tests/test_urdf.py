@@ -645,7 +645,8 @@ def test_a_body_override_is_the_urdf_with_that_inertial(tmp_path):
 @pytest.mark.parametrize(
     "change, expected",
     [
-        (lambda b: b.pop("com"), "joints.joint2.com: missing: a joint's body is replaced as a whole"),
+        (lambda b: b.pop("com"), "joints.joint2.com: missing: a joint's body is replaced as a "
+         "whole"),
         (lambda b: b.update(mass="m2"), "joints.joint2.mass: expected a number, got 'm2' (a "
          "URDF body takes no parameters)"),
         (lambda b: b.update(mass=-1.0), "joints.joint2.mass: expected a positive value"),
