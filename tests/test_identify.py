@@ -871,7 +871,7 @@ def test_write_spec_names_are_checked_before_any_work(tmp_path, capsys):
     cases = {
         "n" * 251 + ".yaml": "the --write-spec name has 256 bytes; the file system takes at "
         "most 255",
-        "folder.yaml": "folder.yaml: is a folder; --write-spec never replaces anything",
+        "folder.yaml": "folder.yaml: is a folder; --write-spec writes a new file",
         "afile/x.yaml": "is not a folder",
         "missing/x.yaml": "does not exist",
         ".yaml": "needs a .yaml (or .yml) file name",

@@ -93,11 +93,14 @@ def check_target(path: str | Path, result_folder: str | Path) -> Path:
             "file is a spec"
         )
     check_name_lengths(target, "--write-spec")
-    if os.path.lexists(target):
-        kind = "a folder" if target.is_dir() and not target.is_symlink() else "exists"
+    if target.is_dir() and not target.is_symlink():
         raise IdentifyError(
-            f"{_shown(target)}: {'is ' + kind if kind == 'a folder' else kind}; --write-spec "
-            "never replaces anything (choose another name, or move it away)"
+            f"{_shown(target)}: is a folder; --write-spec writes a new file (give its name)"
+        )
+    if os.path.lexists(target):
+        raise IdentifyError(
+            f"{_shown(target)}: exists; --write-spec never replaces a file (choose another "
+            "name, or move it away)"
         )
     folder = Path(os.path.abspath(result_folder))
     if Path(os.path.abspath(target)).is_relative_to(folder):
