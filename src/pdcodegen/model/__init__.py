@@ -11,8 +11,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from ..errors import SpecError
 from ..spec import RobotSpec
-from .chain import Chain, build_chain
+from .chain import Chain, build_chain, runtime_unused
 from .closed_form import Dynamics, closed_form
 from .kinematics import variables_of
 from .trigpoly import SizeBudgetExceeded, TrigVariables, term_budget
@@ -73,6 +74,14 @@ class RobotModel:
 def build_model(spec: RobotSpec, symbolic: bool = False) -> RobotModel:
     """The spec's robot: its chain and variables (cheap); the closed form comes when asked."""
     chain = build_chain(spec, symbolic)
+    for symbol in runtime_unused(chain):
+        index = spec.runtime.index(symbol)
+        raise SpecError(
+            spec.path, f"runtime[{index}]",
+            f"{symbol.name!r} reaches no kernel: no mass, centre of mass, inertia, length, "
+            "gravity or drive of the model depends on it (a payload on the last body is "
+            "`payload: {mass, com, inertia}`; see docs/spec-format.md)",
+        )  # fmt: skip
     return RobotModel(spec=spec, chain=chain, variables=variables_of(chain), symbolic=symbolic)
 
 

@@ -36,6 +36,7 @@ from dataclasses import dataclass, field
 import sympy as sp
 
 from ..spec import RobotSpec
+from ..spec.urdf import Locked
 
 Vector3 = tuple[sp.Expr, sp.Expr, sp.Expr]
 
@@ -114,21 +115,55 @@ class Joint:
 
 @dataclass(frozen=True)
 class Body:
-    """The rigid body joint i moves, in the joint's moving frame."""
+    """The rigid body joint i moves, in the joint's moving frame.
+
+    `attached`: further rigid parts fixed in the same frame whose mass is not a number (a
+    payload whose mass is a run-time parameter): merged into one COM they would make it a
+    rational function of that mass, which no exact ring takes, so they stay parts. `mass`,
+    `com` and `inertia` are the first part's; `parts`, `total_mass`, `first_moment` and
+    `inertia_at_origin` are of the whole body, and are what the dynamics read."""
 
     mass: sp.Expr
     com: Vector3
     inertia: sp.Matrix  # 3x3 centroidal inertia tensor
+    attached: tuple[Body, ...] = ()
+
+    @property
+    def parts(self) -> tuple[Body, ...]:
+        """The rigid parts, each without attached parts of its own."""
+        own = Body(self.mass, self.com, self.inertia) if self.attached else self
+        return (own, *self.attached)
+
+    @property
+    def total_mass(self) -> sp.Expr:
+        return sp.Add(*(part.mass for part in self.parts))
 
     @property
     def first_moment(self) -> Vector3:
-        return tuple(self.mass * x for x in self.com)
+        return tuple(
+            sp.Add(*(part.mass * part.com[k] for part in self.parts)) for k in range(3)
+        )
 
     @property
     def inertia_at_origin(self) -> sp.Matrix:
-        """Rotational inertia about the frame origin: I_c + m (|c|^2 1 - c c^T)."""
-        c = sp.Matrix(self.com)
-        return self.inertia + self.mass * ((c.T * c)[0, 0] * sp.eye(3) - c * c.T)
+        """Rotational inertia about the frame origin: sum of I_c + m (|c|^2 1 - c c^T)."""
+        out = sp.zeros(3, 3)
+        for part in self.parts:
+            c = sp.Matrix(part.com)
+            out += part.inertia + part.mass * ((c.T * c)[0, 0] * sp.eye(3) - c * c.T)
+        return out
+
+    def with_part(self, mass, com, inertia) -> Body:
+        """This body and a rigid part (mass, com, centroidal inertia) in its frame: merged
+        exactly (parallel-axis theorem) when the total mass is a positive number, else
+        attached."""
+        total = sp.sympify(self.total_mass + mass)
+        if not self.attached and total.is_number and total > 0:
+            merged = _combined(
+                [(self.mass, sp.Matrix(self.com), self.inertia), (mass, sp.Matrix(com), inertia)]
+            )
+            return Body(merged[0], tuple(merged[1]), merged[2])
+        return Body(self.mass, self.com, self.inertia, (*self.attached, Body(mass, com, inertia)))
 
 
 @dataclass(frozen=True)
@@ -224,6 +259,7 @@ class _UrdfFrames:
         self.table = table
         self.scratch = ConstantTable()  # opaque pairs of the URDF's own angles: settled away
         self.frame = sp.eye(3)  # A_{i-1} (the base frame: A_0 = I, gravity stays as given)
+        self.parts: dict = {}  # link -> fixed path from the last joint's child frame
 
     def settle(self, expr) -> sp.Expr:
         """`expr` itself when it is exact and cheap (in Q(sqrt(3)), which holds the sin and cos
@@ -239,6 +275,16 @@ class _UrdfFrames:
         return m.applyfunc(self.settle)
 
     def origin(self, origin) -> tuple[sp.Matrix, sp.Matrix]:
+        """An <origin> Tr(xyz) R(rpy), or a locked joint's motion (`urdf.Locked`)."""
+        if isinstance(origin, Locked):
+            axis = sp.Matrix(origin.axis) / sp.sqrt(sum(a * a for a in origin.axis))
+            if origin.kind == "prismatic":
+                return sp.eye(3), self.matrix(axis * origin.value)
+            c, s = self.scratch.cos_sin(origin.value)
+            skew = sp.Matrix([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]],
+                              [-axis[1], axis[0], 0]])  # fmt: skip
+            rotation = c * sp.eye(3) + s * skew + (1 - c) * axis * axis.T  # Rodrigues
+            return self.matrix(rotation), sp.zeros(3, 1)
         roll, pitch, yaw = (self.scratch.cos_sin(a) for a in origin.rpy)
         rotation = self.matrix(_rot_z(*yaw) * _rot_y(*pitch) * _rot_x(*roll))
         return rotation, sp.Matrix(origin.xyz)
@@ -285,8 +331,18 @@ class _UrdfFrames:
         mass, com, inertia = _combined(parts)
         body = (mass, tuple(self.matrix(frame.T * com)), self.matrix(frame.T * inertia * frame))
         self.frame = frame
+        self.parts = {part.link: part.path for part in segment.parts}
         z_angle = sp.Integer(0) if cos_a == 1 else None  # then phi = 0 too
         return placement, translation, z_angle, body
+
+    def in_body_frame(self, link: str, com, inertia) -> tuple:
+        """A COM and a centroidal tensor given in the URDF frame of `link`, a link of the last
+        body, in that body's frame F_n (they may hold parameters: only the frames settle)."""
+        rotation, translation = self.origins(self.parts[link])
+        turn = self.matrix(self.frame.T * rotation)
+        offset = self.matrix(self.frame.T * translation)
+        com = (turn * sp.Matrix(com) + offset).applyfunc(_expand)
+        return tuple(com), (turn * inertia * turn.T).applyfunc(_expand)
 
 
 def _transform(rotation: sp.Matrix, translation) -> sp.Matrix:
@@ -372,6 +428,8 @@ def build_chain(spec: RobotSpec, symbolic: bool = False) -> Chain:
             )
         )
         bodies.append(Body(mass=mass, com=tuple(com), inertia=inertia))
+        if len(bodies) == len(spec.links) and spec.payload is not None:
+            bodies[-1] = _with_payload(spec, bodies[-1], put, urdf, after)
         placement = after
         if spec.kinematics == "dh":
             z_angle = put(link.theta) if sp.sympify(put(link.alpha)) == 0 else None
@@ -384,6 +442,36 @@ def build_chain(spec: RobotSpec, symbolic: bool = False) -> Chain:
         runtime=() if symbolic else spec.runtime,
         runtime_defaults={} if symbolic else spec.runtime_defaults,
     )
+
+
+def _with_payload(spec: RobotSpec, body: Body, put, urdf: _UrdfFrames | None, after) -> Body:
+    """The last body with the spec's payload: its COM and inertia given in the tip frame (the
+    frame the last link's own COM and inertia are given in; for a URDF the tip link's frame or
+    `payload.link`'s)."""
+    payload = spec.payload
+    com = sp.Matrix([put(x) for x in payload.com])
+    inertia = payload.inertia.applyfunc(put)
+    if urdf is not None:
+        com, inertia = urdf.in_body_frame(payload.link, com, inertia)
+    elif spec.kinematics == "dh":  # given in DH link frame n: through its fixed part
+        rotation = after[:3, :3]
+        com = tuple(_expand(x) for x in rotation * com + after[:3, 3])
+        inertia = (rotation * inertia * rotation.T).applyfunc(_expand)
+    return body.with_part(put(payload.mass), tuple(com), inertia)
+
+
+def runtime_unused(chain: Chain) -> list[sp.Symbol]:
+    """The chain's run-time parameters that reach none of its dynamics (a parameter set only
+    beyond the last joint, or only in a Coulomb width with no Coulomb friction)."""
+    used: set = set(sp.Matrix(chain.gravity).free_symbols)
+    for joint, body in zip(chain.joints, chain.bodies, strict=True):
+        for x in (*joint.rotation, *joint.translation, *joint.axis, joint.armature):
+            used |= sp.sympify(x).free_symbols
+        used |= sp.sympify(joint.friction(sp.Symbol("rate"))).free_symbols
+        for part in body.parts:
+            for x in (part.mass, *part.com, *part.inertia):
+                used |= sp.sympify(x).free_symbols
+    return [s for s in chain.runtime if s not in used]
 
 
 def _expand(expr):

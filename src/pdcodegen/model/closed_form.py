@@ -16,7 +16,13 @@ from sympy.polys.rings import PolyElement
 
 from ..spec import RobotSpec
 from .chain import Chain, build_chain
-from .kinematics import LinkKinematics, chain_inputs, forward_kinematics_in_ring, variables_of
+from .kinematics import (
+    LinkKinematics,
+    chain_inputs,
+    forward_kinematics_in_ring,
+    part_masses,
+    variables_of,
+)
 from .trigpoly import TrigRing, TrigVariables, joint_coordinates
 
 
@@ -28,7 +34,7 @@ class Dynamics:
     symbolic: bool  # parameters kept as symbols (True) or their values put in (False)
     chain: Chain
     variables: TrigVariables
-    links: tuple[LinkKinematics, ...]
+    links: tuple[LinkKinematics, ...]  # one per rigid part (`Body.parts`), base to tip
     mass_matrix: sp.Matrix
     christoffel_symbols: tuple  # c[i][j][k] of eq. (3), as nested tuples
     coriolis_matrix: sp.Matrix
@@ -195,7 +201,7 @@ def closed_form(spec: RobotSpec, chain: Chain, symbolic: bool = False) -> Dynami
     tv = variables_of(chain)
     tr = TrigRing(tv, chain_inputs(chain))
     ring_links = forward_kinematics_in_ring(chain, tr)
-    masses = [tr.element(body.mass) for body in chain.bodies]
+    masses = [tr.element(mass) for mass in part_masses(chain)]
     bodies = [
         (mass, link.com_jacobian, link.angular_jacobian, link.inertia_world)
         for link, mass in zip(ring_links, masses, strict=True)

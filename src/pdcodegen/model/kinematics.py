@@ -73,7 +73,7 @@ def chain_inputs(chain: Chain) -> list:
     out: list = list(chain.gravity)
     for joint, body in zip(chain.joints, chain.bodies, strict=True):
         out += [*joint.axis, *joint.rotation, *joint.translation, joint.armature]
-        out += [body.mass, *body.com, *body.inertia]
+        out += [x for part in body.parts for x in (part.mass, *part.com, *part.inertia)]
     return out
 
 
@@ -85,8 +85,14 @@ def variables_of(chain: Chain) -> TrigVariables:
     )
 
 
+def part_masses(chain: Chain) -> list:
+    """The mass of every rigid part, in the order of `forward_kinematics_in_ring`."""
+    return [part.mass for body in chain.bodies for part in body.parts]
+
+
 def forward_kinematics_in_ring(chain: Chain, tr: TrigRing) -> tuple[RingLink, ...]:
-    """Link frames, centres of mass and their Jacobians, base to tip, reduced ring elements."""
+    """Link frames, centres of mass and their Jacobians, base to tip, reduced ring elements:
+    one per rigid part (`Body.parts`: one per link but for attached payloads)."""
     tv = tr.variables
     n = tv.n
     one, zero, el = tr.one, tr.zero, tr.element
@@ -129,21 +135,22 @@ def forward_kinematics_in_ring(chain: Chain, tr: TrigRing) -> tuple[RingLink, ..
                 for r in range(3)
             ]
         )
-        com_local = [[el(x)] for x in body.com] + [[one]]
-        inertia_local = [[el(body.inertia[r, k]) for k in range(3)] for r in range(3)]
-        com = [tr.reduce(row[0]) for row in _matmul(link_frame, com_local, tr)[:3]]
-        jv = _transpose([[tr.diff(x, j) for x in com] for j in range(n)])
         jw = [
             [axes[j][r] if j <= i and tv.revolute[j] else zero for j in range(n)] for r in range(3)
         ]
         rot = [row[:3] for row in link_frame[:3]]
-        inertia_world = reduced(_matmul(_matmul(rot, inertia_local, tr), _transpose(rot), tr))
-        out.append(RingLink(link_frame, com, jv, jw, inertia_world))
+        for part in body.parts:
+            com_local = [[el(x)] for x in part.com] + [[one]]
+            inertia_local = [[el(part.inertia[r, k]) for k in range(3)] for r in range(3)]
+            com = [tr.reduce(row[0]) for row in _matmul(link_frame, com_local, tr)[:3]]
+            jv = _transpose([[tr.diff(x, j) for x in com] for j in range(n)])
+            inertia_world = reduced(_matmul(_matmul(rot, inertia_local, tr), _transpose(rot), tr))
+            out.append(RingLink(link_frame, com, jv, jw, inertia_world))
         frame = link_frame
     return tuple(out)
 
 
 def forward_kinematics(chain: Chain) -> tuple[LinkKinematics, ...]:
-    """Link frames, centres of mass and their Jacobians, base to tip."""
+    """Link frames, centres of mass and their Jacobians, base to tip (one per rigid part)."""
     tr = TrigRing(variables_of(chain), chain_inputs(chain))
     return tuple(link.to_expr(tr) for link in forward_kinematics_in_ring(chain, tr))

@@ -269,7 +269,7 @@ def _bodies(alg: Algebra) -> list[_Body]:
         io = body.inertia_at_origin
         out.append(
             _Body(
-                mass=alg.number(body.mass),
+                mass=alg.number(body.total_mass),
                 h=[alg.number(x) for x in body.first_moment],
                 inertia=[[alg.number(sp.expand(io[r, c])) for c in range(3)] for r in range(3)],
             )

@@ -167,7 +167,7 @@ def body_parameters(body: Body) -> list[sp.Expr]:
     Pinocchio's order."""
     io = body.inertia_at_origin
     return [
-        sp.sympify(body.mass),
+        sp.sympify(body.total_mass),
         *(sp.expand(h) for h in body.first_moment),
         *(sp.expand(io[r, c]) for r, c in _TENSOR),
     ]
@@ -242,7 +242,8 @@ def _check_numeric(chain: Chain) -> None:
     opaque = set(chain.constants.values)
     for joint, body in zip(chain.joints, chain.bodies, strict=True):
         geometry = [*joint.rotation, *joint.translation, *joint.axis]
-        inertial = [body.mass, *body.com, *body.inertia, joint.armature, joint.viscous]
+        inertial = [x for p in body.parts for x in (p.mass, *p.com, *p.inertia)]
+        inertial += [joint.armature, joint.viscous]
         inertial += [joint.coulomb, joint.coulomb_velocity]
         free = set().union(*(sp.sympify(e).free_symbols for e in geometry)) - opaque
         free |= set().union(*(sp.sympify(e).free_symbols for e in inertial)) - opaque - set(

@@ -171,17 +171,20 @@ class EnergyModel:
                 motion[:3, 3] = axis * q[i]
             frame = frame_joint @ motion
             axes.append(frame_joint[:3, :3] @ axis if joint.revolute else None)
-            com = frame[:3, :3] @ ca.DM([chain.value(x) for x in body.com]) + frame[:3, 3]
-            jv = ca.jacobian(com, q)
             jw = ca.SX.zeros(3, n)
             for j in range(i + 1):
                 if axes[j] is not None:
                     jw[:, j] = axes[j]
-            inertia = ca.DM([[chain.value(body.inertia[r, c]) for c in range(3)] for r in range(3)])
             rotation = frame[:3, :3]
-            m = chain.value(body.mass)
-            mass += m * (jv.T @ jv) + jw.T @ (rotation @ inertia @ rotation.T) @ jw
-            potential -= m * ca.dot(gravity, com)
+            for part in body.parts:
+                com = rotation @ ca.DM([chain.value(x) for x in part.com]) + frame[:3, 3]
+                jv = ca.jacobian(com, q)
+                inertia = ca.DM(
+                    [[chain.value(part.inertia[r, c]) for c in range(3)] for r in range(3)]
+                )
+                m = chain.value(part.mass)
+                mass += m * (jv.T @ jv) + jw.T @ (rotation @ inertia @ rotation.T) @ jw
+                potential -= m * ca.dot(gravity, com)
         # the rotors' reflected inertia: constant, on the diagonal (no Christoffel symbol)
         mass += ca.diag(ca.DM([chain.value(a) for a in chain.armature]))
         dm = [ca.jacobian(mass[:, j], q) for j in range(n)]  # dm[j][i, k] = d m_ij / d q_k

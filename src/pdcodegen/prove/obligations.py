@@ -308,7 +308,9 @@ def m_symmetric(laws: ControlLaws, names) -> Obligation:
     model = laws.model
     bodies = model.chain.bodies
     asymmetric = [
-        i + 1 for i, b in enumerate(bodies) if sp.expand(b.inertia - b.inertia.T) != sp.zeros(3)
+        i + 1
+        for i, b in enumerate(bodies)
+        if any(sp.expand(p.inertia - p.inertia.T) != sp.zeros(3) for p in b.parts)
     ]
     if asymmetric:
         return Obligation(

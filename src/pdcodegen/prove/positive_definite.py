@@ -22,6 +22,7 @@ import numpy as np
 import sympy as sp
 
 from ..model import Dynamics, RobotModel, SizeBudgetExceeded
+from ..model.kinematics import part_masses
 from .records import (
     BOUND,
     CITED,
@@ -141,8 +142,8 @@ def _runtime_joint_axis_lemma(model: RobotModel) -> Obligation:
 
 def _free_parameters(model: RobotModel) -> bool:
     own = set(model.chain.constants.values)
-    for body in model.chain.bodies:
-        for x in (body.mass, *body.com, *body.inertia):
+    for part in (p for body in model.chain.bodies for p in body.parts):
+        for x in (part.mass, *part.com, *part.inertia):
             if sp.sympify(x).free_symbols - own:
                 return True
     return False
@@ -175,14 +176,15 @@ def _axis_quantities(chain) -> list[tuple[str, list[tuple]]]:
     one = sp.Integer(1)
     for i, (joint, body) in enumerate(zip(chain.joints, chain.bodies, strict=True)):
         a = sp.Matrix(joint.axis)
-        if joint.revolute:
-            lever = a.cross(sp.Matrix(body.com))
-            parts = [(sp.expand((a.T * body.inertia * a)[0, 0]), one),
-                     (body.mass, sp.expand((lever.T * lever)[0, 0]))]  # fmt: skip
-            what = f"I_{i + 1} about axis {i + 1}"
-        else:
-            parts = [(body.mass, sp.expand((a.T * a)[0, 0]))]
-            what = f"m_{i + 1}"
+        parts = []
+        for part in body.parts:  # each rigid part's share is >= 0 on its own
+            if joint.revolute:
+                lever = a.cross(sp.Matrix(part.com))
+                parts += [(sp.expand((a.T * part.inertia * a)[0, 0]), one),
+                          (part.mass, sp.expand((lever.T * lever)[0, 0]))]  # fmt: skip
+            else:
+                parts.append((part.mass, sp.expand((a.T * a)[0, 0])))
+        what = f"I_{i + 1} about axis {i + 1}" if joint.revolute else f"m_{i + 1}"
         if joint.armature != 0:
             parts.append((joint.armature, one))
             what += f" + armature_{i + 1}"
@@ -396,7 +398,7 @@ def _constant_lower_bound(dyn: Dynamics) -> str | None:
     every q. The decomposition itself is checked exactly, so this rests on nothing unproven.
     """
     tv = dyn.variables
-    masses = [body.mass for body in dyn.chain.bodies]
+    masses = part_masses(dyn.chain)
     if not all(m.is_number and m >= 0 for m in masses):
         return None
     n = dyn.ndof

@@ -131,6 +131,17 @@ class LinkSpec:
 
 
 @dataclass(frozen=True)
+class PayloadSpec:
+    """A rigid payload or tool fixed to the last body (`payload:`): its mass, its COM in the
+    tip frame and its inertia about the COM in that frame; values may hold parameters."""
+
+    mass: sp.Expr
+    com: tuple[sp.Expr, sp.Expr, sp.Expr]
+    inertia: sp.Matrix
+    link: str | None = None  # URDF: the link whose frame com and inertia are given in
+
+
+@dataclass(frozen=True)
 class GainSpec:
     """Per-joint gains of one control law; shapes name entries of `GAIN_SHAPES`."""
 
@@ -223,6 +234,11 @@ class RobotSpec:
     # what the controllers believe the run-time parameters are in simulations (a payload the
     # controller does not know): {symbol: value}; the plant keeps the spec's values
     believed: dict = field(default_factory=dict)
+    # a payload or tool fixed to the last body (`payload:`)
+    payload: PayloadSpec | None = None
+    # what changed the robot besides the files (`--lock` on the command line): in the
+    # fingerprint, so a cache never mistakes one for another
+    overrides: tuple[str, ...] = ()
 
     def gain_shape(self, name: str) -> GainShape:
         """A shape defined in the spec's `gain_shapes`, else a registered one."""
@@ -241,9 +257,10 @@ class RobotSpec:
     def fingerprint(self) -> str:
         """Of everything the robot was read from: the spec's text and its URDF, if any (what
         a cache must key on: an edited URDF is a different robot)."""
-        if not self.inputs:
+        if not self.inputs and not self.overrides:
             return self.sha256
         text = self.sha256 + "".join(f"\0{name}\0{digest}" for name, digest in self.inputs)
+        text += "".join(f"\1{override}" for override in self.overrides)
         return hashlib.sha256(text.encode()).hexdigest()
 
     @property
@@ -692,11 +709,14 @@ def _join(where: str, key: Any) -> str:
     return f"{where}.{key}" if where else key
 
 
-def load_spec(path: str | Path) -> RobotSpec:
-    """Read and validate a spec file; raises `SpecError` naming the file and the field."""
+def load_spec(path: str | Path, lock: dict[str, str] | None = None) -> RobotSpec:
+    """Read and validate a spec file; raises `SpecError` naming the file and the field.
+
+    `lock`: {URDF joint name: position as written} (`--lock JOINT=VALUE`), over the spec's own
+    `urdf.lock`; only for a robot read from a URDF."""
     path = Path(path)
     if path.suffix.lower() == ".urdf":
-        return urdf_spec(str(path), _read_urdf_file(str(path), "", path))
+        return urdf_spec(str(path), _read_urdf_file(str(path), "", path), lock)
     try:
         with path.open("rb") as file:
             data = file.read(limits.MAX_SPEC_BYTES + 1)  # bounded: even /dev/zero ends
@@ -712,7 +732,7 @@ def load_spec(path: str | Path) -> RobotSpec:
             "",
             f"expected UTF-8 text, found the byte 0x{data[exc.start]:02x} at offset {exc.start}",
         ) from None
-    return parse_spec(text, str(path))
+    return parse_spec(text, str(path), lock)
 
 
 ROS_GRAVITY = (0, 0, -9.81)  # m/s^2: ROS's z-up base frame (REP 103)
@@ -727,10 +747,45 @@ def _read_urdf_file(path: str, where: str, file: Path) -> bytes:
     return data
 
 
-def _read_urdf_section(r: _Reader, node: Any) -> tuple[urdf.UrdfChain, bytes]:
-    """`urdf: {file, base, tip}`: the file is relative to the spec, and inside its folder."""
-    node = r.mapping(node, "urdf", {"file"}, {"base", "tip", "snap_angles"})
+def _read_locks(r: _Reader, node: Any, command_line: dict[str, str] | None) -> dict:
+    """`urdf.lock: {joint: position}` and `--lock JOINT=VALUE` (which wins): positions in rad
+    (an angle may carry a unit) or m, numbers or expressions of the parameters."""
+    out = {}
+    if node is not None:
+        if not isinstance(node, dict) or not node:
+            raise r.fail("urdf.lock", f"expected a mapping of URDF joint name: position, got "
+                         f"{_kind(node)}")  # fmt: skip
+        _check_count(r, node, "urdf.lock", limits.MAX_LINKS * 4)
+        for key, value in node.items():
+            where = _join("urdf.lock", key)
+            if not isinstance(key, str):
+                raise r.fail(where, "expected a URDF joint name")
+            out[key] = _resolved(r, value, where, angle=True)
+    for key, text in (command_line or {}).items():
+        out[key] = _resolved(r, text, f"--lock {_show(key)}", angle=True)
+    return out
+
+
+def lock_option(text: str) -> tuple[str, str]:
+    """`JOINT=VALUE` of `--lock`, split; raises ValueError saying what was expected."""
+    joint, equals, value = text.partition("=")
+    if not equals or not joint.strip() or not value.strip():
+        raise ValueError(f"expected JOINT=VALUE (e.g. finger_joint=0), got {text[:60]!r}")
+    return joint.strip(), value.strip()
+
+
+def _read_urdf_section(
+    r: _Reader, node: Any, command_line: dict[str, str] | None = None
+) -> tuple[urdf.UrdfChain, bytes]:
+    """`urdf: {file, base, tip, lock, dynamics, snap_angles}`: the file is relative to the
+    spec, and inside its folder."""
+    node = r.mapping(node, "urdf", {"file"}, {"base", "tip", "snap_angles", "lock", "dynamics"})
     snap = _read_flag(r, node, "snap_angles", default=True, where="urdf")
+    lock = _read_locks(r, node.get("lock"), command_line)
+    dynamics = urdf.Dynamics(
+        r.choice(node.get("dynamics", "ignore"), "urdf.dynamics",
+                 tuple(d.value for d in urdf.Dynamics))
+    )  # fmt: skip
     text = r.text(node["file"], "urdf.file")
     written = Path(text)
     if (
@@ -755,7 +810,11 @@ def _read_urdf_section(r: _Reader, node: Any) -> tuple[urdf.UrdfChain, bytes]:
     data = _read_urdf_file(r.path, "urdf.file", file)
     base = r.text(node["base"], "urdf.base") if "base" in node else None
     tip = r.text(node["tip"], "urdf.tip") if "tip" in node else None
-    return urdf.read_urdf(str(file), data, base, tip, snap), data
+    chain = urdf.read_urdf(
+        str(file), data, base, tip, snap, lock=lock, lock_where=(r.path, "urdf.lock"),
+        dynamics=dynamics,
+    )  # fmt: skip
+    return chain, data
 
 
 def _urdf_links(
@@ -808,10 +867,12 @@ def _urdf_links(
     return tuple(links), limits_
 
 
-def urdf_spec(path: str, data: bytes) -> RobotSpec:
+def urdf_spec(path: str, data: bytes, lock: dict[str, str] | None = None) -> RobotSpec:
     """The spec a URDF alone gives: its chain from the root to the single leaf, ROS gravity,
-    the robot's name made a C identifier; no controller gains, trajectory or simulation."""
-    chain = urdf.read_urdf(path, data)
+    the robot's name made a C identifier; no controller gains, trajectory or simulation.
+    `lock`: `--lock` {joint: position as written}."""
+    positions = _read_locks(_Reader(path, {}), None, lock)
+    chain = urdf.read_urdf(path, data, lock=positions, lock_where=(path, "--lock"))
     name = urdf.c_identifier(chain.robot)
     if not name or len(name) > MAX_NAME:
         raise SpecError(
@@ -836,26 +897,31 @@ def urdf_spec(path: str, data: bytes) -> RobotSpec:
         links=links,
         torque_limits=efforts,
         notes=chain.notes,
+        overrides=_overrides(lock),
     )
+
+
+def _overrides(lock: dict[str, str] | None) -> tuple[str, ...]:
+    return tuple(f"--lock {joint}={value}" for joint, value in sorted((lock or {}).items()))
 
 
 def _too_large_file() -> str:
     return f"a spec is at most {limits.MAX_SPEC_BYTES} bytes (see Limits in docs/spec-format.md)"
 
 
-def parse_spec(text: str, path: str = "<spec>") -> RobotSpec:
+def parse_spec(text: str, path: str = "<spec>", lock: dict[str, str] | None = None) -> RobotSpec:
     if len(text) > limits.MAX_SPEC_BYTES or len(text.encode("utf-8", "replace")) > (
         limits.MAX_SPEC_BYTES
     ):
         raise SpecError(path, "", _too_large_file())
     budget = _EXPRESSION_BUDGET.set([limits.MAX_TOTAL_EXPRESSION_CHARS])
     try:
-        return _parse_spec(text, path)
+        return _parse_spec(text, path, lock)
     finally:
         _EXPRESSION_BUDGET.reset(budget)
 
 
-def _parse_spec(text: str, path: str) -> RobotSpec:
+def _parse_spec(text: str, path: str, lock: dict[str, str] | None = None) -> RobotSpec:
     try:
         tree = _load_yaml(text)  # safe: a SafeLoader subclass
     except yaml.YAMLError as exc:
@@ -889,6 +955,7 @@ def _parse_spec(text: str, path: str) -> RobotSpec:
         "paper_findings",
         "runtime",
         "regressor",
+        "payload",
     }
     bootstrap = _Reader(path, {})
     from_urdf = isinstance(tree, dict) and "urdf" in tree
@@ -910,12 +977,14 @@ def _parse_spec(text: str, path: str) -> RobotSpec:
     urdf_limits = None
     if from_urdf:
         kinematics = "urdf"
-        chain, data = _read_urdf_section(r, tree["urdf"])
+        chain, data = _read_urdf_section(r, tree["urdf"], lock)
         links, urdf_limits = _urdf_links(r, chain, tree.get("joints"), "joints")
         inputs = ((Path(chain.file).name, hashlib.sha256(data).hexdigest()),)
         notes = chain.notes
         gravity = r.vector(tree.get("gravity", list(ROS_GRAVITY)), "gravity", 3)
     else:
+        if lock:
+            raise r.fail("--lock", "locks joints of a URDF; this spec has no urdf: section")
         kinematics = bootstrap.choice(tree["kinematics"], "kinematics", KINEMATICS)
         gravity = r.vector(tree["gravity"], "gravity", 3)
         if not isinstance(tree["links"], list) or not tree["links"]:
@@ -956,8 +1025,9 @@ def _parse_spec(text: str, path: str) -> RobotSpec:
     references = _read_references(r, tree, n)
     adaptive = _read_adaptive(r, (tree.get("controller") or {}).get("adaptive"), n)
     regressor = _read_flag(bootstrap, tree, "regressor") or adaptive is not None
+    payload = _read_payload(r, tree.get("payload"), chain if from_urdf else None)
     runtime, nonnegative = _read_runtime(
-        r, tree.get("runtime"), parameters, links, gravity, regressor
+        r, tree.get("runtime"), parameters, links, gravity, regressor, payload
     )
     believed = _read_believed(r, tree.get("simulation"), runtime, nonnegative)
 
@@ -985,6 +1055,30 @@ def _parse_spec(text: str, path: str) -> RobotSpec:
         adaptive=adaptive,
         believed=believed,
         regressor=regressor,
+        payload=payload,
+        overrides=_overrides(lock),
+    )
+
+
+def _read_payload(r: _Reader, node: Any, chain: urdf.UrdfChain | None) -> PayloadSpec | None:
+    """`payload: {mass, com, inertia, link}`: a rigid payload or tool on the last body."""
+    if node is None:
+        return None
+    optional = {"com", "inertia"} | ({"link"} if chain is not None else set())
+    node = r.mapping(node, "payload", {"mass"}, optional)
+    link = None
+    if chain is not None:
+        link = r.text(node["link"], "payload.link") if "link" in node else chain.tip
+        rigid = [part.link for part in chain.segments[-1].parts]
+        if link not in rigid:
+            shown = ", ".join(visible(name) for name in rigid[:8])
+            raise r.fail("payload.link", f"{_show(link)} is not a link of the last body ({shown})")
+    return PayloadSpec(
+        mass=r.scalar(node["mass"], "payload.mass", nonnegative=True),
+        com=r.vector(node.get("com", [0, 0, 0]), "payload.com", 3),  # type: ignore[arg-type]
+        inertia=_read_inertia_tensor(r, node.get("inertia", {"xx": 0, "yy": 0, "zz": 0}),
+                                     "payload.inertia"),  # fmt: skip
+        link=link,
     )
 
 
@@ -1031,7 +1125,7 @@ _C_KEYWORDS = {
 }  # fmt: skip
 
 
-def _runtime_roles(links, gravity) -> tuple[dict, dict, dict]:
+def _runtime_roles(links, gravity, payload: PayloadSpec | None = None) -> tuple[dict, dict, dict]:
     """Where each parameter symbol enters the model: {symbol: [field, ...]} of the fields whose
     value must stay >= 0 (masses, principal inertias, drives), of the angle fields and of the
     other geometry (lengths, gravity), which the regressor needs as numbers."""
@@ -1061,10 +1155,14 @@ def _runtime_roles(links, gravity) -> tuple[dict, dict, dict]:
             note(geometry, getattr(link, key), f"{where}.{key}")
     for i, g in enumerate(gravity):
         note(geometry, g, f"gravity[{i}]")
+    if payload is not None:
+        note(nonnegative, payload.mass, "payload.mass")
+        for k, (r_, c_) in (("xx", (0, 0)), ("yy", (1, 1)), ("zz", (2, 2))):
+            note(nonnegative, payload.inertia[r_, c_], f"payload.inertia.{k}")
     return nonnegative, angles, geometry
 
 
-def _read_runtime(r: _Reader, node, parameters: dict, links, gravity, regressor: bool):
+def _read_runtime(r: _Reader, node, parameters: dict, links, gravity, regressor: bool, payload=None):
     """`runtime: [name, ...]`: parameters the generated code takes as inputs."""
     if node is None:
         return (), frozenset()
@@ -1072,7 +1170,7 @@ def _read_runtime(r: _Reader, node, parameters: dict, links, gravity, regressor:
         raise r.fail("runtime", f"expected a non-empty list of parameter names, got {_kind(node)}")
     _check_count(r, node, "runtime", limits.MAX_PARAMETERS)
     by_name = {s.name: s for s in parameters}
-    nonnegative, angles, geometry = _runtime_roles(links, gravity)
+    nonnegative, angles, geometry = _runtime_roles(links, gravity, payload)
     out: list[sp.Symbol] = []
     for i, name in enumerate(node):
         where = f"runtime[{i}]"

@@ -11,16 +11,26 @@ hardened lxml parser (no network, no DTD, no entity resolution) that every later
 The chain: from `base` to `tip` (by default the root link and the single leaf), through
 revolute, continuous and prismatic joints (`continuous` is revolute without limits) and fixed
 joints. Each moving joint's body is its child link together with every link rigidly attached to
-it by fixed joints (side branches too, such as a camera mount): their masses, centres of mass
-and inertias are combined in the chain stage, exactly. Mimic, floating and planar joints, a
-moving joint off the chain, and a moving link with no mass at all are errors naming the element.
+it by fixed joints (side branches too, such as a camera mount) and by *locked* joints: their
+masses, centres of mass and inertias are combined in the chain stage, exactly. A locked joint is a
+moving joint held at one position (`Locked`): every moving joint beyond the tip (a gripper's
+fingers) is locked, at the position the user gives (`lock`) or at zero (the nearest limit when
+zero is outside them), a mimic joint at multiplier * its leader's position + offset; a moving
+joint branching off the chain before the tip (a second arm, a head) is merged only when the
+user locks it, else it is an error naming the option; a joint of the chain itself may be locked
+too (it then drops out of the chain). Every merged sub-tree with mass gets one note. Floating
+and planar joints, a mimic joint whose leader is driven, and a moving link with no mass at all
+are errors naming the element.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import enum
 import re
 from contextvars import ContextVar
 from dataclasses import dataclass
+from pathlib import Path
 
 import sympy as sp
 
@@ -49,6 +59,30 @@ class Origin:
 
 
 @dataclass(frozen=True)
+class Locked:
+    """A moving joint held at `value` (rad or m): its motion as a fixed transform, after its
+    <origin>."""
+
+    joint: str
+    kind: str  # revolute | prismatic
+    axis: tuple[sp.Expr, sp.Expr, sp.Expr]  # as written
+    value: sp.Expr
+
+
+class Dynamics(enum.Enum):
+    """What is taken from a joint's <dynamics>: nothing (the default), the damping, or both.
+
+    Values in URDFs are mostly tuned for a simulator (Gazebo) or placeholders, not identified
+    motor friction: taken as the plant's friction and as the PD+ feed-forward, a Coulomb
+    `friction` becomes a square wave of torque and, smoothed over 0.01 rad/s on a light wrist,
+    a mode far too stiff for any sampled controller. So they are used only when asked for."""
+
+    IGNORE = "ignore"
+    DAMPING = "damping"
+    ALL = "all"
+
+
+@dataclass(frozen=True)
 class Inertial:
     """A link's <inertial>: mass, the COM frame in the link frame, the tensor about the COM in
     that frame."""
@@ -63,7 +97,7 @@ class Part:
     """A link of a moving joint's body, with the fixed origins from the joint's child frame."""
 
     link: str
-    path: tuple[Origin, ...]  # composed in order: child frame -> ... -> this link's frame
+    path: tuple[Origin | Locked, ...]  # composed in order: child frame -> ... -> this link's
     inertial: Inertial | None
 
 
@@ -74,7 +108,7 @@ class Segment:
 
     joint: str
     kind: str  # revolute | prismatic
-    placement: tuple[Origin, ...]
+    placement: tuple[Origin | Locked, ...]
     axis: tuple[sp.Expr, sp.Expr, sp.Expr]  # as written; normalised by the chain stage
     effort: sp.Expr | None
     damping: sp.Expr | None  # <dynamics damping>: viscous friction, N m s/rad (N s/m)
@@ -91,7 +125,9 @@ class UrdfChain:
     base: str
     tip: str
     segments: tuple[Segment, ...]
-    notes: tuple[str, ...] = ()  # angles taken as exact multiples of pi/6
+    # how the file was read where a user should know: angles taken as exact multiples of pi/6,
+    # sub-trees merged into a body, <dynamics> taken or not
+    notes: tuple[str, ...] = ()
 
 
 def snapped_angle(value: sp.Expr) -> sp.Expr:
@@ -218,10 +254,19 @@ def _inertial(path: str, link, notes: list) -> Inertial | None:
 
 
 def read_urdf(
-    path: str, data: bytes, base: str | None = None, tip: str | None = None, snap: bool = True
+    path: str,
+    data: bytes,
+    base: str | None = None,
+    tip: str | None = None,
+    snap: bool = True,
+    lock: dict[str, sp.Expr] | None = None,
+    lock_where: tuple[str, str] | None = None,
+    dynamics: Dynamics = Dynamics.IGNORE,
 ) -> UrdfChain:
     """The serial chain of the URDF `data` (the file's bytes) between `base` and `tip`;
-    `snap`: rpy angles within `SNAP_TOLERANCE` of a multiple of pi/6 are taken as it."""
+    `snap`: rpy angles within `SNAP_TOLERANCE` of a multiple of pi/6 are taken as it; `lock`:
+    {joint name: position} of moving joints held fixed, which `lock_where` (file, field) names
+    in errors; `dynamics`: what is taken from the joints' <dynamics>."""
     text = _checked_text(path, data)
     root = _xml_root(path, text)
     _parse_with_urdf_parser_py(path, text)
@@ -258,25 +303,144 @@ def read_urdf(
     roots = [name for name in links if name not in parent_joint]
     if len(roots) != 1:
         raise _fail(path, "<robot>", f"expected one root link, found {len(roots)}")
+    locks = _Locks(path, joints, lock or {}, lock_where or (path, "lock"))
     base = base or roots[0]
     if base not in links:
         raise _fail(path, "base", f"no link named {visible(base)[:60]!r}")
     if tip is None:
-        tip = _default_tip(path, base, children, parent_joint)
+        tip = _default_tip(path, base, children, parent_joint, locks)
     if tip not in links:
         raise _fail(path, "tip", f"no link named {visible(tip)[:60]!r}")
     chain = _path(path, base, tip, parent_joint)
-    for joint in chain:  # only the chain's joints are driven; a gripper's beyond it may mimic
-        if joint.find("mimic") is not None:
-            where = f"joint '{_name(joint)}'"
-            raise _fail(path, where, "mimic joints are not supported (every joint is driven)")
     notes: list[str] = []
     _SNAP.set(snap)
-    segments = _segments(path, chain, links, children, notes)
+    segments = _segments(path, chain, links, children, locks, notes)
     if not segments:
         between = f"'{visible(base)}' and '{visible(tip)}'"
         raise _fail(path, "<robot>", f"no moving joint between {between}")
+    segments = _taken_dynamics(path, segments, dynamics, notes)
     return UrdfChain(path, root.get("name", ""), base, tip, tuple(segments), tuple(notes))
+
+
+def _shown(value: sp.Expr) -> str:
+    """A number for a note or a message, to 6 significant digits."""
+    return f"{float(value):.6g}"
+
+
+def _taken_dynamics(path: str, segments: list, dynamics: Dynamics, notes: list) -> list:
+    """The segments with the <dynamics> values `dynamics` takes, and one note saying what was
+    taken and what was not (nothing when every value is zero)."""
+    written = [(s.joint, s.damping or 0, s.friction or 0) for s in segments]
+    if not any(d or f for _, d, f in written):
+        return [dataclasses.replace(s, damping=None, friction=None) for s in segments]
+    take_damping = dynamics in (Dynamics.DAMPING, Dynamics.ALL)
+    take_friction = dynamics is Dynamics.ALL
+
+    def listed(index: int) -> str:
+        values = {w[index] for w in written}
+        if len(values) == 1 and len(written) > 1:
+            return f"{_shown(values.pop())} on all {len(written)} joints"
+        return ", ".join(f"{visible(w[0])} {_shown(w[index])}" for w in written if w[index])
+
+    damping, friction = listed(1), listed(2)
+    taken, left = [], []
+    if damping:
+        (taken if take_damping else left).append(f"damping (viscous, N m s/rad): {damping}")
+    if friction:
+        (taken if take_friction else left).append(f"friction (Coulomb, N m): {friction}")
+    name = visible(Path(path).name)
+    if taken:
+        notes.append(f"{name}: friction taken from <dynamics> (urdf.dynamics: "
+                     f"{dynamics.value}): {'; '.join(taken)}")  # fmt: skip
+    if left:
+        notes.append(
+            f"{name}: <dynamics> not used (urdf.dynamics: {dynamics.value}; URDF values are "
+            f"mostly simulator-tuned, not identified motor friction): {'; '.join(left)}; "
+            "urdf.dynamics: damping or all takes them, joints: sets identified values"
+        )
+    return [
+        dataclasses.replace(
+            s,
+            damping=s.damping if take_damping else None,
+            friction=s.friction if take_friction else None,
+        )
+        for s in segments
+    ]
+
+
+class _Locks:
+    """The positions of locked joints: those the user gives (`lock`), mimic joints following a
+    locked leader, and (`beyond=True`) any other moving joint past the chain's last joint, at
+    zero or the nearest limit."""
+
+    def __init__(self, path: str, joints: dict, given: dict, where: tuple[str, str]):
+        self.path, self.joints, self.given = path, joints, dict(given)
+        self.chain: set = set()  # ids of the chain's joints: never locked by default
+        file, field = where
+        for name, value in self.given.items():
+            spot = f"{field}.{visible(str(name))[:60]}"
+            joint = joints.get(name)
+            if joint is None or joint.get("type") not in MOVING:
+                known = ", ".join(
+                    visible(n) for n, j in list(joints.items()) if j.get("type") in MOVING
+                )[:200]
+                raise SpecError(file, spot, f"no moving joint of that name in the URDF ({known})")
+            mimic = joint.find("mimic")
+            if mimic is not None:
+                leader = visible(str(mimic.get("joint")))[:60]
+                raise SpecError(file, spot, f"a mimic joint follows '{leader}': lock '{leader}'")
+            low, high = self._limits(joint)
+            if low is not None and not low <= value <= high:
+                raise SpecError(
+                    file, spot, f"{_shown(value)} is outside the joint's limits "
+                    f"[{_shown(low)}, {_shown(high)}]",
+                )  # fmt: skip
+
+    def _limits(self, joint) -> tuple:
+        limit = joint.find("limit")
+        if joint.get("type") == "continuous" or limit is None:
+            return None, None
+        if limit.get("lower") is None or limit.get("upper") is None:
+            return None, None
+        where = f"joint '{_name(joint)}' <limit>"
+        low = _number(self.path, where, limit.get("lower"))
+        high = _number(self.path, where, limit.get("upper"))
+        return (low, high) if low <= high else (None, None)
+
+    def value(self, joint, beyond: bool = False, seen: tuple = ()) -> sp.Expr | None:
+        """The joint's locked position, or None when it is driven (not locked)."""
+        name = joint.get("name")
+        if name in self.given:
+            return self.given[name]
+        mimic = joint.find("mimic")
+        if mimic is not None:
+            where = f"joint '{_name(joint)}' <mimic>"
+            leader = self.joints.get(mimic.get("joint"))
+            if leader is None or leader.get("type") not in MOVING or name in seen:
+                raise _fail(self.path, where, "expected the name of another moving joint, "
+                            "without a cycle of mimic joints")  # fmt: skip
+            position = self.value(leader, beyond, (*seen, name))
+            if position is None:
+                return None
+            multiplier = _number(self.path, f"{where} multiplier", mimic.get("multiplier", "1"))
+            offset = _number(self.path, f"{where} offset", mimic.get("offset", "0"))
+            return multiplier * position + offset
+        if not beyond or id(joint) in self.chain:
+            return None
+        low, high = self._limits(joint)
+        return sp.Integer(0) if low is None else min(max(sp.Integer(0), low), high)
+
+    def locked(self, joint, beyond: bool = False) -> Locked | None:
+        position = self.value(joint, beyond)
+        if position is None:
+            return None
+        axis_el = joint.find("axis")
+        where = f"joint '{_name(joint)}' <axis>"
+        axis = _triple(self.path, where, axis_el.get("xyz") if axis_el is not None else None,
+                       "1 0 0")  # fmt: skip
+        if all(a == 0 for a in axis):
+            raise _fail(self.path, where, "the axis is zero")
+        return Locked(joint.get("name"), MOVING[joint.get("type")], axis, position)
 
 
 def _parse_with_urdf_parser_py(path: str, text: str) -> None:
@@ -306,23 +470,23 @@ def _leaves(base: str, children: dict) -> list[str]:
     return sorted(out)
 
 
-def _moving_path(leaf: str, base: str, parent_joint: dict) -> list:
-    """The moving joints between base and the leaf, base first."""
+def _moving_path(leaf: str, base: str, parent_joint: dict, locks: _Locks) -> list:
+    """The moving joints (not locked) between base and the leaf, base first."""
     out, link = [], leaf
     while link != base:
         joint = parent_joint[link]
-        if joint.get("type") in MOVING:
+        if joint.get("type") in MOVING and locks.value(joint) is None:
             out.append(joint)
         link = joint.find("parent").get("link")
     return out[::-1]
 
 
-def _default_tip(path: str, base: str, children: dict, parent_joint: dict) -> str:
+def _default_tip(path: str, base: str, children: dict, parent_joint: dict, locks: _Locks) -> str:
     """The child link of the last moving joint, when the moving joints below `base` form one
-    path: leaves behind fixed joints only (tool0 next to ee_link, a camera) are part of the
-    last body, not other tips; two leaves whose moving joints part ways are ambiguous."""
+    path: leaves behind fixed (or locked) joints only (tool0 next to ee_link, a camera) are part
+    of the last body, not other tips; two leaves whose moving joints part ways are ambiguous."""
     leaves = _leaves(base, children)
-    paths = {leaf: _moving_path(leaf, base, parent_joint) for leaf in leaves}
+    paths = {leaf: _moving_path(leaf, base, parent_joint, locks) for leaf in leaves}
     moving = [leaf for leaf in leaves if paths[leaf]]
     if not moving:
         raise _fail(path, "<robot>", f"no moving joint below '{visible(base)}'")
@@ -332,7 +496,8 @@ def _default_tip(path: str, base: str, children: dict, parent_joint: dict) -> st
         shown = ", ".join(visible(leaf) for leaf in moving[:5])
         raise _fail(
             path, "tip", f"the chain from '{visible(base)}' is ambiguous (leaves {shown}): "
-            "write a spec with urdf: {file, base, tip}",
+            "write a spec with urdf: {file, base, tip}, or lock the joints that part ways "
+            "(urdf.lock, --lock JOINT=VALUE)",
         )  # fmt: skip
     return longest[-1].find("child").get("link")
 
@@ -348,16 +513,52 @@ def _path(path: str, base: str, tip: str, parent_joint: dict) -> list:
     return list(reversed(joints))
 
 
-def _segments(path: str, chain: list, links: dict, children: dict, notes: list) -> list[Segment]:
-    on_chain = {id(j) for j in chain}
-    last_moving = [j for j in chain if j.get("type") != "fixed"][-1:]
+@dataclass
+class _Tree:
+    """What every body of one chain is read from."""
+
+    path: str
+    links: dict
+    children: dict
+    locks: _Locks
+    on_chain: set  # ids of the chain's joints
+    notes: list
+
+
+def _segments(
+    path: str, chain: list, links: dict, children: dict, locks: _Locks, notes: list
+) -> list[Segment]:
+    tree = _Tree(path, links, children, locks, {id(j) for j in chain}, notes)
+    locks.chain = tree.on_chain
+    driven = []
+    for joint in chain:
+        if joint.get("type") not in MOVING:
+            continue
+        if locks.value(joint) is not None:
+            continue
+        if joint.find("mimic") is not None:
+            leader = visible(str(joint.find("mimic").get("joint")))[:60]
+            raise _fail(
+                path, f"joint '{_name(joint)}'",
+                f"a mimic joint of '{leader}' on the chain: pdcodegen drives every joint of the "
+                f"chain independently; lock '{leader}' (urdf.lock, --lock) or choose base/tip "
+                "to leave it out",
+            )  # fmt: skip
+        driven.append(joint)
+    last_moving = driven[-1:]
     segments: list[Segment] = []
-    pending: list[Origin] = []  # fixed origins since the last moving joint
+    pending: list[Origin | Locked] = []  # fixed origins since the last moving joint
     for joint in chain:
         where = f"joint '{_name(joint)}'"
         origin = _origin(path, where, joint.find("origin"), notes)
         if joint.get("type") == "fixed":
             pending.append(origin)
+            continue
+        held = locks.locked(joint)
+        if held is not None:
+            pending += [origin, held]
+            notes.append(f"joint '{_name(joint)}' of the chain locked at {_shown(held.value)}: "
+                         "not a joint of the model")  # fmt: skip
             continue
         axis_el = joint.find("axis")
         axis = _triple(path, f"{where} <axis>", axis_el.get("xyz") if axis_el is not None else None,
@@ -381,7 +582,7 @@ def _segments(path: str, chain: list, links: dict, children: dict, notes: list) 
                     raise _fail(path, f"{where} <dynamics {key}>", f"expected >= 0, got {value}")
         child = joint.find("child").get("link")
         last = joint is last_moving[0]
-        parts = _body(path, child, (), links, children, on_chain, last, notes)
+        parts = _body(tree, child, (), last, joint.get("name"))
         if not any(p.inertial is not None and p.inertial.mass > 0 for p in parts):
             raise _fail(
                 path, f"link '{visible(child)}'",
@@ -404,28 +605,67 @@ def _segments(path: str, chain: list, links: dict, children: dict, notes: list) 
     return segments
 
 
-def _body(path, link, prefix, links, children, on_chain, last, notes) -> tuple[Part, ...]:
-    """`link` and every link fixed to it (off the chain, or the chain's next fixed links).
+def _body(
+    tree: _Tree, link: str, prefix: tuple, last: bool, owner: str, inside: bool = False
+) -> tuple[Part, ...]:
+    """`link` and every link rigidly attached to it: by fixed joints (on the chain or off it)
+    and by locked joints (of the chain, off it, past the last joint), up to the next moving
+    joint of the chain. Off-chain sub-trees with mass, or with locked joints, get a note.
 
-    Moving joints hanging off the last body (a gripper's fingers past the tip) are not part of
-    the chain: left out, with a note. Off any earlier body they are a branch: an error."""
-    parts = [Part(link, prefix, _inertial(path, links[link], notes))]
-    for joint in children[link]:
+    Moving joints off the last body (a gripper's fingers past the tip) are locked, by default
+    at zero; off any earlier body (a branch) only when the user locks them, else an error.
+    `inside`: `link` is in an off-chain sub-tree (noted at its root)."""
+    parts = [Part(link, prefix, _inertial(tree.path, tree.links[link], tree.notes))]
+    for joint in tree.children[link]:
         child = joint.find("child").get("link")
-        if joint.get("type") != "fixed":
-            if id(joint) in on_chain:
-                continue
-            if not last:
+        where = f"joint '{_name(joint)}'"
+        moving = joint.get("type") != "fixed"
+        held = None
+        if moving:
+            on_chain = id(joint) in tree.on_chain
+            held = tree.locks.locked(joint, beyond=last and not on_chain)
+            if held is None and on_chain:
+                continue  # the next joint of the chain
+            if held is None and joint.find("mimic") is not None:
+                leader = visible(str(joint.find("mimic").get("joint")))[:60]
                 raise _fail(
-                    path, f"joint '{_name(joint)}'",
-                    "a moving joint off the chain between base and tip (a branch): pdcodegen "
-                    "takes serial chains",
+                    tree.path, where,
+                    f"a mimic joint of '{leader}', a driven joint of the chain: pdcodegen "
+                    f"drives every joint independently; lock '{leader}' or choose urdf.tip",
                 )  # fmt: skip
-            notes.append(
-                f"joint '{_name(joint)}' past the tip and the links it moves are not modelled "
-                "(their mass is not in the last body)"
-            )
-            continue
-        origin = _origin(path, f"joint '{_name(joint)}'", joint.find("origin"), notes)
-        parts += _body(path, child, (*prefix, origin), links, children, on_chain, last, notes)
+            if held is None:
+                name = visible(str(joint.get("name")))[:60]
+                raise _fail(
+                    tree.path, where,
+                    f"branches off the chain at '{visible(link)}': lock it (urdf.lock: "
+                    f"{{{name}: 0}}, --lock {name}=0) or choose urdf.base/urdf.tip",
+                )  # fmt: skip
+        origin = _origin(tree.path, where, joint.find("origin"), tree.notes)
+        path = (*prefix, origin, held) if held is not None else (*prefix, origin)
+        off_chain = id(joint) not in tree.on_chain
+        below = _body(tree, child, path, last, owner, inside or off_chain)
+        parts += below
+        if off_chain and not inside:
+            _note_merged(tree, joint, link, below, owner)
     return tuple(parts)
+
+
+def _note_merged(tree: _Tree, joint, link: str, parts: tuple, owner: str) -> None:
+    """One line for a sub-tree merged into the body of `owner`: its links, mass, locks."""
+    mass = sum((p.inertial.mass for p in parts if p.inertial), sp.Integer(0))
+    held = {}
+    for part in parts:
+        for step in part.path:
+            if isinstance(step, Locked):
+                held[step.joint] = step.value
+    if mass == 0 and not held:
+        return  # frames without mass (tool0, a camera's optical frame) change nothing
+    names = ", ".join(visible(p.link) for p in parts[:8]) + (", ..." if len(parts) > 8 else "")
+    locked = "; locked: " + ", ".join(
+        f"{visible(j)} = {_shown(v)}" for j, v in held.items()
+    ) if held else ""
+    tree.notes.append(
+        f"merged into the body of joint '{visible(owner)}': the sub-tree at joint "
+        f"'{_name(joint)}' off link '{visible(link)}' (links {names}; {_shown(mass)} kg)"
+        f"{locked}"
+    )
