@@ -38,6 +38,31 @@ def _positive_rate(text: str) -> float:
     return value
 
 
+def _lock_pair(text: str) -> tuple[str, str]:
+    from .spec.reader import lock_option
+
+    try:
+        return lock_option(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _locks(args) -> dict[str, str] | None:
+    """`--lock JOINT=VALUE ...` as {joint: value as written}; the last of a joint wins."""
+    return dict(args.lock) if args.lock else None
+
+
+def _add_lock(p) -> None:
+    p.add_argument(
+        "--lock",
+        type=_lock_pair,
+        action="append",
+        metavar="JOINT=VALUE",
+        help="hold a URDF joint at a position (rad, '30 deg', or m) and merge what it moves "
+        "into its parent body (over the spec's urdf.lock); repeatable",
+    )
+
+
 def cmd_derive(args) -> int:
     from .output import check_replaceable
     from .pipeline import derive_controller
@@ -45,7 +70,7 @@ def cmd_derive(args) -> int:
 
     names = {}
     for path in args.spec:  # every spec and output folder is checked before anything is written
-        spec = load_spec(path)
+        spec = load_spec(path, _locks(args))
         spec.require_values("code generation")
         if spec.name in names:
             raise PdcodegenError(
@@ -57,7 +82,7 @@ def cmd_derive(args) -> int:
     status = 0
     for spec in args.spec:
         result = derive_controller(
-            spec, args.output, precision=args.precision, log=_log(args.quiet)
+            spec, args.output, precision=args.precision, log=_log(args.quiet), lock=_locks(args)
         )
         if result.report.refuted:
             print(
@@ -72,12 +97,13 @@ def cmd_prove(args) -> int:
     from .control.laws import build_control_laws
     from .model import build_model
     from .output import check_replaceable, write_result
-    from .pipeline import manifest_fields
+    from .pipeline import log_notes, manifest_fields
     from .prove.obligations import prove
     from .spec import load_spec
 
     log = _log(args.quiet)
-    spec = load_spec(args.spec)
+    spec = load_spec(args.spec, _locks(args))
+    log_notes(spec, log, "prove")
     out = Path(args.output) / spec.name / "proof"
     check_replaceable(out)
     report = prove(build_control_laws(build_model(spec)), log=log)
@@ -97,14 +123,15 @@ def cmd_simulate(args) -> int:
     from .control.laws import build_control_laws
     from .model import build_model
     from .output import check_replaceable, write_result
-    from .pipeline import manifest_fields
+    from .pipeline import log_notes, manifest_fields
     from .simulate.closed_loop import metrics_json, simulate, summary_lines, trajectory_csv
     from .simulate.plots import cached_figures, require_matplotlib
     from .spec import load_spec
 
     require_matplotlib()
     log = _log(args.quiet)
-    spec = load_spec(args.spec)
+    spec = load_spec(args.spec, _locks(args))
+    log_notes(spec, log, "simulate")
     out = Path(args.output) / spec.name / args.controller
     check_replaceable(out)
     if args.controller == "adaptive":
@@ -259,6 +286,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="floating-point type of the generated C (default: double)",
     )
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    _add_lock(p)
     p.set_defaults(func=cmd_derive)
 
     p = sub.add_parser("prove", help="write the proof-check report (proof.md, proof.json)")
@@ -267,6 +295,7 @@ def build_parser() -> argparse.ArgumentParser:
         "-o", "--output", default="out", help="writes OUTPUT/<name>/proof/ (default: out/)"
     )
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    _add_lock(p)
     p.set_defaults(func=cmd_prove)
 
     p = sub.add_parser("simulate", help="simulate the closed loop with the generated code")
@@ -311,6 +340,7 @@ def build_parser() -> argparse.ArgumentParser:
         "($PDCODEGEN_CACHE_DIR, else $XDG_CACHE_HOME/pdcodegen or ~/.cache/pdcodegen)",
     )
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    _add_lock(p)
     p.set_defaults(func=cmd_simulate)
 
     p = sub.add_parser(

@@ -24,10 +24,15 @@ class DeriveResult:
 
 
 def derive_controller(
-    spec_path: str | Path, outdir: str | Path = "generated", precision: str = "double", log=print
+    spec_path: str | Path,
+    outdir: str | Path = "generated",
+    precision: str = "double",
+    log=print,
+    lock: dict[str, str] | None = None,
 ) -> DeriveResult:
-    """Run every stage for one spec and write OUTDIR/<name>/ in one atomic move."""
-    spec = load_spec(spec_path)  # first: a bad spec is reported before anything heavy loads
+    """Run every stage for one spec and write OUTDIR/<name>/ in one atomic move; `lock`:
+    {URDF joint: position as written} (`--lock`)."""
+    spec = load_spec(spec_path, lock)  # first: a bad spec is reported before anything heavy
     spec.require_values("code generation")
 
     from .emit import emit_code  # imported here: the emit stage pulls in CasADi
@@ -36,6 +41,7 @@ def derive_controller(
 
     stage = _Stages(log)
     log(f"derive: {spec.name}: {spec.ndof} joints, {spec.kinematics} kinematics")
+    log_notes(spec, log, "derive")
     with stage("model: kinematic chain and control laws"):
         laws = build_control_laws(build_model(spec))
     with stage("kernels: recursive algorithms in CasADi"):
@@ -51,6 +57,13 @@ def derive_controller(
     write_result(directory, files, **manifest_fields(spec, precision=precision))
     log(f"derive: wrote {directory}/ ({', '.join(sorted([*files, 'manifest.json']))})")
     return DeriveResult(laws=laws, report=report, directory=directory, files=files)
+
+
+def log_notes(spec, log, command: str) -> None:
+    """How the input was read (angles taken as exact, sub-trees merged, <dynamics> taken or
+    not), one console line each: the proof report lists them too."""
+    for note in spec.notes:
+        log(f"{command}: {note}")
 
 
 class _Stages:

@@ -378,7 +378,7 @@ class _Locks:
         self.chain: set = set()  # ids of the chain's joints: never locked by default
         file, field = where
         for name, value in self.given.items():
-            spot = f"{field}.{visible(str(name))[:60]}"
+            spot = f"{field}{' ' if field.startswith('--') else '.'}{visible(str(name))[:60]}"
             joint = joints.get(name)
             if joint is None or joint.get("type") not in MOVING:
                 known = ", ".join(
