@@ -292,11 +292,13 @@ def simulate_python(
     t_grid: np.ndarray,
     log,
     saturate: bool = False,
+    cause: str = "",
 ) -> Run:
     """The continuous closed loop: generated `closed_loop_rhs` under solve_ivp.
 
     With `saturate` the plant receives the law's torque through the generated `saturate`
-    (`closed_loop_rhs` is the unsaturated loop of the stability analysis).
+    (`closed_loop_rhs` is the unsaturated loop of the stability analysis); `cause`: what makes
+    the loop stiff (`stiffness`), for the message should it stop.
     """
     m = code.module
     n = code.ndof
@@ -304,18 +306,16 @@ def simulate_python(
     if controller == "nonlinear":
         gain_args.update(alpha=gains.alpha, beta=gains.beta)
     t_final = float(t_grid[-1])
-    milestone = [max(t_final / 4, 1e-9)]
+    progress = _Progress(log, t_final)
     budget = [MAX_RHS_PER_SAMPLE * len(t_grid)]
 
     def rhs(t, x):
-        if t >= milestone[0]:
-            log(f"simulate: python  t = {t:6.2f} / {t_final:g} s")
-            milestone[0] += t_final / 4
+        progress(t)
         budget[0] -= 1
         if budget[0] < 0 or not np.all(np.isfinite(x)):
             raise SimulationError(
                 f"the continuous closed loop is too stiff or diverges (stopped at t = {t:.4g} s): "
-                "gains far above what the link inertias support (see kv_i / M_ii)"
+                f"{cause or 'gains far above what the link inertias support (see kv_i / M_ii)'}"
             )
         if not saturate:
             return m.closed_loop_rhs(t, x, controller=controller, gains=gain_args)
@@ -335,6 +335,36 @@ def simulate_python(
     run = Run("python", t_grid.copy(), q, dq, q_d, dq_d, tau)
     run.tau_applied = m.saturate(tau) if saturate else tau.copy()
     return run
+
+
+class _Progress:
+    """`simulate: python  t = ... / T s` at each quarter of the run and, on long runs, every
+    `EVERY` seconds of wall time, with the time taken and an estimate of the time left (the
+    console only: nothing written depends on the clock)."""
+
+    EVERY = 5.0
+
+    def __init__(self, log, t_final: float):
+        import time
+
+        self.clock = time.monotonic
+        self.log, self.t_final = log, t_final
+        self.start = self.last = self.clock()
+        self.milestone = max(t_final / 4, 1e-9)
+
+    def __call__(self, t: float) -> None:
+        now = self.clock()
+        if t < self.milestone and now - self.last < self.EVERY:
+            return
+        if t >= self.milestone:
+            self.milestone += self.t_final / 4
+        self.last = now
+        spent = now - self.start
+        line = f"simulate: python  t = {t:6.2f} / {self.t_final:g} s"
+        if spent >= 1.0 and t > 0:
+            left = spent * (self.t_final - t) / t
+            line += f" ({spent:.0f} s, about {left:.0f} s left)"
+        self.log(line)
 
 
 def simulate_c(
@@ -652,9 +682,12 @@ def simulate(
         )
         if cached:
             log(f"simulate: generated code and compiled C of {spec.name} from the cache")
+        cause = _check_stiffness(laws, code, controller, gains, x0, t_final, rate_hz, paths, log)
         runs: dict[str, Run] = {}
         if "python" in paths:
-            runs["python"] = simulate_python(code, controller, gains, x0, grid, log, saturate)
+            runs["python"] = simulate_python(
+                code, controller, gains, x0, grid, log, saturate, cause=cause
+            )
         if "c" in paths:
             runs["c"] = simulate_c(
                 code, controller, gains, x0, steps, rate_hz, log, saturate=saturate
@@ -686,6 +719,50 @@ def simulate(
         saturation=saturate,
         cached=cached,
     )
+
+
+def _check_stiffness(laws, code, controller, gains, x0, t_final, rate_hz, paths, log) -> str:
+    """Refuse, before integrating, a loop too stiff for the chosen paths, naming the term and
+    the joint; warn of a long continuous run. Returns what makes the loop stiff, in words."""
+    from . import stiffness
+
+    m = code.module
+    chain = laws.model.chain
+    drives = [
+        tuple(chain.value(x) for x in (j.viscous, j.coulomb, j.coulomb_velocity, j.armature))
+        for j in chain.joints
+    ]
+    revolute = chain.revolute
+
+    def torque(q, dq, t):
+        return _law_torque(m, controller, gains, q, dq, *m.desired_trajectory(t))
+
+    found = stiffness.estimate(
+        m, torque, drives, x0, t_final, lambda i: "kg m^2" if revolute[i] else "kg"
+    )
+    names = tuple(link.name for link in laws.spec.links)
+    if found.fastest.rate == 0:
+        return ""
+    cause = found.cause(names)
+    where = f"{visible(laws.spec.path)}: simulation"
+    if "c" in paths:
+        problem = stiffness.sampled_problem(found, rate_hz, names)
+        if problem:
+            raise SimulationError(f"{where}: {problem}")
+    if "python" in paths:
+        needed = stiffness.continuous_rhs(found, t_final)
+        samples = round(t_final * rate_hz) + 1
+        allowed = MAX_RHS_PER_SAMPLE * samples
+        if needed > allowed:
+            raise SimulationError(
+                f"{where}: the continuous closed loop is too stiff to integrate: {cause}; DOP853 would "
+                f"need about {needed:.2g} right-hand sides, more than the {allowed} allowed "
+                f"(--path c integrates at the fixed rate). Or {stiffness.REMEDIES}"
+            )
+        if needed > 10 * samples:
+            log(f"simulate: stiff closed loop, a long continuous run ahead: {cause}; about "
+                f"{needed:.2g} right-hand sides")  # fmt: skip
+    return cause
 
 
 def trajectory_csv(run: Run, joint_names, every: int = 1, applied: bool = False) -> str:
