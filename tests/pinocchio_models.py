@@ -70,7 +70,19 @@ def pinocchio_model(spec: RobotSpec) -> pin.Model:
         parent = model.addJoint(parent, joint, placement, link.name)
         model.appendBodyToJoint(parent, inertia, pin.SE3.Identity())
         before = fixed
+    if spec.payload is not None:  # in the last link's frame: planar the joint's, DH after `fixed`
+        tip = pin.SE3.Identity() if spec.kinematics == "planar" else before
+        append_payload(model, parent, spec.payload, values, tip)
     return model
+
+
+def append_payload(model: pin.Model, joint: int, payload, values, placement: pin.SE3) -> None:
+    """The spec's payload (mass, COM, inertia about the COM, in the frame at `placement` of
+    `joint`) as one more body of that joint."""
+    tensor = np.array(payload.inertia.xreplace(values).evalf(), dtype=float)
+    com = np.array([_number(c, values) for c in payload.com])
+    inertia = pin.Inertia(_number(payload.mass, values), com, tensor)
+    model.appendBodyToJoint(joint, inertia, placement)
 
 
 def pinocchio_model_from_urdf(
