@@ -211,7 +211,8 @@ def test_cli_simulate_missing_controller_is_bad_input(tmp_path):
 
 
 def test_gains_too_high_for_the_step_rate_are_reported_not_crashed(tmp_path):
-    """kv h / m = 1e4 * 1e-3 / 0.125 >> 1: the 1 kHz zero-order-hold loop diverges, and says so."""
+    """kv h / m = 1e4 * 1e-3 / 0.125 >> 1: the 1 kHz zero-order-hold loop would diverge, and
+    says so before integrating, naming the gain and the joint."""
     spec = _onelink_variant(
         tmp_path, "stiff.yaml", "linear: {kp: [2.5], kv: [6.25]}", "linear: {kp: [2.5], kv: [1e4]}"
     )
@@ -219,7 +220,9 @@ def test_gains_too_high_for_the_step_rate_are_reported_not_crashed(tmp_path):
         str(spec), "--controller", "linear", "--path", "c", "-o", str(tmp_path / "o")
     )
     assert done.returncode == 2
-    assert "diverged" in done.stderr and "Traceback" not in done.stderr
+    assert "would diverge" in done.stderr and "Traceback" not in done.stderr
+    assert "the gains (kv) of joint link1" in done.stderr, done.stderr
+    assert "steps at" not in done.stderr  # refused before the C run started
     assert not (tmp_path / "o").exists()
 
 
