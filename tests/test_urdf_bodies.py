@@ -68,7 +68,9 @@ def vendor_arm(
             f'<axis xyz="{AXES[i]}"/><limit lower="-3" upper="3" effort="50" velocity="1"/>'
             f"<dynamics {dynamics}/></joint>"
         )
-        out.append(f'<link name="link_{i + 1}">{_inertial(rng, round(rng.uniform(0.5, 2), 3))}</link>')
+        out.append(
+            f'<link name="link_{i + 1}">{_inertial(rng, round(rng.uniform(0.5, 2), 3))}</link>'
+        )
         parent = f"link_{i + 1}"
     out.append(
         f'<joint name="camera_joint" type="fixed"><parent link="link_{min(3, joints)}"/>'
@@ -217,13 +219,13 @@ def test_a_branch_is_refused_naming_the_lock_option(tmp_path):
         status, err, _ = run_cli(["derive", str(urdf), "-o", str(tmp_path / "o"), "--quiet"])
     _one_line(status, err, "ambiguous", "lock")
     with load_only():
-        status, err, _ = run_cli(["derive", str(urdf), "-o", str(tmp_path / "o"), "--quiet",
-                                  "--lock", "head_pan=0", "--lock", "left_finger_joint=0"])  # fmt: skip
+        locks = ["--lock", "head_pan=0", "--lock", "left_finger_joint=0"]
+        status, err, _ = run_cli(["derive", str(urdf), "-o", str(tmp_path / "o"), *locks])
     assert status == 0, err
     chain = load_spec(urdf, {"head_pan": "0", "left_finger_joint": "0.01"})
     assert [link.name for link in chain.links] == [f"joint_{i}" for i in range(1, 7)]
-    assert chain.overrides and chain.fingerprint != load_spec(urdf, {"head_pan": "0",
-                                                                     "left_finger_joint": "0"}).fingerprint  # fmt: skip
+    other = load_spec(urdf, {"head_pan": "0", "left_finger_joint": "0"})
+    assert chain.overrides and chain.fingerprint != other.fingerprint  # a cache tells them apart
 
 
 # id -> (spec text beside arm.urdf, or CLI --lock arguments; what the one line names)
@@ -317,7 +319,10 @@ def test_a_payload_on_a_dh_chain_agrees_with_pinocchio(tmp_path):
 name: dh_payload
 kinematics: dh
 gravity: [0, 0, -9.81]
-payload: {mass: 1.5, com: [0.02, 0.01, 0.08], inertia: [[0.01, 0.001, 0], [0.001, 0.02, 0], [0, 0, 0.005]]}
+payload:
+  mass: 1.5
+  com: [0.02, 0.01, 0.08]
+  inertia: [[0.01, 0.001, 0], [0.001, 0.02, 0], [0, 0, 0.005]]
 links:
   - {joint: revolute, a: 0.1, alpha: 90 deg, d: 0.3, mass: 4, com: [0.01, -0.1, 0.02],
      inertia: {xx: 0.05, yy: 0.04, zz: 0.03}}
@@ -376,7 +381,9 @@ def test_dynamics_is_taken_only_when_asked_and_said(tmp_path, choice):
     loaded = load_spec(spec)
     take_damping = choice in ("damping", "all")
     assert [link.viscous for link in loaded.links] == [sp.Rational(1, 2) if take_damping else 0] * 3
-    assert [link.coulomb for link in loaded.links] == [sp.Rational(6, 5) if choice == "all" else 0] * 3
+    assert [link.coulomb for link in loaded.links] == [
+        sp.Rational(6, 5) if choice == "all" else 0
+    ] * 3
     notes = " ".join(loaded.notes)
     assert ("not used" in notes) == (choice != "all"), notes
     assert ("taken from <dynamics>" in notes) == take_damping, notes
@@ -431,8 +438,9 @@ def test_a_stiff_urdf_loop_is_refused_before_integrating(tmp_path):
     """Gazebo-style <dynamics> taken on purpose (dynamics: all) on a light wrist: refused
     before the first step, naming the friction, the joint and the armature."""
     (tmp_path / "arm.urdf").write_text(
-        vendor_arm(joints=2, branch=False, gripper=False, dynamics='damping="0" friction="2"')
-        .replace('<mass value="0.3"/>', '<mass value="0.001"/>')  # a light camera
+        vendor_arm(
+            joints=2, branch=False, gripper=False, dynamics='damping="0" friction="2"'
+        ).replace('<mass value="0.3"/>', '<mass value="0.001"/>')  # a light camera
     )
     spec = tmp_path / "arm.yaml"
     spec.write_text(

@@ -755,9 +755,10 @@ def _check_stiffness(laws, code, controller, gains, x0, t_final, rate_hz, paths,
         allowed = MAX_RHS_PER_SAMPLE * samples
         if needed > allowed:
             raise SimulationError(
-                f"{where}: the continuous closed loop is too stiff to integrate: {cause}; DOP853 would "
-                f"need about {needed:.2g} right-hand sides, more than the {allowed} allowed "
-                f"(--path c integrates at the fixed rate). Or {stiffness.REMEDIES}"
+                f"{where}: the continuous closed loop is too stiff to integrate: {cause}; "
+                f"DOP853 would need about {needed:.2g} right-hand sides, more than the "
+                f"{allowed} allowed (--path c integrates at the fixed rate). Or "
+                f"{stiffness.REMEDIES}"
             )
         if needed > 10 * samples:
             log(f"simulate: stiff closed loop, a long continuous run ahead: {cause}; about "

@@ -1162,7 +1162,9 @@ def _runtime_roles(links, gravity, payload: PayloadSpec | None = None) -> tuple[
     return nonnegative, angles, geometry
 
 
-def _read_runtime(r: _Reader, node, parameters: dict, links, gravity, regressor: bool, payload=None):
+def _read_runtime(
+    r: _Reader, node, parameters: dict, links, gravity, regressor: bool, payload=None
+):
     """`runtime: [name, ...]`: parameters the generated code takes as inputs."""
     if node is None:
         return (), frozenset()
