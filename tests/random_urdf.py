@@ -350,19 +350,35 @@ def chain_joints(text: str, base: str | None = None, tip: str | None = None) -> 
 
 
 def sub_chain_urdf(text: str, base: str, tip: str) -> str:
-    """The URDF of the chain base -> tip alone, `base` its root: the links on the path, and the
-    links fixed to them off the path (side branches, merged into the bodies); nothing else."""
+    """The URDF of the chain base -> tip alone, `base` its root: the links on the path, the
+    links fixed to them off the path (side branches, merged into the bodies), and everything
+    past the chain's last moving joint with its moving joints made fixed (locked at 0, as
+    pdcodegen locks them by default; every joint here has 0 within its limits)."""
     root, path, base, tip, children = _path(text, base, tip)
     keep_links = {base} | {j.find("child").get("link") for j in path}
     keep_joints = {id(j) for j in path}
+    moving = [j for j in path if j.get("type") in MOVING]
+    past = {moving[-1].find("child").get("link")} if moving else set()
     stack = list(keep_links)
-    while stack:  # fixed side branches of kept links (not beyond the tip's moving joints)
-        for joint in children[stack.pop()]:
+    while stack:  # fixed side branches of kept links; past the last joint, everything
+        link = stack.pop()
+        for joint in children[link]:
             child = joint.find("child").get("link")
-            if joint.get("type") == "fixed" and child not in keep_links:
-                keep_links.add(child)
-                keep_joints.add(id(joint))
-                stack.append(child)
+            if child in keep_links:
+                continue
+            if joint.get("type") != "fixed" and link not in past:
+                continue
+            if joint.get("type") != "fixed":
+                limit = joint.find("limit")
+                low = float(limit.get("lower", "0")) if limit is not None else 0.0
+                high = float(limit.get("upper", "0")) if limit is not None else 0.0
+                assert joint.get("type") == "continuous" or low <= 0 <= high
+                joint.set("type", "fixed")
+            if link in past:
+                past.add(child)
+            keep_links.add(child)
+            keep_joints.add(id(joint))
+            stack.append(child)
     for element in list(root):
         if element.tag == "link" and element.get("name") not in keep_links:
             root.remove(element)

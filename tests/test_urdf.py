@@ -101,7 +101,8 @@ def _yaml_case(folder: Path, text: str, base: str, tip: str, name: str, seed: in
 
 def _sub_chain(root: Path) -> Case:
     """From link1 (the first moving link) to the parent link of the last moving joint of a
-    6-joint chain: joints 2 to 5, with the fixed links in between; the rest is not the robot."""
+    6-joint chain: joints 2 to 5, with the fixed links in between; joint 6 and what it moves
+    are locked at 0 and carried by joint 5's body."""
     text = random_urdf(361, 6)
     last = next(j for j in ET.fromstring(text).findall("joint") if j.get("name") == "joint6")
     case = _yaml_case(root / "sub", text, "link1", last.find("parent").get("link"), "sub_chain", 1)

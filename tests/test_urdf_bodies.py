@@ -194,6 +194,7 @@ def test_locked_gripper_branch_and_chain_joints_agree_with_pinocchio(tmp_path, c
         assert name in gripper, gripper
     assert f"right_finger_joint = {held['right_finger_joint']:g}" in gripper, gripper
     assert any("head_pan" in line and "0.8 kg" in line for line in merged), merged
+    assert ("(default)" in gripper) == ("left_finger_joint" not in lock), gripper
     assert any("<dynamics> not used" in line for line in lines), lines
     assert "merged into the body" in (result.directory / "proof.md").read_text()
 
@@ -219,7 +220,7 @@ def test_a_branch_is_refused_naming_the_lock_option(tmp_path):
         status, err, _ = run_cli(["derive", str(urdf), "-o", str(tmp_path / "o"), "--quiet"])
     _one_line(status, err, "ambiguous", "lock")
     with load_only():
-        locks = ["--lock", "head_pan=0", "--lock", "left_finger_joint=0"]
+        locks = ["--lock", "head_pan", "--lock", "left_finger_joint=0"]  # head_pan: at 0
         status, err, _ = run_cli(["derive", str(urdf), "-o", str(tmp_path / "o"), *locks])
     assert status == 0, err
     chain = load_spec(urdf, {"head_pan": "0", "left_finger_joint": "0.01"})
@@ -234,7 +235,8 @@ BAD_LOCKS = {
     "outside-the-limits": ("lock: {head_pan: 2}", ["urdf.lock.head_pan", "limits"]),
     "a-mimic-joint": ("lock: {head_pan: 0, right_finger_joint: 0}",
                       ["right_finger_joint", "left_finger_joint"]),
-    "not-a-mapping": ("lock: [head_pan]", ["urdf.lock"]),
+    "not-a-mapping": ("lock: 5", ["urdf.lock"]),
+    "a-fixed-joint": ("lock: [head_pan, camera_joint]", ["urdf.lock.camera_joint"]),
     "bad-dynamics-choice": ("lock: {head_pan: 0}, dynamics: gazebo", ["urdf.dynamics"]),
 }  # fmt: skip
 
@@ -255,7 +257,7 @@ def test_lock_on_the_command_line_needs_a_urdf_robot(tmp_path):
     with load_only():
         status, err, _ = run_cli(["derive", str(spec), "-o", str(tmp_path / "o"), "--lock", "a=1"])
     _one_line(status, err, "--lock", "urdf")
-    status, err, _ = run_cli(["derive", str(spec), "-o", str(tmp_path / "o"), "--lock", "a"])
+    status, err, _ = run_cli(["derive", str(spec), "-o", str(tmp_path / "o"), "--lock", "=1"])
     _one_line(status, err, "JOINT=VALUE")
 
 

@@ -751,10 +751,12 @@ def _read_locks(r: _Reader, node: Any, command_line: dict[str, str] | None) -> d
     """`urdf.lock: {joint: position}` and `--lock JOINT=VALUE` (which wins): positions in rad
     (an angle may carry a unit) or m, numbers or expressions of the parameters."""
     out = {}
+    if isinstance(node, list) and node:  # joint names alone: each held at 0
+        node = {name: 0 for name in node}
     if node is not None:
         if not isinstance(node, dict) or not node:
-            raise r.fail("urdf.lock", f"expected a mapping of URDF joint name: position, got "
-                         f"{_kind(node)}")  # fmt: skip
+            raise r.fail("urdf.lock", f"expected a mapping of URDF joint name: position (or a "
+                         f"list of names, each at 0), got {_kind(node)}")  # fmt: skip
         _check_count(r, node, "urdf.lock", limits.MAX_LINKS * 4)
         for key, value in node.items():
             where = _join("urdf.lock", key)
@@ -767,11 +769,12 @@ def _read_locks(r: _Reader, node: Any, command_line: dict[str, str] | None) -> d
 
 
 def lock_option(text: str) -> tuple[str, str]:
-    """`JOINT=VALUE` of `--lock`, split; raises ValueError saying what was expected."""
+    """`JOINT=VALUE` (or `JOINT`, at 0) of `--lock`, split; raises ValueError saying what was
+    expected."""
     joint, equals, value = text.partition("=")
-    if not equals or not joint.strip() or not value.strip():
+    if not joint.strip() or (equals and not value.strip()):
         raise ValueError(f"expected JOINT=VALUE (e.g. finger_joint=0), got {text[:60]!r}")
-    return joint.strip(), value.strip()
+    return joint.strip(), value.strip() if equals else "0"
 
 
 def _read_urdf_section(

@@ -430,6 +430,15 @@ class _Locks:
         low, high = self._limits(joint)
         return sp.Integer(0) if low is None else min(max(sp.Integer(0), low), high)
 
+    def how(self, name: str) -> str:
+        """Why a locked joint is held where it is, for a note."""
+        if name in self.given:
+            return ""
+        mimic = self.joints[name].find("mimic")
+        if mimic is not None:
+            return f" (mimic of {visible(str(mimic.get('joint')))[:60]})"
+        return " (default)"
+
     def locked(self, joint, beyond: bool = False) -> Locked | None:
         position = self.value(joint, beyond)
         if position is None:
@@ -662,8 +671,10 @@ def _note_merged(tree: _Tree, joint, link: str, parts: tuple, owner: str) -> Non
         return  # frames without mass (tool0, a camera's optical frame) change nothing
     names = ", ".join(visible(p.link) for p in parts[:8]) + (", ..." if len(parts) > 8 else "")
     locked = "; locked: " + ", ".join(
-        f"{visible(j)} = {_shown(v)}" for j, v in held.items()
+        f"{visible(j)} = {_shown(v)}{tree.locks.how(j)}" for j, v in held.items()
     ) if held else ""
+    if any(j not in tree.locks.given for j in held):
+        locked += " (urdf.lock or --lock JOINT=VALUE sets another position)"
     tree.notes.append(
         f"merged into the body of joint '{visible(owner)}': the sub-tree at joint "
         f"'{_name(joint)}' off link '{visible(link)}' (links {names}; {_shown(mass)} kg)"
