@@ -357,8 +357,8 @@ def sub_chain_urdf(text: str, base: str, tip: str) -> str:
     root, path, base, tip, children = _path(text, base, tip)
     keep_links = {base} | {j.find("child").get("link") for j in path}
     keep_joints = {id(j) for j in path}
-    moving = [j for j in path if j.get("type") in MOVING]
-    past = {moving[-1].find("child").get("link")} if moving else set()
+    last = max((i for i, j in enumerate(path) if j.get("type") in MOVING), default=len(path))
+    past = {j.find("child").get("link") for j in path[last:]}  # the last body's path links
     stack = list(keep_links)
     while stack:  # fixed side branches of kept links; past the last joint, everything
         link = stack.pop()
