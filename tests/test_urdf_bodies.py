@@ -237,6 +237,8 @@ BAD_LOCKS = {
                       ["right_finger_joint", "left_finger_joint"]),
     "not-a-mapping": ("lock: 5", ["urdf.lock"]),
     "a-fixed-joint": ("lock: [head_pan, camera_joint]", ["urdf.lock.camera_joint"]),
+    "lock-of-a-joint-above-the-base": ("base: link_2, lock: {head_pan: 0}",
+                                       ["urdf.lock.head_pan", "changes nothing"]),
     "bad-dynamics-choice": ("lock: {head_pan: 0}, dynamics: gazebo", ["urdf.dynamics"]),
 }  # fmt: skip
 

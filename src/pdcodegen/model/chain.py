@@ -18,8 +18,13 @@ conventions map onto this once, here:
     urdf:   each moving link gets a frame whose z is its joint's axis (`_UrdfFrames`): the
             joint's <origin>, after those of the fixed joints since the previous moving joint,
             becomes a placement Rz(phi) Rx(alpha) plus a translation, the motion Rz(q_i) or
-            Tz(q_i); the body = the child link and every link fixed to it, their masses, COMs
-            and inertias (each in its rotated <inertial> frame) combined in that frame.
+            Tz(q_i); the body = the child link and every link fixed or locked to it
+            (`urdf.Locked`: a joint's motion at a fixed position), their masses, COMs and
+            inertias (each in its rotated <inertial> frame) combined in that frame.
+
+The spec's `payload` joins the last body, given in the frame the last link's COM is given in
+(URDF: `payload.link`'s frame), merged exactly when the total mass is a number and otherwise
+kept as an attached part (`Body.attached`), so every quantity stays polynomial.
 
 Each joint also carries its drive: the motor's reflected inertia (`armature`, added to M_ii)
 and friction F_i(dq_i) = viscous dq_i + coulomb tanh(dq_i / coulomb_velocity).

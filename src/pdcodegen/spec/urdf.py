@@ -314,7 +314,9 @@ def read_urdf(
     chain = _path(path, base, tip, parent_joint)
     notes: list[str] = []
     _SNAP.set(snap)
+    locks.used.clear()  # the default tip's search asked about every joint
     segments = _segments(path, chain, links, children, locks, notes)
+    locks.check_used()
     if not segments:
         between = f"'{visible(base)}' and '{visible(tip)}'"
         raise _fail(path, "<robot>", f"no moving joint between {between}")
@@ -356,7 +358,8 @@ def _taken_dynamics(path: str, segments: list, dynamics: Dynamics, notes: list) 
         notes.append(
             f"{name}: <dynamics> not used (urdf.dynamics: {dynamics.value}; URDF values are "
             f"mostly simulator-tuned, not identified motor friction): {'; '.join(left)}; "
-            "urdf.dynamics: damping or all takes them, joints: sets identified values"
+            "urdf.dynamics: damping or all (in a spec's urdf: section) takes them, joints: sets "
+            "identified values"
         )
     return [
         dataclasses.replace(
@@ -376,6 +379,8 @@ class _Locks:
     def __init__(self, path: str, joints: dict, given: dict, where: tuple[str, str]):
         self.path, self.joints, self.given = path, joints, dict(given)
         self.chain: set = set()  # ids of the chain's joints: never locked by default
+        self.used: set = set()  # the given joints a body was built with
+        self.where = where
         file, field = where
         for name, value in self.given.items():
             spot = f"{field}{' ' if field.startswith('--') else '.'}{visible(str(name))[:60]}"
@@ -411,6 +416,7 @@ class _Locks:
         """The joint's locked position, or None when it is driven (not locked)."""
         name = joint.get("name")
         if name in self.given:
+            self.used.add(name)
             return self.given[name]
         mimic = joint.find("mimic")
         if mimic is not None:
@@ -429,6 +435,17 @@ class _Locks:
             return None
         low, high = self._limits(joint)
         return sp.Integer(0) if low is None else min(max(sp.Integer(0), low), high)
+
+    def check_used(self) -> None:
+        """A given lock that no body was built with changes nothing: say so (exit 2)."""
+        file, field = self.where
+        for name in self.given:
+            if name not in self.used:
+                spot = f"{field}{' ' if field.startswith('--') else '.'}{visible(str(name))[:60]}"
+                raise SpecError(
+                    file, spot, "the joint moves nothing of the robot between base and tip (it "
+                    "is above the base or on another branch of it): locking it changes nothing",
+                )  # fmt: skip
 
     def how(self, name: str) -> str:
         """Why a locked joint is held where it is, for a note."""
