@@ -476,3 +476,15 @@ def test_progress_says_the_time_left(monkeypatch):
         progress(t)
     assert len(lines) == 2, lines  # at 6 s (5 s passed), at 60 s (a quarter), not at 6.5 s
     assert "about 294 s left" in lines[0] and "about 140 s left" in lines[1], lines
+
+
+def test_a_finger_whose_limits_exclude_zero_is_locked_at_the_nearest_limit(tmp_path):
+    text = vendor_arm(finger="revolute", branch=False).replace(
+        'lower="-0.1" upper="0.9"', 'lower="0.25" upper="0.9"'
+    )
+    (tmp_path / "arm.urdf").write_text(text)
+    spec = tmp_path / "arm.yaml"
+    spec.write_text("name: arm\nurdf: {file: arm.urdf, tip: link_6}\n")
+    notes = " ".join(load_spec(spec).notes)
+    assert "left_finger_joint = 0.25 (default)" in notes, notes
+    assert "right_finger_joint = -0.24 (mimic of left_finger_joint)" in notes, notes
