@@ -107,7 +107,7 @@ def test_a_robot_written_in_xacro_expands_as_xacro_expands_it(tmp_path):
     theirs = _plain_xacro(path, "length:=0.5")
     assert theirs.returncode == 0, theirs.stderr
     assert ours.decode() == theirs.stdout
-    spec = load_spec(path, {"length": "0.5"})
+    spec = load_spec(path, xacro_args={"length": "0.5"})
     assert (spec.name, spec.ndof, spec.torque_limits) == ("xarm2", 2, (15, 10))
     assert spec.links[0].segment.parts[0].inertial.origin.xyz[0] == sp_rational("0.25")
     default = load_spec(path)
