@@ -1,4 +1,4 @@
-"""Command line `pdcodegen derive|prove|simulate|report`.
+"""Command line `pdcodegen init|derive|prove|simulate|report|identify`.
 
 Exit status: 0 success; 1 a proof obligation was refuted; 2 bad input or a problem of the
 environment (one line on stderr naming what to fix; nothing written); 3 an internal error of
@@ -45,7 +45,7 @@ def cmd_derive(args) -> int:
 
     names = {}
     for path in args.spec:  # every spec and output folder is checked before anything is written
-        spec = load_spec(path)
+        spec = load_spec(path, args.base, args.tip)
         spec.require_values("code generation")
         if spec.name in names:
             raise PdcodegenError(
@@ -57,8 +57,9 @@ def cmd_derive(args) -> int:
     status = 0
     for spec in args.spec:
         result = derive_controller(
-            spec, args.output, precision=args.precision, log=_log(args.quiet)
-        )
+            spec, args.output, precision=args.precision, log=_log(args.quiet), base=args.base,
+            tip=args.tip,
+        )  # fmt: skip
         if result.report.refuted:
             print(
                 f"pdcodegen: {result.report.summary_line()}: see {result.directory}/proof.md",
@@ -77,7 +78,7 @@ def cmd_prove(args) -> int:
     from .spec import load_spec
 
     log = _log(args.quiet)
-    spec = load_spec(args.spec)
+    spec = load_spec(args.spec, args.base, args.tip)
     out = Path(args.output) / spec.name / "proof"
     check_replaceable(out)
     report = prove(build_control_laws(build_model(spec)), log=log)
@@ -104,7 +105,7 @@ def cmd_simulate(args) -> int:
 
     require_matplotlib()
     log = _log(args.quiet)
-    spec = load_spec(args.spec)
+    spec = load_spec(args.spec, args.base, args.tip)
     out = Path(args.output) / spec.name / args.controller
     check_replaceable(out)
     if args.controller == "adaptive":
@@ -229,6 +230,33 @@ def cmd_identify(args) -> int:
     return 0
 
 
+def cmd_init(args) -> int:
+    from .init_spec import check_target, init_spec, write_new
+
+    target = check_target(args.output) if args.output else None
+    result = init_spec(args.urdf, args.base, args.tip, spec_path=target)
+    log = _log(args.quiet)
+    for line in result.notes:
+        log(line)
+    if target is None:
+        sys.stdout.write(result.text)
+        sys.stdout.flush()
+    else:
+        write_new(target, result.text)
+        log(f"init: wrote {visible(str(target))}")
+    return 0
+
+
+def _chain_ends(p: argparse.ArgumentParser) -> None:
+    """--base/--tip: the chain's ends in a .urdf given alone."""
+    p.add_argument("--base", help="with a .urdf: the chain's first link (default: the root link)")
+    p.add_argument(
+        "--tip",
+        help="with a .urdf: the chain's last link (default: the child of the last moving joint, "
+        "when the moving joints form one path)",
+    )
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse, but a usage error is one line on stderr and exit status 2."""
 
@@ -247,8 +275,24 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
+    p = sub.add_parser(
+        "init", help="write a complete first spec (gains, trajectory, simulation) for a URDF"
+    )
+    p.add_argument("urdf", help="the robot's .urdf (MJCF .xml is not supported yet)")
+    _chain_ends(p)
+    p.add_argument(
+        "-o",
+        "--output",
+        metavar="SPEC.yaml",
+        help="write the spec there (a new file: never replaces one; urdf.file is then relative "
+        "to its folder); default: print it, with urdf.file relative to the current folder",
+    )
+    p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    p.set_defaults(func=cmd_init)
+
     p = sub.add_parser("derive", help="derive, prove and emit C + Python code for a robot spec")
     p.add_argument("spec", nargs="+", help="robot spec(s) (YAML), e.g. derive/twolink.yaml")
+    _chain_ends(p)
     p.add_argument(
         "-o", "--output", default="generated", help="output folder (default: generated/)"
     )
@@ -263,6 +307,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("prove", help="write the proof-check report (proof.md, proof.json)")
     p.add_argument("spec", help="robot spec (YAML)")
+    _chain_ends(p)
     p.add_argument(
         "-o", "--output", default="out", help="writes OUTPUT/<name>/proof/ (default: out/)"
     )
@@ -271,6 +316,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("simulate", help="simulate the closed loop with the generated code")
     p.add_argument("spec", help="robot spec (YAML)")
+    _chain_ends(p)
     p.add_argument(
         "--controller",
         required=True,

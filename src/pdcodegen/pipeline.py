@@ -24,10 +24,17 @@ class DeriveResult:
 
 
 def derive_controller(
-    spec_path: str | Path, outdir: str | Path = "generated", precision: str = "double", log=print
+    spec_path: str | Path,
+    outdir: str | Path = "generated",
+    precision: str = "double",
+    log=print,
+    base: str | None = None,
+    tip: str | None = None,
 ) -> DeriveResult:
-    """Run every stage for one spec and write OUTDIR/<name>/ in one atomic move."""
-    spec = load_spec(spec_path)  # first: a bad spec is reported before anything heavy loads
+    """Run every stage for one spec and write OUTDIR/<name>/ in one atomic move (`base`,
+    `tip`: the chain's ends in a `.urdf` given alone)."""
+    # first: a bad spec is reported before anything heavy loads
+    spec = load_spec(spec_path, base, tip)
     spec.require_values("code generation")
 
     from .emit import emit_code  # imported here: the emit stage pulls in CasADi

@@ -692,11 +692,19 @@ def _join(where: str, key: Any) -> str:
     return f"{where}.{key}" if where else key
 
 
-def load_spec(path: str | Path) -> RobotSpec:
-    """Read and validate a spec file; raises `SpecError` naming the file and the field."""
+def load_spec(path: str | Path, base: str | None = None, tip: str | None = None) -> RobotSpec:
+    """Read and validate a spec file; raises `SpecError` naming the file and the field.
+
+    `base`, `tip`: the chain's ends in a `.urdf` given alone (a YAML spec names them in its
+    `urdf:` section, so there they are an error)."""
     path = Path(path)
     if path.suffix.lower() == ".urdf":
-        return urdf_spec(str(path), _read_urdf_file(str(path), "", path))
+        return urdf_spec(str(path), _read_urdf_file(str(path), "", path), base, tip)
+    if base is not None or tip is not None:
+        raise SpecError(
+            str(path), "--base/--tip",
+            "apply to a .urdf file given alone; a YAML spec names them in urdf: {file, base, tip}",
+        )  # fmt: skip
     try:
         with path.open("rb") as file:
             data = file.read(limits.MAX_SPEC_BYTES + 1)  # bounded: even /dev/zero ends
@@ -728,30 +736,32 @@ def _read_urdf_file(path: str, where: str, file: Path) -> bytes:
 
 
 def _read_urdf_section(r: _Reader, node: Any) -> tuple[urdf.UrdfChain, bytes]:
-    """`urdf: {file, base, tip}`: the file is relative to the spec, and inside its folder."""
+    """`urdf: {file, base, tip}`: the file is absolute, or relative to the spec and inside its
+    folder (a relative path is the spec's own: it may not lead out by `..` or a link)."""
     node = r.mapping(node, "urdf", {"file"}, {"base", "tip", "snap_angles"})
     snap = _read_flag(r, node, "snap_angles", default=True, where="urdf")
     text = r.text(node["file"], "urdf.file")
     written = Path(text)
     if (
         not text
-        or written.is_absolute()
         or ".." in written.parts
         or written.suffix.lower() != ".urdf"
         or check_free_text(text)
     ):
         raise r.fail(
             "urdf.file",
-            f"expected the relative path of a .urdf file in the spec's folder, got {_show(text)}",
+            "expected the absolute path of a .urdf file, or its relative path in the spec's "
+            f"folder, got {_show(text)}",
         )
     folder = Path(r.path).parent if r.path != "<spec>" else Path.cwd()
-    file = folder / written
-    try:
-        inside = file.resolve().is_relative_to(folder.resolve())
-    except OSError:
-        inside = False
-    if not inside:
-        raise r.fail("urdf.file", f"{_show(text)} leads outside the spec's folder (a link?)")
+    file = folder / written  # an absolute `written` stays itself
+    if not written.is_absolute():
+        try:
+            inside = file.resolve().is_relative_to(folder.resolve())
+        except OSError:
+            inside = False
+        if not inside:
+            raise r.fail("urdf.file", f"{_show(text)} leads outside the spec's folder (a link?)")
     data = _read_urdf_file(r.path, "urdf.file", file)
     base = r.text(node["base"], "urdf.base") if "base" in node else None
     tip = r.text(node["tip"], "urdf.tip") if "tip" in node else None
@@ -808,10 +818,11 @@ def _urdf_links(
     return tuple(links), limits_
 
 
-def urdf_spec(path: str, data: bytes) -> RobotSpec:
-    """The spec a URDF alone gives: its chain from the root to the single leaf, ROS gravity,
-    the robot's name made a C identifier; no controller gains, trajectory or simulation."""
-    chain = urdf.read_urdf(path, data)
+def urdf_spec(path: str, data: bytes, base: str | None = None, tip: str | None = None) -> RobotSpec:
+    """The spec a URDF alone gives: its chain from `base` (default the root) to `tip` (default
+    the single leaf), ROS gravity, the robot's name made a C identifier; no controller gains,
+    trajectory or simulation."""
+    chain = urdf.read_urdf(path, data, base, tip)
     name = urdf.c_identifier(chain.robot)
     if not name or len(name) > MAX_NAME:
         raise SpecError(
@@ -825,6 +836,9 @@ def urdf_spec(path: str, data: bytes) -> RobotSpec:
     description = f"from the URDF {Path(path).name}, {chain.base} to {chain.tip}"
     if check_free_text(description):
         description = "from a URDF"
+    # the chosen ends are part of what the robot was read from (a cache keys on them)
+    ends = f"{base or ''}\0{tip or ''}"
+    inputs = () if base is None and tip is None else (("--base/--tip", _sha256_text(ends)),)
     return RobotSpec(
         path=path,
         source_text=text,
@@ -836,7 +850,12 @@ def urdf_spec(path: str, data: bytes) -> RobotSpec:
         links=links,
         torque_limits=efforts,
         notes=chain.notes,
+        inputs=inputs,
     )
+
+
+def _sha256_text(text: str) -> str:
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
 def _too_large_file() -> str:
