@@ -1,40 +1,46 @@
 /*
- * The paper's two-link scenario (section 4) on an emulated Cortex-M4F: the generated
- * single-precision PD+ controller closes the loop at 1 kHz around the generated plant, which the
- * target itself integrates by classical RK4 with the torque held over each period (zero-order
- * hold). This is the arithmetic of pdcodegen's desktop loop (src/pdcodegen/simulate/csim/closed_loop_rk4.c)
+ * A spec's closed-loop scenario on an emulated Cortex-M4F (by default the paper's two-link arm of
+ * section 4): the generated single-precision PD+ controller closes the loop at the spec's rate
+ * around the generated plant, which the target itself integrates by classical RK4 with the
+ * torque held over each period (zero-order hold), saturated by the generated <name>_saturate
+ * when the spec has torque limits. This is the arithmetic of pdcodegen's desktop loop (src/pdcodegen/simulate/csim/closed_loop_rk4.c)
  * in float, so the host can compare the two runs sample by sample.
  *
  * Output, over semihosting, one record a line (parsed by run_on_target.py):
- *   scenario rate_hz=.. t_final=.. steps=.. print_every=.. q0=a,b dq0=a,b
+ *   scenario robot=.. rate_hz=.. t_final=.. steps=.. print_every=.. q0=a,b,.. dq0=a,b,..
  *   calibration instructions=N ticks=T empty_measurements=M empty_ticks=U
  *                                             SysTick ticks taken by N known instructions and
  *                                             by M measurements of nothing (their overhead)
  *   begin <law>
- *   s <t> <q1> <q2> <e1> <e2>                 every print_every steps, e = q - q_d
- *   final <law> e=<|e1|>,<|e2|>               at t = t_final
- *   peak <law> e=<max|e1|>,<max|e2|>          over every step
+ *   s <t> <q1> .. <qn> <e1> .. <en>           every print_every steps, e = q - q_d
+ *   final <law> e=<|e1|>,..                   at t = t_final
+ *   peak <law> e=<max|e1|>,..                 over every step
  *   cost <law> periods=.. trajectory_ticks=.. law_ticks=.. plant_calls=.. plant_ticks=..
- *   end <law>
+ *   end <law>                                 (nonlinear too when the spec has its gains)
  *   done
- * Part of pdcodegen's firmware example (not generated); the robot's code is build/gen/twolink.
+ * Part of pdcodegen's firmware example (not generated); the robot's code is generated into
+ * build/<robot>/gen/<robot>, and scenario.h (written by scenario.py from the spec) names it and
+ * holds the spec's simulation settings.
  */
 #include <stdint.h>
 
 #include "measure.h"
+#include "scenario.h"
 #include "text.h"
-#include "twolink.h"
 
-#define NDOF TWOLINK_NDOF
 #define NX (2 * NDOF)
+#define LINE_CHARS (64 + (2 * NDOF * 24)) /* a sample: t, q and e, each at most 22 characters */
 
-/* The scenario of derive/twolink.yaml (simulation:); run_on_target.py checks they still agree. */
-#define RATE_HZ 1000u
-#define T_FINAL_S 20u
-#define STEPS (RATE_HZ * T_FINAL_S)
-#define PRINT_EVERY 10u /* steps between printed samples: every 10 ms */
-static const float q0[NDOF] = {0.0f, 0.0f};
-static const float dq0[NDOF] = {0.0f, 0.0f};
+#define PDC_CAT2(a, b) a##_##b
+#define PDC_CAT(a, b) PDC_CAT2(a, b)
+#define PDC_FN(f) PDC_CAT(ROBOT, f) /* PDC_FN(gravity) is <robot>_gravity */
+
+/* A robot with run-time parameters takes them first: the spec's values here. */
+#if ROBOT_HAS_RUNTIME_PARAMETERS
+#define PDC_P &PDC_FN(default_params),
+#else
+#define PDC_P
+#endif
 
 #define EMPTY_MEASUREMENTS 20000u
 
@@ -65,16 +71,19 @@ static void control(const struct controller *c, float t, const float x[NX], floa
     float ddq_d[NDOF];
     int i;
     uint32_t start = measure_start();
-    twolink_desired_trajectory(t, q_d, dq_d, ddq_d);
+    PDC_FN(desired_trajectory)(PDC_P t, q_d, dq_d, ddq_d);
     cost->trajectory_ticks += measure_ticks_since(start);
     start = measure_start();
     if (c->nonlinear != 0) {
-        twolink_pdplus_nonlinear(x, &x[NDOF], q_d, dq_d, ddq_d, c->kp, c->kv, c->alpha, c->beta,
-                                 tau);
+        PDC_FN(pdplus_nonlinear)(PDC_P x, &x[NDOF], q_d, dq_d, ddq_d, c->kp, c->kv, c->alpha,
+                                 c->beta, tau);
     } else {
-        twolink_pdplus_linear(x, &x[NDOF], q_d, dq_d, ddq_d, c->kp, c->kv, tau);
+        PDC_FN(pdplus_linear)(PDC_P x, &x[NDOF], q_d, dq_d, ddq_d, c->kp, c->kv, tau);
     }
     cost->law_ticks += measure_ticks_since(start);
+#if ROBOT_HAS_TORQUE_LIMITS
+    PDC_FN(saturate)(PDC_P tau); /* as the desktop loop: the drives receive at most the limits */
+#endif
     cost->periods++;
     for (i = 0; i < NDOF; ++i) {
         e[i] = x[i] - q_d[i];
@@ -86,7 +95,7 @@ static void plant(const float x[NX], const float tau[NDOF], float dx[NX], struct
 {
     int i;
     const uint32_t start = measure_start();
-    twolink_forward_dynamics(x, &x[NDOF], tau, &dx[NDOF]);
+    PDC_FN(forward_dynamics)(PDC_P x, &x[NDOF], tau, &dx[NDOF]);
     cost->plant_ticks += measure_ticks_since(start);
     cost->plant_calls++;
     for (i = 0; i < NDOF; ++i) {
@@ -113,9 +122,9 @@ static void run(const struct controller *c)
     float tmp[NX];
     float e[NDOF];
     float tau[NDOF];
-    float peak[NDOF] = {0.0f, 0.0f};
+    float peak[NDOF];
     struct cost cost = {0u, 0u, 0u, 0u, 0u};
-    char line[160];
+    char line[LINE_CHARS];
     char *p;
     uint32_t step;
     int i;
@@ -123,6 +132,7 @@ static void run(const struct controller *c)
     for (i = 0; i < NDOF; ++i) {
         x[i] = q0[i];
         x[NDOF + i] = dq0[i];
+        peak[i] = 0.0f;
     }
     text_line(line, text_put(text_put(line, "begin "), c->name));
     for (step = 0u; step <= STEPS; ++step) {
@@ -173,18 +183,21 @@ static void run(const struct controller *c)
 int main(void)
 {
     static const struct controller linear = {
-        "linear", 0, twolink_linear_kp, twolink_linear_kv, 0, 0,
+        "linear", 0, PDC_FN(linear_kp), PDC_FN(linear_kv), 0, 0,
     };
+#if ROBOT_HAS_NONLINEAR_GAINS
     static const struct controller nonlinear = {
-        "nonlinear",           1, twolink_nonlinear_kp,    twolink_nonlinear_kv,
-        twolink_nonlinear_alpha, twolink_nonlinear_beta,
+        "nonlinear",           1, PDC_FN(nonlinear_kp),    PDC_FN(nonlinear_kv),
+        PDC_FN(nonlinear_alpha), PDC_FN(nonlinear_beta),
     };
-    char line[160];
+#endif
+    char line[LINE_CHARS];
     char *p;
 
     measure_init();
-    p = text_uint(text_put(line, "scenario rate_hz="), RATE_HZ);
-    p = text_uint(text_put(p, " t_final="), T_FINAL_S);
+    p = text_put(text_put(line, "scenario robot="), ROBOT_NAME);
+    p = text_uint(text_put(p, " rate_hz="), RATE_HZ);
+    p = text_fixed(text_put(p, " t_final="), (double)T_FINAL_S);
     p = text_uint(text_put(p, " steps="), STEPS);
     p = text_uint(text_put(p, " print_every="), PRINT_EVERY);
     p = text_floats(p, " q0=", q0, NDOF);
@@ -197,7 +210,9 @@ int main(void)
     text_line(line, p);
 
     run(&linear);
+#if ROBOT_HAS_NONLINEAR_GAINS
     run(&nonlinear);
+#endif
     text_line(line, text_put(line, "done"));
     return 0;
 }

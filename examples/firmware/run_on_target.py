@@ -1,12 +1,14 @@
 """Build the firmware, run it on QEMU's Cortex-M4F and compare it with the desktop double run.
 
-    python examples/firmware/run_on_target.py [--build DIR] [--gen-dir DIR] [--timeout S]
-                                              [--write examples/firmware/results.md]
+    python examples/firmware/run_on_target.py [--spec SPEC] [--build DIR] [--gen-dir DIR]
+                                              [--timeout S] [--write examples/firmware/results.md]
 
-`make build` generates the float two-link code with `pdcodegen derive` and cross-compiles it with
-the firmware; QEMU (`mps2-an386`, `-icount shift=0`) runs it; the printed samples are compared,
-at the same steps, with `pdcodegen.simulate.closed_loop`'s generated double C at the spec's
-rate (RK4, zero-order hold) -- the same loop in double precision. Exit status 1 if a check fails.
+`make build SPEC=...` generates the robot's float code with `pdcodegen derive` (default: the
+two-link arm of derive/twolink.yaml) and cross-compiles it with the firmware; QEMU
+(`mps2-an386`, `-icount shift=0`) runs it; the printed samples are compared, at the same steps,
+with `pdcodegen.simulate.closed_loop`'s generated double C at the spec's rate (RK4, zero-order
+hold, saturated at the spec's torque limits) -- the same loop in double precision. Exit status 1
+if a check fails.
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
 SPEC = ROOT / "derive" / "twolink.yaml"
-LAWS = ("linear", "nonlinear")
+LAWS = ("linear", "nonlinear")  # those of them the spec has gains for run
 TOOLS = ("make", "arm-none-eabi-gcc", "qemu-system-arm")
 
 # The issue's acceptance bounds (rad): the on-target run tracks, and it is the desktop run.
@@ -98,8 +100,11 @@ def missing_tools() -> list[str]:
     return missing
 
 
-def _make(target: str, build: Path, gen_dir: Path | None, timeout: float) -> str:
-    command = ["make", "-C", str(HERE), f"BUILD={build.resolve()}", f"PYTHON={sys.executable}"]
+def _make(target: str, build: Path, gen_dir: Path | None, timeout: float, spec: Path) -> str:
+    command = [
+        "make", "-C", str(HERE), f"SPEC={spec.resolve()}", f"BUILD={build.resolve()}",
+        f"PYTHON={sys.executable}",
+    ]  # fmt: skip
     if gen_dir is not None:
         command.append(f"GEN_DIR={gen_dir.resolve()}")
     command += [f"TIMEOUT={timeout:g}", target]
@@ -112,10 +117,27 @@ def _make(target: str, build: Path, gen_dir: Path | None, timeout: float) -> str
     return done.stdout
 
 
-def build_and_run(build: Path, gen_dir: Path | None = None, timeout: float = 120) -> str:
-    """Cross-compile, then run under QEMU with a time limit; returns the semihosting output."""
-    _make("build", build, gen_dir, timeout)
-    return _make("run", build, gen_dir, timeout)
+def build_and_run(
+    build: Path, gen_dir: Path | None = None, timeout: float = 120, spec: Path = SPEC
+) -> str:
+    """Cross-compile the firmware for `spec`'s robot, then run it under QEMU with a time limit;
+    returns the semihosting output."""
+    _make("build", build, gen_dir, timeout, spec)
+    return _make("run", build, gen_dir, timeout, spec)
+
+
+def spec_laws(spec_path: Path):
+    """The control laws of the spec (the desktop side of the comparison)."""
+    from pdcodegen.control.laws import build_control_laws
+    from pdcodegen.model import build_model
+    from pdcodegen.spec import load_spec
+
+    return build_control_laws(build_model(load_spec(spec_path)))
+
+
+def laws_of(laws) -> tuple[str, ...]:
+    """The laws the firmware runs: those the spec has gains for."""
+    return tuple(law for law in LAWS if law in laws.spec.controllers)
 
 
 def _vector(token: str, key: str) -> np.ndarray:
@@ -182,6 +204,10 @@ def check_scenario(scenario: dict[str, str], laws) -> None:
     spec = laws.spec
     values = spec.numeric_parameters
     sim = spec.simulation
+    if scenario.get("robot") != spec.name:
+        raise FirmwareError(
+            f"the firmware runs {scenario.get('robot')!r}, the spec is {spec.name!r}"
+        )
     expected = {
         "rate_hz": float(sim.rate_hz.xreplace(values)),
         "t_final": float(sim.t_final.xreplace(values)),
@@ -191,7 +217,10 @@ def check_scenario(scenario: dict[str, str], laws) -> None:
             raise FirmwareError(f"main.c runs {key} = {scenario[key]}, the spec says {value:g}")
     for key, exprs in (("q0", sim.q0), ("dq0", sim.dq0)):
         spec_values = [float(v.xreplace(values)) for v in exprs]
-        if not np.allclose(_vector(f"{key}={scenario[key]}", key), spec_values, atol=1e-9):
+        # main.c holds them as float: equal to float rounding
+        if not np.allclose(
+            _vector(f"{key}={scenario[key]}", key), spec_values, rtol=1e-6, atol=1e-9
+        ):
             raise FirmwareError(
                 f"main.c starts from {key} = {scenario[key]}, the spec says {spec_values}"
             )
@@ -202,12 +231,16 @@ def desktop_runs(laws) -> dict:
     from pdcodegen.simulate.closed_loop import simulate
 
     quiet = lambda *a, **k: None  # noqa: E731
-    return {law: simulate(laws, law, paths=("c",), log=quiet) for law in LAWS}
+    return {law: simulate(laws, law, paths=("c",), log=quiet) for law in laws_of(laws)}
 
 
 def compare(output: TargetOutput, desktop: dict) -> list[Comparison]:
     result = []
-    for law in LAWS:
+    if sorted(output.runs) != sorted(desktop):
+        raise FirmwareError(
+            f"the firmware ran {sorted(output.runs)}, the desktop {sorted(desktop)}"
+        )
+    for law in desktop:
         target = output.runs[law]
         sim = desktop[law]
         run = sim.runs["c"]
@@ -229,7 +262,7 @@ def compare(output: TargetOutput, desktop: dict) -> list[Comparison]:
     return result
 
 
-def markdown_table(comparisons: list[Comparison]) -> str:
+def markdown_table(comparisons: list[Comparison], robot: str = "twolink") -> str:
     lines = [
         "| law | joint | final error, target (float) | final error, desktop (double) "
         "| peak error, target | peak error, desktop | max \\|q_target − q_desktop\\| |",
@@ -244,8 +277,8 @@ def markdown_table(comparisons: list[Comparison]) -> str:
             )
     lines += [
         "",
-        "| law | `twolink_desired_trajectory` | `twolink_pdplus_<law>` "
-        "| control period (both) | `twolink_forward_dynamics` (plant) |",
+        f"| law | `{robot}_desired_trajectory` | `{robot}_pdplus_<law>` "
+        f"| control period (both) | `{robot}_forward_dynamics` (plant) |",
         "|---|---|---|---|---|",
     ]
     for c in comparisons:
@@ -261,10 +294,10 @@ RESULTS_HEADER = """\
 # On-target run: generated float controller on QEMU's Cortex-M4F vs desktop double
 
 Written by `python examples/firmware/run_on_target.py --write examples/firmware/results.md`.
-Paper section 4 two-link scenario, 1 kHz, 20 s, RK4 plant with zero-order hold on both sides;
-deviation taken over the {samples} samples the firmware prints (every 10 ms). Errors are
-|q − q_d| (final: at t = 20 s; peak: over every step, reached in the first second's transient
-from q(0) = 0 towards q_d(0) = (1, 0)).
+The scenario of {spec} ({robot}), {rate} Hz, {t_final} s, RK4 plant with zero-order hold on
+both sides; deviation taken over the {samples} samples the firmware prints (every {every} ms).
+Errors are |q − q_d| (final: at t = {t_final} s; peak: over every step; for the paper's
+two-link arm reached in the first second's transient from q(0) = 0 towards q_d(0) = (1, 0)).
 
 Mean instructions per call, over the whole run, from SysTick under `qemu-system-arm -icount
 shift=0` (one instruction per virtual nanosecond), calibrated on a loop of known length, with
@@ -277,7 +310,10 @@ states or FPU latencies, so no time on silicon is claimed.
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--build", type=Path, default=HERE / "build", help="build folder")
+    parser.add_argument(
+        "--spec", type=Path, default=SPEC, help="the robot's spec (default derive/twolink.yaml)"
+    )
+    parser.add_argument("--build", type=Path, help="build folder (default build/<robot>)")
     parser.add_argument(
         "--gen-dir", type=Path, help="code generated with --precision float (default: derive)"
     )
@@ -293,22 +329,31 @@ def main(argv: list[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 2
-    from pdcodegen.control.laws import build_control_laws
-    from pdcodegen.model.closed_form import derive
-    from pdcodegen.spec import load_spec
+    from pdcodegen.errors import PdcodegenError
 
     try:
-        output = parse_output(build_and_run(args.build, args.gen_dir, args.timeout))
-        laws = build_control_laws(derive(load_spec(SPEC)))
+        laws = spec_laws(args.spec)
+    except PdcodegenError as error:
+        print(f"run_on_target: {error}", file=sys.stderr)
+        return 2
+    build = args.build or HERE / "build" / laws.spec.name
+    try:
+        output = parse_output(build_and_run(build, args.gen_dir, args.timeout, args.spec))
         check_scenario(output.scenario, laws)
+        comparisons = compare(output, desktop_runs(laws))
     except (FirmwareError, subprocess.TimeoutExpired) as error:
         print(f"run_on_target: {error}", file=sys.stderr)
         return 1
-    comparisons = compare(output, desktop_runs(laws))
-    table = markdown_table(comparisons)
+    table = markdown_table(comparisons, laws.spec.name)
     print(table, end="")
     if args.write:
-        text = RESULTS_HEADER.format(samples=comparisons[0].samples) + table
+        s = output.scenario
+        rate = float(s["rate_hz"])
+        text = RESULTS_HEADER.format(
+            spec=args.spec.name, robot=laws.spec.name, rate=f"{rate:g}",
+            t_final=f"{float(s['t_final']):g}", samples=comparisons[0].samples,
+            every=f"{1000 * int(s['print_every']) / rate:g}",
+        ) + table  # fmt: skip
         args.write.write_text(text, encoding="utf-8")
     failures = [f for c in comparisons for f in c.failures()]
     for failure in failures:
