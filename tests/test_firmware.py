@@ -96,7 +96,7 @@ def comparisons(output, laws):
 @needs_target
 def test_firmware_runs_the_specs_scenario(output, laws):
     target.check_scenario(output.scenario, laws)  # raises on a mismatch
-    assert output.scenario["rate_hz"] == "1000" and output.scenario["t_final"] == "20"
+    assert output.scenario["rate_hz"] == "1000" and float(output.scenario["t_final"]) == 20
 
 
 @needs_target

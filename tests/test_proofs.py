@@ -489,3 +489,76 @@ def test_a_closed_form_over_its_term_budget_is_reported_not_computed(derived):
         model.closed_form()  # the failure is remembered: the budget is deterministic
     assert not model.has_closed_form()
     assert build_model(derived("puma560").spec).has_closed_form()  # within the default budget
+
+
+def _arm_with_friction_spec(paper: bool) -> str:
+    """A two-link planar arm with viscous and Coulomb friction; a paper arm or not."""
+    return f"""
+name: rubbing_arm
+description: two links with friction
+kinematics: planar
+gravity: [0, -9.81, 0]
+paper_findings: {"true" if paper else "false"}
+links:
+  - {{joint: revolute, length: 0.5, mass: 2, com: {{distance: 0.25}}, inertia: 0.05,
+     viscous: 0.3, coulomb: 0.5}}
+  - {{joint: revolute, length: 0.4, mass: 1, com: {{distance: 0.2}}, inertia: 0.02}}
+controller:
+  linear: {{kp: [30, 20], kv: [10, 6]}}
+  nonlinear: {{kp: [30, 20], kv: [10, 6], alpha: [1, 1], beta: [1, 1]}}
+trajectory:
+  q_d: ["sin(t)", "cos(t)"]
+"""
+
+
+@pytest.fixture(scope="module")
+def rubbing_report():
+    return prove(build_control_laws(build_model(parse_spec(_arm_with_friction_spec(False)))),
+                 log=_quiet)  # fmt: skip
+
+
+def test_a_robot_without_paper_findings_gets_no_findings_sections(rubbing_report):
+    text = rubbing_report.files()["proof.md"]
+    assert "## Findings" not in text
+    assert "was not checked" not in text
+    assert "Findings are statements of the paper" not in text
+    assert "The Lyapunov argument. The tracking form" in text
+    assert "`lyapunov-linear` proven" in text
+
+
+def test_the_friction_kernels_method_text_is_about_friction(rubbing_report):
+    friction = _by_id(rubbing_report.obligations)["kernel-friction"]
+    assert friction.status == "proven"
+    assert "friction model" in friction.detail and "tanh" in friction.detail
+    assert "energy-based" not in friction.detail and "COM Jacobians" not in friction.detail
+    # the other kernels keep their own reference
+    assert "energy-based" in _by_id(rubbing_report.obligations)["kernel-gravity"].detail
+
+
+def test_a_limit_times_the_gain_prints_unambiguously():
+    hundredth = GainShape(
+        "hundredth", "k(x) = K / (100 a + 100 |x|)", lambda x, a: 1 / (100 * a + 100 * sp.Abs(x)),
+        True,
+    )  # fmt: skip
+    reason = shapes.feedback_supremum(hundredth).reason
+    assert "limit K/100:" in reason and "1/100 K" not in reason
+    assert "limit K:" in shapes.feedback_supremum(GAIN_SHAPES["inverse_abs"]).reason
+
+
+def test_the_friction_kernel_is_exact_where_the_closed_form_is_out_of_budget(tmp_path):
+    """A general 7-joint arm: the other kernels are sampled, the friction kernel (its model's
+    expression, no closed form needed) is still proven exactly, and says so."""
+    from random_urdf import random_urdf
+
+    (tmp_path / "arm.urdf").write_text(random_urdf(11, 7))
+    (tmp_path / "arm.yaml").write_text(
+        "name: rubbing7\nurdf: {file: arm.urdf}\njoints:\n  joint2: {viscous: 0.4, coulomb: 0.2}\n"
+    )
+    from pdcodegen.spec import load_spec
+
+    report = prove(build_control_laws(build_model(load_spec(tmp_path / "arm.yaml"))), log=_quiet)
+    by_id = _by_id(report.obligations)
+    assert by_id["kernel-mass_matrix"].status == "not proven"  # sampled: out of budget
+    friction = by_id["kernel-friction"]
+    assert friction.status == "proven" and friction.method == "exact symbolic identity"
+    assert "Not checked exactly" not in friction.detail and "friction model" in friction.detail

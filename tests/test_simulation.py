@@ -12,16 +12,24 @@ import pytest
 
 from pdcodegen.control.laws import build_control_laws
 from pdcodegen.model.closed_form import derive
+from pdcodegen.simulate import plots
 from pdcodegen.simulate.closed_loop import (
     LYAPUNOV_RELATIVE_TOLERANCE,
-    never_increases,
+    LyapunovVerdict,
+    lyapunov_phrase,
+    lyapunov_verdict,
     relative_rise,
     settling_time,
     simulate,
     summary_lines,
 )
 from pdcodegen.simulate.plots import lyapunov_title
-from pdcodegen.simulate.reproduction import evaluate_claims, render_report, robot_entry
+from pdcodegen.simulate.reproduction import (
+    _scenario_row,
+    evaluate_claims,
+    render_report,
+    robot_entry,
+)
 from pdcodegen.spec import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -292,7 +300,8 @@ def test_lyapunov_title_is_true_of_every_trace(results, scenario):
     assert ("never increases along the sampled C run" in title) == (
         not c_rises or result.metrics["c_lyapunov_nonincreasing"]
     )
-    assert never_increases(result.metrics) == ("never increases along the continuous" in title)
+    never = lyapunov_verdict(result.metrics) is LyapunovVerdict.NEVER_INCREASES
+    assert never == ("never increases along the continuous" in title)
 
 
 def test_the_twolink_sampled_lyapunov_function_rises(results):
@@ -340,3 +349,94 @@ def test_report_uses_paper_wording_only_for_the_paper_arms(results, laws):
     only_own = render_report([own], entries[1:])
     assert "# Simulation report" in only_own
     assert "the paper reads" not in only_own
+
+
+def _with_rise(result, rise: float, relative: float, sampled: bool = False):
+    """The result with its (reference or sampled) V metrics replaced: the verdict's inputs."""
+    import dataclasses
+
+    prefix = "c_" if sampled else ""
+    metrics = {
+        **result.metrics,
+        f"{prefix}lyapunov_max_increase": rise,
+        f"{prefix}lyapunov_max_relative_increase": relative,
+    }
+    verdict = lyapunov_verdict(metrics, sampled)
+    metrics[f"{prefix}lyapunov_verdict"] = verdict.value
+    metrics[f"{prefix}lyapunov_nonincreasing"] = verdict is not LyapunovVerdict.RISES
+    return dataclasses.replace(result, metrics=metrics)
+
+
+def test_one_lyapunov_rule_for_console_report_and_figure(results):
+    """A rise of 2.2e-15 J near V = 0 on the continuous run: the same words everywhere (the
+    console said "beyond round-off" where the report said "NO")."""
+    base = results[("twolink", "linear")]
+    result = _with_rise(base, 2.2e-15, 0.5)
+    m = result.metrics
+    assert lyapunov_verdict(m) is LyapunovVerdict.ROUND_OFF
+    phrase = lyapunov_phrase(m)
+    assert phrase.startswith("never increases beyond round-off (largest rise 2.2e-15 J")
+    console = [line for line in summary_lines(result, ("revolute",) * 2) if line.startswith("V(t)")]
+    assert f"V(t) {phrase} along the continuous run" in console[0]
+    assert f"{phrase} along the continuous run" in lyapunov_title(result)
+    row = _scenario_row(result)
+    assert row["lyapunov_phrase"] == phrase
+    # the same rise on the sampled run is the hold's, not round-off
+    sampled = _with_rise(base, 2.2e-15, 0.5, sampled=True)
+    assert lyapunov_verdict(sampled.metrics, sampled=True) is LyapunovVerdict.RISES
+    assert "rises by up to 2.2e-15 J along the sampled C run" in lyapunov_title(sampled)
+    # above round-off of V(0) the continuous run rises, and every place says so
+    big = _with_rise(base, 1e-3 * m["lyapunov_initial"], 0.5)
+    assert lyapunov_phrase(big.metrics).startswith("rises by up to")
+    assert not big.metrics["lyapunov_nonincreasing"]
+
+
+def _captured_figures(monkeypatch):
+    """The matplotlib figures `plots` renders, kept (with their axes) instead of only PNGs."""
+    kept = []
+    original = plots._to_png
+
+    def keep(fig):
+        kept.append(fig)
+        return original(fig)
+
+    monkeypatch.setattr(plots, "_to_png", keep)
+    return kept
+
+
+def test_a_lyapunov_function_at_or_below_zero_stays_on_the_log_plot(results, monkeypatch):
+    import dataclasses
+
+    result = results[("onelink", "linear")]
+    run = result.runs["python"]
+    v = run.lyapunov.copy()
+    v[len(v) // 2 :] = np.where(np.arange(len(v) - len(v) // 2) % 2 == 0, 0.0, -1e-20)
+    runs = {**result.runs, "python": dataclasses.replace(run, lyapunov=v)}
+    kept = _captured_figures(monkeypatch)
+    plots.scenario_figures(dataclasses.replace(result, runs=runs), ("revolute",))
+    axis = kept[-1].axes[0]  # the V figure comes last
+    floor = plots.lyapunov_floor(result)
+    assert floor > 0
+    trace = axis.lines[0].get_ydata()
+    assert len(trace) == len(v) and np.all(trace >= floor)  # nothing left out of the log axis
+    assert np.all(trace[len(v) // 2 :] == floor)
+    assert "clipped" in axis.get_ylabel()
+
+
+def test_every_panel_of_a_seven_joint_figure_labels_its_time_axis(monkeypatch):
+    from types import SimpleNamespace
+
+    kept = _captured_figures(monkeypatch)
+    result = SimpleNamespace(
+        joint_names=[f"j{i}" for i in range(1, 8)], name="arm7", controller="linear"
+    )
+
+    def draw(ax, i):
+        ax.plot([0, 1], [0, i], label="x")
+
+    plots._joint_figure(result, "test", lambda i: "q [rad]", draw)
+    visible = [ax for ax in kept[-1].axes if ax.get_visible()]
+    assert len(visible) == 7
+    for ax in visible:
+        assert ax.get_xlabel() == "time [s]"
+        assert any(label.get_visible() for label in ax.get_xticklabels())

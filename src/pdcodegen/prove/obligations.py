@@ -407,9 +407,8 @@ class _Evidence:
             return self._symbolic(kernel, exact, fields)
         residual = numeric.residuals[kernel]
         measured = (
-            f"The floating-point kernel agrees with an independent evaluation of the "
-            f"energy-based model (forward kinematics, COM Jacobians, automatic "
-            f"differentiation; no CRBA or Newton-Euler) at {numeric.states} seeded states: "
+            f"The floating-point kernel agrees with {_SAMPLED_REFERENCE.get(kernel, _ENERGY)}"
+            f" at {numeric.states} seeded states: "
             f"largest relative residual {residual:.2e} (tolerance {TOLERANCE:g})."
         )
         if not residual <= TOLERANCE:  # also a NaN: a kernel that gives no number is refuted
@@ -471,6 +470,10 @@ class _Evidence:
 
 def _exact_verdict(kernel: str, exact, n: int):
     """True when the exact checks prove the kernel, else a residual or None."""
+    if kernel == "friction":
+        # printed from the friction model's SymPy expression itself: exact whatever the size of
+        # the closed form, which it does not use
+        return True
     if exact.skipped is not None:
         return None
     r = exact.results
@@ -480,8 +483,6 @@ def _exact_verdict(kernel: str, exact, n: int):
         if bad is not None:
             return bad
         return lemmas.ldl_solve_holds(n)
-    if kernel == "friction":
-        return True  # printed from the friction model's SymPy expression itself
     key = {"pdplus_linear": "feedforward", "pdplus_nonlinear": "feedforward"}.get(kernel, kernel)
     return r.get(key)
 
@@ -508,6 +509,15 @@ _EXACT_HOW["friction"] = (
     "coulomb_i tanh(dq_i / coulomb_velocity_i), translated term by term (as the laws' "
     "feedback is)."
 )
+# what each kernel's floating-point values are compared with at the seeded states
+_ENERGY = (
+    "an independent evaluation of the energy-based model (forward kinematics, COM Jacobians, "
+    "automatic differentiation; no CRBA or Newton-Euler)"
+)
+_SAMPLED_REFERENCE = {
+    "friction": "the friction model F_i(dq_i) = viscous_i dq_i + coulomb_i tanh(dq_i / "
+    "coulomb_velocity_i) evaluated in NumPy from the spec's drive values (no generated code)",
+}
 _FRICTION_HOW = {
     "forward_dynamics": " The friction F(dq) is subtracted as the friction kernel computes it.",
     "pdplus_linear": " F(dq_d) is added as the friction kernel computes it.",

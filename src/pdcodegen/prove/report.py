@@ -196,17 +196,26 @@ def _lyapunov_verdict(report) -> str:
     """Which of the two Lyapunov arguments holds, from the statuses found (not assumed)."""
     found = {f.id: f.status for f in report.findings}
     proven = {o.id: o.status for o in report.obligations}
-    printed = (
-        f"for regulation it {found.get('paper-eq18-regulation', 'was not checked')}, "
-        f"for tracking it {found.get('paper-eq18-tracking', 'was not checked')}"
-    )
     keys = [key for key in ("lyapunov-linear", "lyapunov-nonlinear") if key in proven]
     tracking = ", ".join(f"`{key}` {proven[key]}" for key in keys)
-    return Code(
-        "The paper's argument in its own variables (eq. 13-18, with $\\dot q$ and eq. 16 "
-        f"$\\dot{{\\tilde q}} = \\dot q$): {printed}. The tracking form "
+    form = (
+        "The tracking form "
         "$V = \\tfrac12\\dot e^\\top M\\dot e + \\int_0^{e}\\delta^\\top K_p(\\delta)\\,d\\delta$, "
         f"$e = q - q_d$, $\\dot e = \\dot q - \\dot q_d$: {tracking}."
+    )
+    checked = [
+        f"for {case} it {found[key]}"
+        for case, key in (
+            ("regulation", "paper-eq18-regulation"),
+            ("tracking", "paper-eq18-tracking"),
+        )
+        if key in found
+    ]
+    if not checked:  # not one of the paper's arms: its printed argument is not checked here
+        return Code(form)
+    return Code(
+        "The paper's argument in its own variables (eq. 13-18, with $\\dot q$ and eq. 16 "
+        f"$\\dot{{\\tilde q}} = \\dot q$): {', '.join(checked)}. {form}"
     )
 
 

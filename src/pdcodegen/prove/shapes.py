@@ -140,6 +140,11 @@ class Supremum:
     reason: str
 
 
+def _times_gain(value: sp.Expr) -> str:
+    """`value` K as one unambiguous expression: `K/100`, not `1/100 K`."""
+    return sp.sstr(value * sp.Symbol("K", positive=True))
+
+
 def feedback_supremum(shape: GainShape) -> Supremum:
     """h(u) = u k(+-u)/K for u > 0: increasing with a finite limit gives the (unattained) sup."""
     limits, increasing = [], True
@@ -156,7 +161,7 @@ def feedback_supremum(shape: GainShape) -> Supremum:
             True,
             value,
             False,
-            f"|x k(x)| is strictly increasing in |x| with limit {sp.sstr(value)} K: "
+            f"|x k(x)| is strictly increasing in |x| with limit {_times_gain(value)}: "
             "a supremum, not attained",
         )
     return Supremum(None, None, False, f"not decided (limits {limits})")

@@ -22,6 +22,7 @@ import subprocess
 import sys
 import tempfile
 from dataclasses import dataclass, field
+from enum import Enum
 from pathlib import Path
 
 import numpy as np
@@ -474,15 +475,48 @@ def relative_rise(v: np.ndarray) -> float:
     return max(float(np.max(np.diff(v) / base)), 0.0)
 
 
-def never_increases(metrics: dict, sampled: bool = False) -> bool:
-    """Whether V(t) never increases along the reference run (or the sampled C run): by the
-    metrics' tolerance and, for what a plot shows, relative to V itself."""
-    if sampled:
-        return bool(metrics["c_lyapunov_nonincreasing"])
-    return bool(
-        metrics["lyapunov_nonincreasing"]
-        and metrics["lyapunov_max_relative_increase"] <= LYAPUNOV_RELATIVE_TOLERANCE
-    )
+class LyapunovVerdict(Enum):
+    """What V(t) does along one run: the one rule `simulate`, the report and the figures state
+    (`lyapunov_verdict`; docs/proof-report.md, "V(t) in simulations")."""
+
+    NEVER_INCREASES = "never increases"
+    ROUND_OFF = "never increases beyond round-off"
+    RISES = "rises"
+
+
+# A continuous run's V may rise by this fraction of V(0) once it is ~0 and still be arithmetic:
+# the state is O(1) while V is 1e-12 of what it was, so its step-to-step changes are rounding.
+LYAPUNOV_ROUND_OFF = 1e-12
+
+
+def lyapunov_verdict(metrics: dict, sampled: bool = False) -> LyapunovVerdict:
+    """The rule, for the reference run or (`sampled`) the sampled C run beside it. V never
+    increases along a run when no step-to-step rise exceeds the integrator's error
+    (LYAPUNOV_TOLERANCE of max(1, V(0))) nor what a plot shows (LYAPUNOV_RELATIVE_TOLERANCE of
+    V itself). Otherwise, along a continuous run only, a largest rise below LYAPUNOV_ROUND_OFF
+    V(0) is round-off; a sampled run's rises are the zero-order hold's, never round-off.
+    Anything else rises."""
+    prefix = "c_" if sampled else ""
+    held = sampled or metrics.get("reference_path") == "c"
+    rise = metrics[f"{prefix}lyapunov_max_increase"]
+    relative = metrics[f"{prefix}lyapunov_max_relative_increase"]
+    v0 = abs(metrics["lyapunov_initial"])
+    if rise <= LYAPUNOV_TOLERANCE * max(1.0, v0) and relative <= LYAPUNOV_RELATIVE_TOLERANCE:
+        return LyapunovVerdict.NEVER_INCREASES
+    if not held and rise <= LYAPUNOV_ROUND_OFF * v0:
+        return LyapunovVerdict.ROUND_OFF
+    return LyapunovVerdict.RISES
+
+
+def lyapunov_phrase(metrics: dict, sampled: bool = False) -> str:
+    """The verdict in words, with the largest rise where there is one (J)."""
+    verdict = lyapunov_verdict(metrics, sampled)
+    rise = metrics["c_lyapunov_max_increase" if sampled else "lyapunov_max_increase"]
+    if verdict is LyapunovVerdict.NEVER_INCREASES:
+        return verdict.value
+    if verdict is LyapunovVerdict.ROUND_OFF:
+        return f"{verdict.value} (largest rise {rise:.2g} J, below {LYAPUNOV_ROUND_OFF:g} V(0))"
+    return f"rises by up to {rise:.3g} J"
 
 
 def compute_metrics(
@@ -554,11 +588,13 @@ def compute_metrics(
         "lyapunov_initial": float(v[0]),
         "lyapunov_final": float(v[-1]),
         "lyapunov_max_increase": max(increase, 0.0),
-        "lyapunov_nonincreasing": bool(increase <= LYAPUNOV_TOLERANCE * max(1.0, float(v[0]))),
         "lyapunov_tolerance": LYAPUNOV_TOLERANCE,
         "lyapunov_max_relative_increase": relative_rise(v),
         "lyapunov_relative_tolerance": LYAPUNOV_RELATIVE_TOLERANCE,
+        "lyapunov_round_off": LYAPUNOV_ROUND_OFF,
     }
+    metrics["lyapunov_verdict"] = lyapunov_verdict(metrics).value
+    metrics["lyapunov_nonincreasing"] = metrics["lyapunov_verdict"] != LyapunovVerdict.RISES.value
     if "python" in result_runs and "c" in result_runs:
         py, c = result_runs["python"], result_runs["c"]
         metrics["python_c_max_difference"] = float(np.max(np.abs(py.q - c.q)))
@@ -570,8 +606,9 @@ def compute_metrics(
         c_increase = float(np.max(np.diff(c.lyapunov)))
         metrics["c_lyapunov_max_increase"] = max(c_increase, 0.0)
         metrics["c_lyapunov_max_relative_increase"] = relative_rise(c.lyapunov)
-        metrics["c_lyapunov_nonincreasing"] = bool(
-            metrics["c_lyapunov_max_relative_increase"] <= LYAPUNOV_RELATIVE_TOLERANCE
+        metrics["c_lyapunov_verdict"] = lyapunov_verdict(metrics, sampled=True).value
+        metrics["c_lyapunov_nonincreasing"] = (
+            metrics["c_lyapunov_verdict"] != LyapunovVerdict.RISES.value
         )
         metrics["c_lyapunov_final"] = float(c.lyapunov[-1])
     metrics["torque_limits"] = list(torque_limits) if torque_limits is not None else None
@@ -747,32 +784,20 @@ def summary_lines(result: SimulationResult, joint_types: tuple[str, ...]) -> lis
                 f"({_run_name('c', result.rate_hz)})"
             )
 
-    def lyapunov(nonincreasing: bool, rise: float, final: float, run: str) -> str:
-        if nonincreasing:
-            verdict = "never increases"
-        elif run == "continuous" and rise <= 1e-12 * abs(m["lyapunov_initial"]):
-            # double rounding once V is ~0; a sampled run's rise is the hold's, not rounding
-            verdict = f"never increases beyond round-off (by up to {rise:.3g} J)"
-        else:
-            verdict = f"rises by up to {rise:.3g} J"
-        return f"V(t) {verdict} along the {run} run ({m['lyapunov_initial']:.4g} -> {final:.3g} J)"
+    def lyapunov(beside: bool, final: float, run: str) -> str:
+        phrase = lyapunov_phrase(m, sampled=beside)
+        return f"V(t) {phrase} along the {run} run ({m['lyapunov_initial']:.4g} -> {final:.3g} J)"
 
     lines.append(
         lyapunov(
-            never_increases(m),
-            m["lyapunov_max_increase"],
+            False,
             m["lyapunov_final"],
             "continuous" if ref.path == "python" else "sampled C",
         )
     )
     if sampled:
         lines.append(
-            lyapunov(
-                never_increases(m, sampled=True),
-                m["c_lyapunov_max_increase"],
-                m["c_lyapunov_final"],
-                "sampled C",
-            )
+            lyapunov(True, m["c_lyapunov_final"], "sampled C")
             + ": a zero-order hold is outside the continuous-time argument"
         )
     if "python_c_max_difference" in m:

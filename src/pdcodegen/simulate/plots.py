@@ -18,7 +18,7 @@ from importlib import metadata
 
 import numpy as np
 
-from .closed_loop import SETTLING_THRESHOLD, SimulationResult, never_increases
+from .closed_loop import SETTLING_THRESHOLD, SimulationResult, lyapunov_phrase
 
 FIGURES = ("position", "velocity", "error", "error_log", "torque", "lyapunov")
 _RUN_FIELDS = ("t", "q", "dq", "q_d", "dq_d", "tau", "feedback", "lyapunov", "tau_applied")
@@ -84,8 +84,9 @@ def _joint_figure(result: SimulationResult, title: str, ylabel, draw, log: bool 
         ax.set_ylabel(ylabel(i))
         ax.grid(alpha=0.3, which="both" if log else "major")
         ax.legend(loc="best", fontsize=7, framealpha=0.7)
-    for ax in axes[-2:] if n > 1 else axes:
+    for ax in axes:  # every panel: with 7 joints the last column's bottom is not the last row
         ax.set_xlabel("time [s]")
+        ax.tick_params(labelbottom=True)
     fig.suptitle(f"{result.name}, {result.controller} PD+: {title}")
     return _to_png(fig)
 
@@ -96,6 +97,16 @@ def _run_label(path: str, rate_hz: float) -> str:
     return f"sampled (C, {rate_hz:g} Hz RK4, zero-order hold)"
 
 
+LYAPUNOV_FLOOR = 1e-16  # of V(0): where the log-scale V figure clips V (V <= 0 by round-off)
+
+
+def lyapunov_floor(result: SimulationResult) -> float:
+    """The log-scale V figure draws max(V, floor): a V that reaches 0 or -1e-20 by round-off
+    stays visible on the floor (drawn as a dashed line) instead of vanishing from the plot."""
+    v0 = abs(float(result.metrics["lyapunov_initial"]))
+    return LYAPUNOV_FLOOR * v0 if v0 > 0 else LYAPUNOV_FLOOR
+
+
 def lyapunov_title(result: SimulationResult) -> str:
     """What V(t) does along each run drawn, from the metrics: true of every trace."""
     m = result.metrics
@@ -103,15 +114,9 @@ def lyapunov_title(result: SimulationResult) -> str:
     sampled = "c" in result.runs and ref.path != "c"
     name = "continuous run" if ref.path == "python" else "sampled C run"
 
-    def verdict(nonincreasing: bool, rise: float) -> str:
-        return "never increases" if nonincreasing else f"rises by up to {rise:.3g} J"
-
-    parts = [f"{verdict(never_increases(m), m['lyapunov_max_increase'])} along the {name}"]
+    parts = [f"{lyapunov_phrase(m)} along the {name}"]
     if sampled:
-        parts.append(
-            f"{verdict(never_increases(m, sampled=True), m['c_lyapunov_max_increase'])} "
-            "along the sampled C run"
-        )
+        parts.append(f"{lyapunov_phrase(m, sampled=True)} along the sampled C run")
     return "V(t) " + "; ".join(parts)
 
 
@@ -226,11 +231,16 @@ def scenario_figures(result: SimulationResult, joint_types: tuple[str, ...]) -> 
     )
 
     fig, ax = _pyplot().subplots(figsize=(7.6, 3.8))
-    ax.semilogy(ref.t, ref.lyapunov, "C4", lw=1.4, label=f"V(t), {ref_label}")
+    floor = lyapunov_floor(result)
+    ax.semilogy(ref.t, np.maximum(ref.lyapunov, floor), "C4", lw=1.4, label=f"V(t), {ref_label}")
     if sampled is not None:
-        ax.semilogy(sampled.t, sampled.lyapunov, "C1:", lw=1.0, label=f"V(t), {sampled_label}")
+        ax.semilogy(
+            sampled.t, np.maximum(sampled.lyapunov, floor), "C1:", lw=1.0,
+            label=f"V(t), {sampled_label}",
+        )  # fmt: skip
+    ax.axhline(floor, color="0.5", lw=0.6, ls="--", label=f"floor {floor:.0e} J: V at or below")
     ax.set_xlabel("time [s]")
-    ax.set_ylabel("Lyapunov function V [J]")
+    ax.set_ylabel("Lyapunov function V [J] (log; clipped at the floor)")
     ax.grid(alpha=0.3, which="both")
     ax.legend(loc="best", fontsize=7, framealpha=0.7)
     ax.set_title(f"{result.name}, {result.controller} PD+:\n{lyapunov_title(result)}", fontsize=9)

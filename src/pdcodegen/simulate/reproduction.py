@@ -26,11 +26,11 @@ from .closed_loop import (
     CONTROLLERS,
     SETTLING_THRESHOLD,
     SimulationResult,
+    lyapunov_phrase,
     metrics_json,
-    never_increases,
     simulate,
 )
-from .plots import FIGURES, cached_figures, lyapunov_title
+from .plots import FIGURES, cached_figures, lyapunov_floor, lyapunov_title
 
 # "About N seconds" is read off a plot with no stated threshold. Moving the threshold by a factor
 # of sqrt(10) around 1e-3 rad moves our settling times by about +-25 %, so a claim within 20 % of
@@ -172,8 +172,7 @@ def _scenario_row(result: SimulationResult, joint_types=None) -> dict:
         ],
         "sampled": "c_settling_time" in m["joints"][0],
         "lyapunov_title": lyapunov_title(result),
-        "c_lyapunov_nonincreasing": "c_lyapunov_nonincreasing" in m
-        and never_increases(m, sampled=True),
+        "c_lyapunov_phrase": lyapunov_phrase(m, sampled=True) if "c_lyapunov_verdict" in m else "",
         "c_lyapunov_final": _fmt(m.get("c_lyapunov_final", float("nan"))),
         "torque_limits": (
             ", ".join(_fmt(x) for x in result.torque_limits)
@@ -183,8 +182,8 @@ def _scenario_row(result: SimulationResult, joint_types=None) -> dict:
         "saturation": result.saturation,
         "excesses": excesses[:MAX_EXCESS_ROWS],
         "excesses_left_off": max(0, len(excesses) - MAX_EXCESS_ROWS),
-        "lyapunov_nonincreasing": never_increases(m),
-        "lyapunov_max_increase": _fmt(m["lyapunov_max_increase"]),
+        "lyapunov_phrase": lyapunov_phrase(m),
+        "lyapunov_floor": _fmt(lyapunov_floor(result)),
         "lyapunov_initial": _fmt(m["lyapunov_initial"]),
         "lyapunov_final": _fmt(m["lyapunov_final"]),
         "python_c_max_difference": _fmt(m.get("python_c_max_difference", float("nan"))),
@@ -200,7 +199,6 @@ def _scenario_row(result: SimulationResult, joint_types=None) -> dict:
             _fmt(j["c_final_error"]) for j in m["joints"] if "c_final_error" in j
         ),
         "rate_hz": _fmt(result.rate_hz),
-        "c_lyapunov_max_increase": _fmt(m.get("c_lyapunov_max_increase", float("nan"))),
         "kv_argument": m["kv_argument"],
     }
 
