@@ -524,6 +524,7 @@ def test_a_robot_without_paper_findings_gets_no_findings_sections(rubbing_report
     assert "Findings are statements of the paper" not in text
     assert "The Lyapunov argument. The tracking form" in text
     assert "`lyapunov-linear` proven" in text
+    assert "finding paper-" not in text  # no reference to a finding the report does not have
 
 
 def test_the_friction_kernels_method_text_is_about_friction(rubbing_report):

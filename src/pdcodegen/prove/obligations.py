@@ -974,8 +974,8 @@ def feedback_bound(laws: ControlLaws, law: ControlLaw) -> Obligation:
             status=PROVEN,
             detail=f"{reasons} e and de are independent, so the per-joint supremum is "
             f"the sum.{numbers} This bounds the feedback only: the feedforward "
-            "M ddq_d + C(q, dq) dq_d + G is not bounded by it (see finding "
-            "paper-saturation).",
+            "M ddq_d + C(q, dq) dq_d + G is not bounded by it"
+            + (" (see finding paper-saturation)." if laws.spec.paper_findings else "."),
             **fields,
         )
     return Obligation(

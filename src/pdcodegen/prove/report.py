@@ -38,7 +38,7 @@ SCOPE_CHECKED = [
 SCOPE_CITED = [
     "Asymptotic convergence (e, de) -> 0. Section 3 uses LaSalle's invariance principle, which is "
     "for autonomous systems; with a moving q_d(t) the closed loop (12) is time-varying, so LaSalle "
-    "does not apply (finding paper-lasalle). For the linear law, global asymptotic stability rests "
+    "does not apply{lasalle}. For the linear law, global asymptotic stability rests "
     "on Matrosov's theorem as used by Paden and Panja (1988); for the nonlinear law on Kelly and "
     "Carelli (1996). Neither is machine-checked here, nor are their side conditions (e.g. bounded "
     "q_d, dq_d, ddq_d; for inverse-abs Kv, which is not bounded away from zero, any condition "
@@ -107,12 +107,15 @@ def _model_view(laws) -> dict | None:
 def _scope_cited(laws) -> list[str]:
     """SCOPE_CITED, its last line saying which model: rigid bodies, or with the drives."""
     chain = laws.model.chain
+    # a finding is named only where the report has findings (the paper's arms)
+    lasalle = " (finding paper-lasalle)" if laws.spec.paper_findings else ""
+    cited = [SCOPE_CITED[0].format(lasalle=lasalle), *SCOPE_CITED[1:]]
     if not (chain.has_armature or chain.has_friction):
-        return SCOPE_CITED
+        return cited
     drives = (("armature", chain.has_armature), ("friction", chain.has_friction))
     parts = [p for p, on in drives if on]
     return [
-        *SCOPE_CITED[:-1],
+        *cited[:-1],
         "Everything holds for the rigid-body model of eq. (1) with the joints' "
         f"{' and '.join(parts)} as the spec gives them (the table above): no other friction, "
         "actuator dynamics or delays; exact arithmetic on the symbolic model, not on the "

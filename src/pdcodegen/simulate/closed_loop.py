@@ -477,7 +477,7 @@ def relative_rise(v: np.ndarray) -> float:
 
 class LyapunovVerdict(Enum):
     """What V(t) does along one run: the one rule `simulate`, the report and the figures state
-    (`lyapunov_verdict`; docs/proof-report.md, "V(t) in simulations")."""
+    (`lyapunov_verdict`; stated in the README under Commands)."""
 
     NEVER_INCREASES = "never increases"
     ROUND_OFF = "never increases beyond round-off"
