@@ -410,6 +410,50 @@ def test_dh_inertia_forms_agree():
 def test_shipped_specs_load(path):
     spec = load_spec(path)
     assert spec.name == path.stem
-    expected = {"onelink": 1, "twolink": 2, "puma560": 6, "kinova_gen3": 7, "panda": 7, "ur5e": 6,
-                "twolink_adaptive": 2}
+    expected = {
+        "onelink": 1,
+        "twolink": 2,
+        "puma560": 6,
+        "kinova_gen3": 7,
+        "panda": 7,
+        "ur5e": 6,
+        "twolink_adaptive": 2,
+    }
     assert spec.ndof == expected[spec.name]
+
+
+def test_urdf_file_may_be_absolute_but_a_relative_one_stays_in_the_specs_folder(tmp_path):
+    from random_urdf import random_urdf
+
+    vendor = tmp_path / "vendor"
+    vendor.mkdir()
+    (vendor / "arm.urdf").write_text(random_urdf(3, 2))
+    work = tmp_path / "work"
+    work.mkdir()
+    absolute = work / "absolute.yaml"
+    absolute.write_text(f"name: arm\nurdf: {{file: {vendor / 'arm.urdf'}}}\n")
+    assert load_spec(absolute).ndof == 2
+    for name, file in (
+        ("dotdot.yaml", "../vendor/arm.urdf"),
+        ("dir.yaml", f"{vendor}/../vendor/arm.urdf"),
+    ):
+        (work / name).write_text(f"name: arm\nurdf: {{file: {file}}}\n")
+        with pytest.raises(SpecError, match="urdf.file"):
+            load_spec(work / name)
+    (work / "link.urdf").symlink_to(vendor / "arm.urdf")  # relative, but a link out of the folder
+    (work / "link.yaml").write_text("name: arm\nurdf: {file: link.urdf}\n")
+    with pytest.raises(SpecError, match="leads outside"):
+        load_spec(work / "link.yaml")
+
+
+def test_base_and_tip_apply_to_a_urdf_given_alone_only(tmp_path):
+    from random_urdf import random_urdf
+
+    (tmp_path / "arm.urdf").write_text(random_urdf(3, 3, fixed_joints=False))
+    full = load_spec(tmp_path / "arm.urdf")
+    part = load_spec(tmp_path / "arm.urdf", base="link1")
+    assert (full.ndof, part.ndof) == (3, 2)
+    assert full.fingerprint != part.fingerprint  # a cache keys on the chosen chain
+    (tmp_path / "arm.yaml").write_text("name: arm\nurdf: {file: arm.urdf}\n")
+    with pytest.raises(SpecError, match="--base/--tip"):
+        load_spec(tmp_path / "arm.yaml", tip="link2")
