@@ -284,8 +284,9 @@ def build_parser() -> argparse.ArgumentParser:
         "-o",
         "--output",
         metavar="SPEC.yaml",
-        help="write the spec there (a new file: never replaces one; urdf.file is then relative "
-        "to its folder); default: print it, with urdf.file relative to the current folder",
+        help="write the spec there (a new file: never replaces one); default: print it. "
+        "urdf.file is relative to the spec's folder (printed: the current one) when the URDF "
+        "lies inside it, else absolute",
     )
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
     p.set_defaults(func=cmd_init)
