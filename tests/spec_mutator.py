@@ -425,7 +425,7 @@ def run_cli(argv: list[str]) -> tuple[int, str, float]:
     return status, err.getvalue(), time.perf_counter() - start
 
 
-def _derive_stub(spec, outdir="generated", precision="double", log=print):
+def _derive_stub(spec, outdir="generated", precision="double", log=print, base=None, tip=None):
     return SimpleNamespace(
         report=SimpleNamespace(refuted=False, summary_line=lambda: ""), directory=Path(outdir)
     )
