@@ -421,6 +421,7 @@ def test_a_lyapunov_function_at_or_below_zero_stays_on_the_log_plot(results, mon
     assert len(trace) == len(v) and np.all(trace >= floor)  # nothing left out of the log axis
     assert np.all(trace[len(v) // 2 :] == floor)
     assert "clipped" in axis.get_ylabel()
+    assert any(line.get_label().startswith("floor") for line in axis.lines)  # the floor drawn
 
 
 def test_every_panel_of_a_seven_joint_figure_labels_its_time_axis(monkeypatch):

@@ -102,7 +102,8 @@ LYAPUNOV_FLOOR = 1e-16  # of V(0): where the log-scale V figure clips V (V <= 0 
 
 def lyapunov_floor(result: SimulationResult) -> float:
     """The log-scale V figure draws max(V, floor): a V that reaches 0 or -1e-20 by round-off
-    stays visible on the floor (drawn as a dashed line) instead of vanishing from the plot."""
+    stays visible on the floor (then drawn as a dashed line) instead of vanishing from the
+    plot."""
     v0 = abs(float(result.metrics["lyapunov_initial"]))
     return LYAPUNOV_FLOOR * v0 if v0 > 0 else LYAPUNOV_FLOOR
 
@@ -238,7 +239,9 @@ def scenario_figures(result: SimulationResult, joint_types: tuple[str, ...]) -> 
             sampled.t, np.maximum(sampled.lyapunov, floor), "C1:", lw=1.0,
             label=f"V(t), {sampled_label}",
         )  # fmt: skip
-    ax.axhline(floor, color="0.5", lw=0.6, ls="--", label=f"floor {floor:.0e} J: V at or below")
+    drawn = [ref.lyapunov] + ([sampled.lyapunov] if sampled is not None else [])
+    if any(np.any(v <= floor) for v in drawn):  # only then: else it would only stretch the axis
+        ax.axhline(floor, color="0.5", lw=0.6, ls="--", label=f"floor {floor:.0e} J: V at or below")
     ax.set_xlabel("time [s]")
     ax.set_ylabel("Lyapunov function V [J] (log; clipped at the floor)")
     ax.grid(alpha=0.3, which="both")
