@@ -223,9 +223,9 @@ def test_a_branch_is_refused_naming_the_lock_option(tmp_path):
         locks = ["--lock", "head_pan", "--lock", "left_finger_joint=0"]  # head_pan: at 0
         status, err, _ = run_cli(["derive", str(urdf), "-o", str(tmp_path / "o"), *locks])
     assert status == 0, err
-    chain = load_spec(urdf, {"head_pan": "0", "left_finger_joint": "0.01"})
+    chain = load_spec(urdf, lock={"head_pan": "0", "left_finger_joint": "0.01"})
     assert [link.name for link in chain.links] == [f"joint_{i}" for i in range(1, 7)]
-    other = load_spec(urdf, {"head_pan": "0", "left_finger_joint": "0"})
+    other = load_spec(urdf, lock={"head_pan": "0", "left_finger_joint": "0"})
     assert chain.overrides and chain.fingerprint != other.fingerprint  # a cache tells them apart
 
 

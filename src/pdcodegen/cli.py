@@ -1,4 +1,4 @@
-"""Command line `pdcodegen derive|prove|simulate|report`.
+"""Command line `pdcodegen init|derive|prove|simulate|report|identify`.
 
 Exit status: 0 success; 1 a proof obligation was refuted; 2 bad input or a problem of the
 environment (one line on stderr naming what to fix; nothing written); 3 an internal error of
@@ -47,12 +47,34 @@ def _lock_pair(text: str) -> tuple[str, str]:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
-def _locks(args) -> dict[str, str] | None:
-    """`--lock JOINT=VALUE ...` as {joint: value as written}; the last of a joint wins."""
-    return dict(args.lock) if args.lock else None
+def _xacro_pair(text: str) -> tuple[str, str]:
+    name, sep, value = text.partition(":=")
+    if not sep or not name:
+        raise argparse.ArgumentTypeError(f"expected NAME:=VALUE, got {text[:60]!r}")
+    return name, value
 
 
-def _add_lock(p) -> None:
+def _spec_options(args) -> dict:
+    """What the command line says about the robot read from a file: --base/--tip, --lock
+    (the last of a joint wins) and --xacro-arg, as `load_spec`'s keyword arguments."""
+    return {
+        "base": args.base,
+        "tip": args.tip,
+        "lock": dict(args.lock) if args.lock else None,
+        "xacro_args": dict(args.xacro_arg) if args.xacro_arg else None,
+    }
+
+
+def _robot_options(p) -> None:
+    """--base/--tip, --lock and --xacro-arg: the robot file's options (see `_spec_options`)."""
+    _chain_ends(p)
+    p.add_argument(
+        "--xacro-arg",
+        type=_xacro_pair,
+        action="append",
+        metavar="NAME:=VALUE",
+        help="with a .xacro: an argument of the description (a number or a word); repeatable",
+    )
     p.add_argument(
         "--lock",
         type=_lock_pair,
@@ -70,7 +92,7 @@ def cmd_derive(args) -> int:
 
     names = {}
     for path in args.spec:  # every spec and output folder is checked before anything is written
-        spec = load_spec(path, _locks(args))
+        spec = load_spec(path, **_spec_options(args))
         spec.require_values("code generation")
         if spec.name in names:
             raise PdcodegenError(
@@ -82,7 +104,8 @@ def cmd_derive(args) -> int:
     status = 0
     for spec in args.spec:
         result = derive_controller(
-            spec, args.output, precision=args.precision, log=_log(args.quiet), lock=_locks(args)
+            spec, args.output, precision=args.precision, log=_log(args.quiet),
+            **_spec_options(args),
         )
         if result.report.refuted:
             print(
@@ -102,7 +125,7 @@ def cmd_prove(args) -> int:
     from .spec import load_spec
 
     log = _log(args.quiet)
-    spec = load_spec(args.spec, _locks(args))
+    spec = load_spec(args.spec, **_spec_options(args))
     log_notes(spec, log, "prove")
     out = Path(args.output) / spec.name / "proof"
     check_replaceable(out)
@@ -130,7 +153,7 @@ def cmd_simulate(args) -> int:
 
     require_matplotlib()
     log = _log(args.quiet)
-    spec = load_spec(args.spec, _locks(args))
+    spec = load_spec(args.spec, **_spec_options(args))
     log_notes(spec, log, "simulate")
     out = Path(args.output) / spec.name / args.controller
     check_replaceable(out)
@@ -264,6 +287,35 @@ def cmd_identify(args) -> int:
     return 0
 
 
+def cmd_init(args) -> int:
+    from .init_spec import check_target, init_spec, write_new
+
+    target = check_target(args.output) if args.output else None
+    result = init_spec(args.urdf, args.base, args.tip, spec_path=target)
+    log = _log(args.quiet)
+    for line in result.notes:
+        log(line)
+    if target is None:
+        sys.stdout.write(result.text)
+        sys.stdout.flush()
+    else:
+        write_new(target, result.text)
+        log(f"init: wrote {visible(str(target))}")
+    return 0
+
+
+def _chain_ends(p: argparse.ArgumentParser) -> None:
+    """--base/--tip: the chain's ends in a .urdf (or .xacro) given alone."""
+    p.add_argument(
+        "--base", help="with a .urdf or .xacro: the chain's first link (default: the root link)"
+    )
+    p.add_argument(
+        "--tip",
+        help="with a .urdf or .xacro: the chain's last link (default: the child of the last "
+        "moving joint, when the moving joints form one path)",
+    )
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse, but a usage error is one line on stderr and exit status 2."""
 
@@ -282,8 +334,25 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
+    p = sub.add_parser(
+        "init", help="write a complete first spec (gains, trajectory, simulation) for a URDF"
+    )
+    p.add_argument("urdf", help="the robot's .urdf (MJCF .xml is not supported yet)")
+    _chain_ends(p)
+    p.add_argument(
+        "-o",
+        "--output",
+        metavar="SPEC.yaml",
+        help="write the spec there (a new file: never replaces one); default: print it. "
+        "urdf.file is relative to the spec's folder (printed: the current one) when the URDF "
+        "lies inside it, else absolute",
+    )
+    p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    p.set_defaults(func=cmd_init)
+
     p = sub.add_parser("derive", help="derive, prove and emit C + Python code for a robot spec")
     p.add_argument("spec", nargs="+", help="robot spec(s) (YAML), e.g. derive/twolink.yaml")
+    _robot_options(p)
     p.add_argument(
         "-o", "--output", default="generated", help="output folder (default: generated/)"
     )
@@ -294,20 +363,20 @@ def build_parser() -> argparse.ArgumentParser:
         help="floating-point type of the generated C (default: double)",
     )
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
-    _add_lock(p)
     p.set_defaults(func=cmd_derive)
 
     p = sub.add_parser("prove", help="write the proof-check report (proof.md, proof.json)")
     p.add_argument("spec", help="robot spec (YAML)")
+    _robot_options(p)
     p.add_argument(
         "-o", "--output", default="out", help="writes OUTPUT/<name>/proof/ (default: out/)"
     )
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
-    _add_lock(p)
     p.set_defaults(func=cmd_prove)
 
     p = sub.add_parser("simulate", help="simulate the closed loop with the generated code")
     p.add_argument("spec", help="robot spec (YAML)")
+    _robot_options(p)
     p.add_argument(
         "--controller",
         required=True,
@@ -348,7 +417,6 @@ def build_parser() -> argparse.ArgumentParser:
         "($PDCODEGEN_CACHE_DIR, else $XDG_CACHE_HOME/pdcodegen or ~/.cache/pdcodegen)",
     )
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
-    _add_lock(p)
     p.set_defaults(func=cmd_simulate)
 
     p = sub.add_parser(

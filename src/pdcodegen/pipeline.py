@@ -28,11 +28,12 @@ def derive_controller(
     outdir: str | Path = "generated",
     precision: str = "double",
     log=print,
-    lock: dict[str, str] | None = None,
+    **options,
 ) -> DeriveResult:
-    """Run every stage for one spec and write OUTDIR/<name>/ in one atomic move; `lock`:
-    {URDF joint: position as written} (`--lock`)."""
-    spec = load_spec(spec_path, lock)  # first: a bad spec is reported before anything heavy
+    """Run every stage for one spec and write OUTDIR/<name>/ in one atomic move; `options`:
+    `load_spec`'s (`base`, `tip`, `lock`, `xacro_args`: the command line's word on the robot
+    file)."""
+    spec = load_spec(spec_path, **options)  # first: a bad spec is reported before anything heavy
     spec.require_values("code generation")
 
     from .emit import emit_code  # imported here: the emit stage pulls in CasADi

@@ -713,25 +713,38 @@ def _join(where: str, key: Any) -> str:
 
 
 def load_spec(
-    path: str | Path, lock: dict[str, str] | None = None, xacro_args: dict[str, str] | None = None
+    path: str | Path,
+    *,
+    base: str | None = None,
+    tip: str | None = None,
+    lock: dict[str, str] | None = None,
+    xacro_args: dict[str, str] | None = None,
 ) -> RobotSpec:
     """Read and validate a spec file (YAML, URDF, xacro or MJCF); raises `SpecError` naming the
     file and the field.
 
-    `lock`: {URDF joint name: position as written} (`--lock JOINT=VALUE`), over the spec's own
-    `urdf.lock`; only for a robot read from a URDF. `xacro_args`: the `NAME:=VALUE` arguments of
-    a `.xacro` file."""
+    `base`, `tip`: the chain's ends in a `.urdf` or `.xacro` given alone (a YAML spec names them
+    in its `urdf:` section, so there they are an error). `lock`: {URDF joint name: position as
+    written} (`--lock JOINT=VALUE`), over the spec's own `urdf.lock`; only for a robot read from
+    a URDF. `xacro_args`: the `NAME:=VALUE` arguments of a `.xacro` file."""
     path = Path(path)
-    if path.suffix.lower() == ".urdf":
-        return urdf_spec(str(path), _read_urdf_file(str(path), "", path), lock)
-    if path.suffix.lower() == ".xml":
-        return mjcf_spec(str(path), _read_urdf_file(str(path), "", path))
-    if path.suffix.lower() == ".xacro":
+    suffix = path.suffix.lower()
+    if suffix == ".urdf":
+        return urdf_spec(str(path), _read_urdf_file(str(path), "", path), base, tip, lock)
+    if suffix == ".xacro":
         from .xacro_input import expand
 
         # the plant of an outside simulator is built from a URDF, not from the xacro source
-        spec = urdf_spec(str(path), expand(path, xacro_args), lock)
+        spec = urdf_spec(str(path), expand(path, xacro_args), base, tip, lock)
         return dataclasses.replace(spec, description_file=None)
+    if base is not None or tip is not None:
+        raise SpecError(
+            str(path), "--base/--tip",
+            "apply to a .urdf or .xacro file given alone; a YAML spec names them in "
+            "urdf: {file, base, tip}",
+        )  # fmt: skip
+    if suffix == ".xml":
+        return mjcf_spec(str(path), _read_urdf_file(str(path), "", path))
     try:
         with path.open("rb") as file:
             data = file.read(limits.MAX_SPEC_BYTES + 1)  # bounded: even /dev/zero ends
@@ -795,8 +808,9 @@ def lock_option(text: str) -> tuple[str, str]:
 def _read_urdf_section(
     r: _Reader, node: Any, command_line: dict[str, str] | None = None
 ) -> tuple[urdf.UrdfChain, bytes]:
-    """`urdf: {file, base, tip, lock, dynamics, snap_angles}`: the file is relative to the
-    spec, and inside its folder."""
+    """`urdf: {file, base, tip, lock, dynamics, snap_angles}`: the file is absolute, or relative
+    to the spec and inside its folder (a relative path is the spec's own: it may not lead out by
+    `..` or a link)."""
     node = r.mapping(node, "urdf", {"file"}, {"base", "tip", "snap_angles", "lock", "dynamics"})
     snap = _read_flag(r, node, "snap_angles", default=True, where="urdf")
     lock = _read_locks(r, node.get("lock"), command_line)
@@ -808,23 +822,24 @@ def _read_urdf_section(
     written = Path(text)
     if (
         not text
-        or written.is_absolute()
         or ".." in written.parts
         or written.suffix.lower() != ".urdf"
         or check_free_text(text)
     ):
         raise r.fail(
             "urdf.file",
-            f"expected the relative path of a .urdf file in the spec's folder, got {_show(text)}",
+            "expected the absolute path of a .urdf file, or its relative path in the spec's "
+            f"folder, got {_show(text)}",
         )
     folder = Path(r.path).parent if r.path != "<spec>" else Path.cwd()
-    file = folder / written
-    try:
-        inside = file.resolve().is_relative_to(folder.resolve())
-    except OSError:
-        inside = False
-    if not inside:
-        raise r.fail("urdf.file", f"{_show(text)} leads outside the spec's folder (a link?)")
+    file = folder / written  # an absolute `written` stays itself
+    if not written.is_absolute():
+        try:
+            inside = file.resolve().is_relative_to(folder.resolve())
+        except OSError:
+            inside = False
+        if not inside:
+            raise r.fail("urdf.file", f"{_show(text)} leads outside the spec's folder (a link?)")
     data = _read_urdf_file(r.path, "urdf.file", file)
     base = r.text(node["base"], "urdf.base") if "base" in node else None
     tip = r.text(node["tip"], "urdf.tip") if "tip" in node else None
@@ -929,12 +944,18 @@ def _body_override(r: _Reader, segment: Segment, entry: dict, where: str) -> Seg
     return dataclasses.replace(segment, parts=(body,))
 
 
-def urdf_spec(path: str, data: bytes, lock: dict[str, str] | None = None) -> RobotSpec:
-    """The spec a URDF alone gives: its chain from the root to the single leaf, ROS gravity,
-    the robot's name made a C identifier; no controller gains, trajectory or simulation.
-    `lock`: `--lock` {joint: position as written}."""
+def urdf_spec(
+    path: str,
+    data: bytes,
+    base: str | None = None,
+    tip: str | None = None,
+    lock: dict[str, str] | None = None,
+) -> RobotSpec:
+    """The spec a URDF alone gives: its chain from `base` (default the root) to `tip` (default
+    the single leaf), ROS gravity, the robot's name made a C identifier; no controller gains,
+    trajectory or simulation. `lock`: `--lock` {joint: position as written}."""
     positions = _read_locks(_Reader(path, {}), None, lock)
-    chain = urdf.read_urdf(path, data, lock=positions, lock_where=(path, "--lock"))
+    chain = urdf.read_urdf(path, data, base, tip, lock=positions, lock_where=(path, "--lock"))
     name = urdf.c_identifier(chain.robot)
     if not name or len(name) > MAX_NAME:
         raise SpecError(
@@ -960,7 +981,7 @@ def urdf_spec(path: str, data: bytes, lock: dict[str, str] | None = None) -> Rob
         torque_limits=efforts,
         notes=chain.notes,
         description_file=path,
-        overrides=_overrides(lock),
+        overrides=_overrides(lock, base, tip),
     )
 
 
@@ -998,8 +1019,14 @@ def mjcf_spec(path: str, data: bytes) -> RobotSpec:
     )
 
 
-def _overrides(lock: dict[str, str] | None) -> tuple[str, ...]:
-    return tuple(f"--lock {joint}={value}" for joint, value in sorted((lock or {}).items()))
+def _overrides(
+    lock: dict[str, str] | None, base: str | None = None, tip: str | None = None
+) -> tuple[str, ...]:
+    """The command-line options that change the robot read from a file, as the fingerprint
+    (and so the cache) keys on them."""
+    ends = [f"--{end} {value}" for end, value in (("base", base), ("tip", tip)) if value]
+    locks = [f"--lock {joint}={value}" for joint, value in sorted((lock or {}).items())]
+    return (*ends, *locks)
 
 
 def _too_large_file() -> str:
