@@ -309,7 +309,9 @@ def init_spec(
         raise SpecError(where, "", f"expected a .urdf file, got {visible(suffix or 'no suffix')}")
     robot = reader.load_spec(urdf_path, base=base, tip=tip)
     data = urdf_path.read_bytes()
-    chain_ends = urdf.read_urdf(where, data, base, tip)
+    # every <dynamics> value as the file gives it: the spec writes them out for the user to
+    # check (the reader's default takes none of them, urdf.Dynamics)
+    chain_ends = urdf.read_urdf(where, data, base, tip, dynamics=urdf.Dynamics.ALL)
     segments = chain_ends.segments
     kinds = [s.kind for s in segments]
     n = len(kinds)
@@ -327,7 +329,7 @@ def init_spec(
     drives, notes = {}, []
     stiff = []
     for i, (segment, link) in enumerate(zip(segments, robot.links, strict=True)):
-        viscous, coulomb = float(link.viscous), float(link.coulomb)
+        viscous, coulomb = float(segment.damping or 0), float(segment.friction or 0)
         width = float(link.coulomb_velocity)
         rate = (viscous + coulomb / width) / sizing.inertia[i]
         if h * rate > STIFF_H_RATE:
