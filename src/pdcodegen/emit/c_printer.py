@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import casadi as ca
 
 from .casadi_kernels import Kernel
-from .printing import BINARY, MATH_CALLS, strip_parentheses
+from .printing import BINARY, MATH_CALLS, nonfinite, strip_parentheses
 
 _MAX_DEPTH = 6  # nesting of a folded expression; deeper ones get a name (readable lines)
 _MAX_TEXT = 90  # characters of a folded expression before it gets a name
@@ -26,10 +26,18 @@ _BINARY = BINARY
 _CALLS = {**MATH_CALLS, ca.OP_FABS: "fabs", ca.OP_FMAX: "fmax"}
 
 
+_NONFINITE = {"nan": "NAN", "inf": "INFINITY", "-inf": "(-INFINITY)"}  # <math.h>, float
+
+
 def c_literal(value: float, real: str) -> str:
-    """A number as a C literal that round-trips (repr), suffixed `f` in single precision."""
+    """A number as a C literal that round-trips (repr), suffixed `f` in single precision; a
+    non-finite value as <math.h>'s NAN or INFINITY (cast to double in double precision)."""
+    special = nonfinite(float(value))
+    if special is not None:
+        text = _NONFINITE[special]
+        return text if real == "float" else f"((double){text})"
     text = repr(float(value))
-    if "e" not in text and "." not in text and "inf" not in text and "nan" not in text:
+    if "e" not in text and "." not in text:
         text += ".0"
     if real == "float":
         text += "f"
@@ -69,7 +77,8 @@ def _nodes(kernel: Kernel, real: str):
         elif op == ca.OP_CONST:
             value = float(function.instruction_constant(k))
             literal = c_literal(value, real)
-            new = _Node(op, text=literal if value >= 0 else f"({literal})")
+            atomic = value >= 0 or literal.startswith("(")
+            new = _Node(op, text=literal if atomic else f"({literal})")
         else:
             if not (op in _BINARY or op in _CALLS or op in _UNARY):
                 raise ValueError(f"no C printing for CasADi operation {op}")

@@ -197,6 +197,18 @@ def plant_friction(model) -> list:
     return [j.friction(v) for j, v in zip(model.chain.joints, model.dq, strict=True)]
 
 
+def _pivot_divide(a, pivot):
+    """a / pivot, NaN when the pivot is a structural zero.
+
+    CasADi folds x / 0 into the constant +inf whatever x is (also for x < 0 and x = 0), so a
+    robot whose M is singular for every q (a massless link, coincident axes) would get
+    accelerations of +inf, wrong in sign and where 0/0 is meant. The accelerations are undefined
+    there: NaN, the IEEE value for that, which propagates through the back-substitution."""
+    if isinstance(pivot, int | float) and pivot == 0 or isinstance(pivot, ca.SX) and pivot.is_zero():
+        return ca.SX(float("nan"))
+    return _sx(a) / pivot
+
+
 def _sx(value) -> ca.SX:
     return ca.SX(value) if isinstance(value, int | float) else value
 
@@ -277,7 +289,9 @@ def build_kernels(laws: ControlLaws) -> tuple[Kernel, ...]:
         [[m_in[i * n + j] for j in range(n)] for i in range(n)],
         [x["tau"][i] - b_in[i] for i in range(n)],
     )
-    ddq = recursive.ldl_solve(mass, [x["tau"][i] - _sx(bias[i]) for i in range(n)])
+    ddq = recursive.ldl_solve(
+        mass, [x["tau"][i] - _sx(bias[i]) for i in range(n)], divide=_pivot_divide
+    )
 
     mass_kernel = _kernel(
         "mass_matrix",

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import casadi as ca
 
 BINARY = {ca.OP_ADD: "+", ca.OP_SUB: "-", ca.OP_MUL: "*", ca.OP_DIV: "/"}
@@ -30,3 +32,16 @@ def strip_parentheses(expr: str) -> str:
         if depth == 0 and pos < len(expr) - 1:
             return expr
     return expr[1:-1]
+
+
+def nonfinite(value: float) -> str | None:
+    """"nan", "inf" or "-inf" for a non-finite value, else None.
+
+    Neither language has a literal for these (Python's `repr` gives `inf`, an unknown name; C
+    has none at all): each printer spells them with its named constants (C's NAN and INFINITY,
+    Python's math.nan and math.inf), never as literal text."""
+    if math.isnan(value):
+        return "nan"
+    if math.isinf(value):
+        return "inf" if value > 0 else "-inf"
+    return None

@@ -40,7 +40,7 @@ from ..control.laws import ControlLaws
 from ..safe_text import Code
 from ..templating import preamble, render
 from .casadi_kernels import Kernel, Port
-from .printing import BINARY, MATH_CALLS, strip_parentheses
+from .printing import BINARY, MATH_CALLS, nonfinite, strip_parentheses
 
 _MAX_DEPTH = 24  # nesting of folded expressions; CPython's parser refuses about 200
 
@@ -77,7 +77,7 @@ class _Node:
     name: str | None = None  # of an assigned intermediate; "" until it is chosen
     depth: int = 0  # nesting of the folded expression
     reads: set[int] = field(default_factory=set)  # assigned nodes its folded expression reads
-    calls: frozenset[str] = frozenset()  # the `math` functions it calls (names of _CALLS)
+    calls: frozenset[str] = frozenset()  # what it takes from `math`: functions, nan, inf
 
     @property
     def atomic(self) -> bool:
@@ -104,9 +104,15 @@ def _nodes(kernel: Kernel):
         if op == ca.OP_INPUT:
             node = _Node(op, text=_input_name(kernel.inputs[ins[0]], ins[1]))
         elif op == ca.OP_CONST:
-            value = f.instruction_constant(k)
-            text = repr(float(value))
-            node = _Node(op, text=text if value >= 0 else f"({text})")
+            value = float(f.instruction_constant(k))
+            special = nonfinite(value)
+            if special is not None:  # math.nan / math.inf, imported as _nan / _inf
+                name = special.lstrip("-")
+                text = f"_{name}" if special[0] != "-" else f"(-_{name})"
+                node = _Node(op, text=text, calls=frozenset({name}))
+            else:
+                text = repr(value)
+                node = _Node(op, text=text if value >= 0 else f"({text})")
         else:
             if not (op in _BINARY or op in _CALLS or op in _SIMPLE):
                 raise ValueError(f"no Python printing for CasADi operation {op}")

@@ -692,8 +692,12 @@ def gravity(alg: Algebra, frames: str = "body") -> list:
     return passivity_rnea(alg, gravity=True, frames=frames)
 
 
-def ldl_solve(m: list[list], b: list) -> list:
-    """x with m x = b for symmetric positive definite m, by m = L D L^T (lower triangle read)."""
+def ldl_solve(m: list[list], b: list, divide=None) -> list:
+    """x with m x = b for symmetric positive definite m, by m = L D L^T (lower triangle read).
+
+    `divide(a, d)` divides by a pivot (default a / d): the emitted kernels pass one that
+    keeps a structurally zero pivot (M singular for every q) from folding into a constant."""
+    divide = divide or (lambda a, d: a / d)
     n = len(b)
     lower = [[0] * n for _ in range(n)]
     ld = [[0] * n for _ in range(n)]  # L[j][k] * D[k], reused by every row below j
@@ -708,12 +712,12 @@ def ldl_solve(m: list[list], b: list) -> list:
             lij = m[i][j]
             for k in range(j):
                 lij = sub(lij, mul(lower[i][k], ld[j][k]))
-            lower[i][j] = 0 if _exact(lij, 0) else lij / dj
+            lower[i][j] = 0 if _exact(lij, 0) else divide(lij, dj)
     y = list(b)
     for i in range(n):
         for k in range(i):
             y[i] = sub(y[i], mul(lower[i][k], y[k]))
-    x = [y[i] / d[i] for i in range(n)]
+    x = [divide(y[i], d[i]) for i in range(n)]
     for i in reversed(range(n)):
         for k in range(i + 1, n):
             x[i] = sub(x[i], mul(lower[k][i], x[k]))
