@@ -12,6 +12,8 @@ into its reader (fully parenthesised, so nothing is reordered), and only shared 
 
 from __future__ import annotations
 
+import math
+import struct
 from dataclasses import dataclass
 
 import casadi as ca
@@ -29,14 +31,41 @@ _CALLS = {**MATH_CALLS, ca.OP_FABS: "fabs", ca.OP_FMAX: "fmax"}
 _NONFINITE = {"nan": "NAN", "inf": "INFINITY", "-inf": "(-INFINITY)"}  # <math.h>, float
 
 
+_FLT_MIN = 2.0**-126  # the smallest normal float
+
+
+def _nearest_float(value: float) -> float:
+    """The single-precision number nearest to `value` (round to nearest even), as a double."""
+    try:
+        return struct.unpack("f", struct.pack("f", value))[0]
+    except OverflowError:  # beyond FLT_MAX: the float literal would be infinite
+        return math.copysign(math.inf, value)
+
+
 def c_literal(value: float, real: str) -> str:
     """A number as a C literal that round-trips (repr), suffixed `f` in single precision; a
-    non-finite value as <math.h>'s NAN or INFINITY (cast to double in double precision)."""
-    special = nonfinite(float(value))
+    non-finite value as <math.h>'s NAN or INFINITY (cast to double in double precision).
+
+    In single precision a constant outside float's normal range is printed as the float it
+    rounds to, exactly: 0.0f below 2^-150 (the value a compiler gives the literal, with the
+    warning "floating constant truncated to zero", so the float program does not change by one
+    bit; in the double kernels such a term is below 2^-150 times the operand it scales), a
+    subnormal as its exact hexadecimal literal, INFINITY beyond FLT_MAX. Such constants come
+    from products of nearly-vanishing cosines: an rpy of 1.5708 instead of pi/2 gives
+    cos = -3.7e-6, and eight frames multiply it into 1e-44."""
+    value = float(value)
+    if real == "float" and math.isfinite(value):
+        single = _nearest_float(value)
+        if single == 0:
+            return "-0.0f" if math.copysign(1.0, value) < 0 else "0.0f"
+        if abs(single) < _FLT_MIN:
+            return float.hex(single) + "f"
+        value = single if math.isinf(single) else value
+    special = nonfinite(value)
     if special is not None:
         text = _NONFINITE[special]
         return text if real == "float" else f"((double){text})"
-    text = repr(float(value))
+    text = repr(value)
     if "e" not in text and "." not in text:
         text += ".0"
     if real == "float":

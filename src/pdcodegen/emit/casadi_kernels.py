@@ -34,6 +34,7 @@ from ..model import recursive
 from ..model.algebras import SXAlgebra
 from ..model.chain import Chain
 from ..spec import TIME
+from ..spec import names as reserved
 
 _UNARY = {
     sp.sin: ca.sin,
@@ -543,6 +544,10 @@ def runtime_port(laws: ControlLaws) -> Port:
 
 
 def _make_kernel(name, doc, ins, outs, steps=(), buffers=(), params=False) -> Kernel:
+    # the spec's names are checked against this table: a name it lacks could clash unseen
+    unlisted = sorted({p.name for p, _ in (*ins, *outs)} - reserved.GENERATED_ARGUMENTS)
+    if unlisted:
+        raise AssertionError(f"{name}: arguments missing from spec.names: {unlisted}")
     if params:  # each call of a composed kernel passes the parameters on
         steps = [Step(s.kernel, ("p", *s.inputs), s.outputs) for s in steps]
     return Kernel(

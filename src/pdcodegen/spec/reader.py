@@ -9,7 +9,6 @@ The format is documented in ``docs/spec-format.md``.
 
 from __future__ import annotations
 
-import builtins
 import hashlib
 import io
 import keyword
@@ -31,6 +30,7 @@ from ..control.gain_shapes import GAIN_SHAPES, GainShape
 from ..errors import SpecError
 from ..safe_text import check_free_text, visible
 from . import limits, urdf
+from . import names as reserved
 from .urdf import Segment
 
 KINEMATICS = ("planar", "dh", "mdh")  # and "urdf", from a `urdf:` section or a .urdf file
@@ -69,6 +69,25 @@ _FUNCTIONS = {
     "tanh": sp.tanh,
     "atan": sp.atan,
 }
+
+
+def _aliased(text: str, names: dict[str, Any]) -> tuple[str, dict[str, Any]]:
+    """`text` with every name replaced by an alias `_n<k>`, and the aliases' values.
+
+    parse_expr's transformations write calls of Integer, Float, Rational, Symbol, ... into the
+    text and look them up where the spec's names are: a parameter called `Integer` would be
+    called. A name with a leading underscore is no spec name and no name SymPy writes, so every
+    spec name is safe whatever SymPy calls its helpers. The text passed `_check_tokens`: only
+    names, numbers and arithmetic."""
+    out, alias, values = [], {}, {}
+    for tok in tokenize.generate_tokens(io.StringIO(text).readline):
+        if tok.type == tokenize.NAME:
+            name = alias.setdefault(tok.string, f"_n{len(alias)}")
+            values[name] = names[tok.string]
+            out.append((tokenize.NAME, name))
+        else:
+            out.append((tok.type, tok.string))
+    return tokenize.untokenize(out), values
 
 
 # Error messages show what the user wrote, but never all of it: a YAML alias bomb is small as
@@ -452,10 +471,11 @@ class _Reader:
             raise self.fail(
                 where, f"{problem}, in {_show(text)} (see Limits in docs/spec-format.md)"
             )
+        parsed_text, aliases = _aliased(text, local)
         try:
             value = parse_expr(
-                text,
-                local_dict=local,
+                parsed_text,
+                local_dict=aliases,
                 global_dict={
                     "Integer": sp.Integer,
                     "Float": sp.Float,
@@ -819,6 +839,13 @@ def urdf_spec(path: str, data: bytes) -> RobotSpec:
             f"the robot's name {_show(chain.robot)} gives no C identifier; write a spec with "
             "name: and urdf: {file: ...}",
         )  # fmt: skip
+    clash = reserved.robot_clash(name)
+    if clash:
+        raise SpecError(
+            path, "<robot name>",
+            f"the robot's name {name!r} is {clash}; write a spec with another name: and "
+            "urdf: {file: ...}",
+        )  # fmt: skip
     r = _Reader(path, {})
     links, efforts = _urdf_links(r, chain, None, "joints")
     text = data.decode("utf-8")
@@ -900,6 +927,9 @@ def _parse_spec(text: str, path: str) -> RobotSpec:
     name = bootstrap.identifier(
         tree["name"], "name", _NAME_RE, "a lower-case C identifier ([a-z][a-z0-9_]*)"
     )
+    clash = reserved.robot_clash(name)
+    if clash:
+        raise bootstrap.fail("name", f"{name!r} is {clash}; choose another name")
     description = bootstrap.free_text(tree.get("description", ""), "description")
 
     parameters, symbols = _read_parameters(tree.get("parameters", {}) or {}, path)
@@ -1020,17 +1050,6 @@ def _read_believed(r: _Reader, simulation, runtime, nonnegative) -> dict:
     return out
 
 
-# the generated functions' own argument names, and the words C and Python reserve: a run-time
-# parameter becomes a struct field in C and a keyword argument in Python
-_RUNTIME_TAKEN = {"q", "dq", "tau", "q_d", "dq_d", "ddq_d", "kp", "kv", "alpha", "beta", "p"}
-_C_KEYWORDS = {
-    "auto", "break", "case", "char", "const", "continue", "default", "do", "double", "else",
-    "enum", "extern", "float", "for", "goto", "if", "inline", "int", "long", "register",
-    "restrict", "return", "short", "signed", "sizeof", "static", "struct", "switch", "typedef",
-    "union", "unsigned", "void", "volatile", "while", "main",
-}  # fmt: skip
-
-
 def _runtime_roles(links, gravity) -> tuple[dict, dict, dict]:
     """Where each parameter symbol enters the model: {symbol: [field, ...]} of the fields whose
     value must stay >= 0 (masses, principal inertias, drives), of the angle fields and of the
@@ -1083,16 +1102,10 @@ def _read_runtime(r: _Reader, node, parameters: dict, links, gravity, regressor:
         if parameters[symbol] is None:
             raise r.fail(where, f"parameter {name!r} has no value: a run-time parameter needs "
                          "one, the generated code's default")  # fmt: skip
-        if (
-            name in _RUNTIME_TAKEN
-            or name in _C_KEYWORDS
-            or hasattr(builtins, name)  # a keyword argument named `abs` would shadow abs()
-            or re.fullmatch(r"[wtp]\d+", name)  # the generated bodies' own variables
-            or name.isupper()  # <math.h> macros: NAN, INFINITY, EDOM, ...
-        ):
-            raise r.fail(where, f"{name!r} is the name of a generated function's argument or "
-                         "variable, a Python built-in, a C keyword or macro; rename the "
-                         "parameter")  # fmt: skip
+        # a C struct field and a Python keyword argument of every generated function
+        clash = reserved.runtime_clash(name)
+        if clash:
+            raise r.fail(where, f"{name!r} is {clash}; rename the parameter")
         if symbol in out:
             raise r.fail(where, f"{name!r} is listed twice")
         if symbol in angles:

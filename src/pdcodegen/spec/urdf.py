@@ -181,7 +181,35 @@ def _origin(path: str, where: str, element, notes: list | None = None) -> Origin
                     f"{where} <origin rpy> {axis} = {sp.N(written, 12)} taken as {taken} "
                     f"(differs by {float(abs(sp.N(written - taken, 20))):.1e} rad)"
                 )
+        notes.extend(_approximate_angle_notes(where, exact))
     return Origin(_triple(path, f"{where} <origin xyz>", element.get("xyz"), "0 0 0"), exact)
+
+
+APPROXIMATE_ANGLE = 1e-3  # rad: an angle this close to a multiple of pi/6 was meant to be it
+
+
+def _approximate_angle_notes(where: str, rpy) -> list[str]:
+    """A note per angle kept as written but close to a multiple of pi/6 (`1.5708`).
+
+    Its cosine is then not 0 but -3.7e-6, say: every product of frames through it keeps the
+    terms an exact pi/2 cancels, with coefficients down to powers of 3.7e-6 (the xArm6 with
+    1.5708 gives half again as much C as with 1.5707963268), for an effect far below any
+    inertial parameter's accuracy. The note says so, so the user can write the exact angle."""
+    out = []
+    for axis, value in zip("rpy", rpy, strict=True):
+        if not value.is_number:
+            continue
+        multiple = sp.Integer(round(float(value) / (float(sp.pi) / 6))) * sp.pi / 6
+        distance = abs(float(sp.N(value - multiple, 20)))
+        if multiple != 0 and 1e-15 < distance <= APPROXIMATE_ANGLE:
+            out.append(
+                f"{where} <origin rpy> {axis} = {sp.N(value, 12)} is {distance:.1e} rad from "
+                f"{multiple} and kept as written (beyond the snap tolerance {float(SNAP_TOLERANCE):.0e}): "
+                "its sine and cosine are not exact, so the kernels keep terms that an exact "
+                "angle cancels (more operations and code, tiny coefficients); write "
+                f"{multiple} if that is meant"
+            )
+    return out
 
 
 def _name(element) -> str:
