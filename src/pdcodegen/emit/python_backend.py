@@ -383,6 +383,10 @@ def emit_python(laws: ControlLaws, kernels: tuple[Kernel, ...]) -> dict[str, str
         "runtime": bool(runtime),
         "parameter_names": Code(repr(tuple(n for n, _ in runtime))),
         "default_parameters": Code(repr(dict(runtime))),
+        "admissible": Code(_tuple([
+            repr((s.name, s in spec.runtime_nonnegative, words))
+            for s, _, words in spec.runtime_ranges
+        ]) if runtime else "()"),  # fmt: skip
         "linear_gains": _gains(laws.linear),
         "nonlinear_gains": _gains(laws.nonlinear),
         "torque_limits": None if limits is None else Code(_floats(limits)),
