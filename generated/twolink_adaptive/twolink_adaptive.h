@@ -31,7 +31,8 @@ extern "C" {
  *   lce: any finite value
  *   Ie: >= 0 (it sets a mass, a principal inertia or a drive)
  * and, whatever the values, every body's mass >= 0 and centroidal inertia tensor positive
- * semi-definite (a physical body). */
+ * semi-definite (a physical body). The functions assume admissible values and do not check
+ * them (no status to return: validate them where they are set; the Python module raises). */
 typedef struct {
     double me;
     double lce;

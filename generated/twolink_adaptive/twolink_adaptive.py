@@ -17,6 +17,7 @@ differs from math's.
 
 from math import cos as _cos
 from math import sin as _sin
+from math import isfinite as _isfinite
 
 import numpy as _np
 
@@ -33,6 +34,8 @@ TORQUE_LIMITS = None
 # spec's values, their defaults.
 PARAMETERS = ('me', 'lce', 'Ie')
 DEFAULT_PARAMETERS = {'me': 2.0, 'lce': 0.6, 'Ie': 0.25}
+# (name, whether it must be >= 0, its range in words) of each: the set the proofs cover
+_ADMISSIBLE = (('me', True, '>= 0 (it sets a mass, a principal inertia or a drive)'), ('lce', False, 'any finite value'), ('Ie', True, '>= 0 (it sets a mass, a principal inertia or a drive)'))
 
 # States per pass of a batch: large enough that numpy's cost per call is spread over many states,
 # small enough that the arrays of a pass mostly stay in cache (fastest measured for the PUMA 560).
@@ -59,11 +62,32 @@ def _scalar(v):
 
 def _params(*values):
     """The run-time parameters as one state's list, or as (N, k) when any of them is an
-    array of N values (the others shared by all N)."""
+    array of N values (the others shared by all N).
+
+    Raises ValueError for a value outside the admissible set the proofs cover
+    (_ADMISSIBLE): a negative mass, a NaN, an infinity.
+    """
     if all(type(v) is float or type(v) is int for v in values):
-        return [float(v) for v in values]
+        p = [float(v) for v in values]
+        if not all(_isfinite(v) and (v >= 0 or not nonnegative)
+                   for v, (_, nonnegative, _) in zip(p, _ADMISSIBLE)):
+            _inadmissible(_np.array(p))
+        return p
     arrays = _np.broadcast_arrays(*(_np.asarray(v, dtype=float) for v in values))
-    return _np.stack(arrays, -1)
+    p = _np.stack(arrays, -1)
+    _inadmissible(p)
+    return p
+
+
+def _inadmissible(p):
+    """ValueError naming the first run-time parameter outside its admissible range in p."""
+    for k, (name, nonnegative, words) in enumerate(_ADMISSIBLE):
+        v = p[..., k]
+        bad = ~_np.isfinite(v) | ((v < 0) if nonnegative else False)
+        if _np.any(bad):
+            value = float(_np.ravel(v)[_np.argmax(_np.ravel(bad))])
+            raise ValueError(f"run-time parameter {name} = {value!r} is outside its "
+                             f"admissible range (finite, {words})")
 
 
 def _batch(kernel, args, shapes):
