@@ -19,8 +19,8 @@ derivation refutes M > 0 and still writes code that imports) and a URDF with `1.
 from __future__ import annotations
 
 import importlib.util
-import io
 import inspect
+import io
 import itertools
 import math
 import subprocess
@@ -222,7 +222,10 @@ def _call_every_function(module) -> list[str]:
             assert np.all(np.isfinite(result)), name
         kinds = [p.kind for p in inspect.signature(function).parameters.values()]
         keywords = {}
-        if inspect.Parameter.KEYWORD_ONLY in kinds and inspect.Parameter.POSITIONAL_OR_KEYWORD not in kinds:
+        if (
+            inspect.Parameter.KEYWORD_ONLY in kinds
+            and inspect.Parameter.POSITIONAL_OR_KEYWORD not in kinds
+        ):
             keywords = {"mp": np.array([0.5, 0.7, 0.9])}  # a batch of run-time parameters
         if kinds:  # a batch of three states
             many = function(*_arguments(module, function, 3), **keywords)
@@ -237,17 +240,15 @@ def _compile(source: Path, extra: tuple = ()) -> None:
     assert run.returncode == 0, f"{source}:\n{run.stderr[:3000]}"
 
 
-@pytest.mark.parametrize(
-    "combo", COMBINATIONS, ids=["-".join(map(str, c)) for c in COMBINATIONS]
-)
+@pytest.mark.parametrize("combo", COMBINATIONS, ids=["-".join(map(str, c)) for c in COMBINATIONS])
 def test_every_feature_combination_imports_and_compiles(combo, tmp_path_factory):
     here = _derived(_root(tmp_path_factory), combo)
     name = f"m_{combo[3]}"
     runtime, estimation, drives = combo[0], combo[1], combo[2]
     module = _import(here / "double" / f"{name}.py", f"matrix_{here.name}")
     called = _call_every_function(module)
-    expected = {"mass_matrix", "coriolis_matrix", "gravity", "forward_dynamics",
-                "pdplus_linear", "pdplus_nonlinear", "desired_trajectory", "closed_loop_rhs"}  # fmt: skip
+    expected = {"mass_matrix", "coriolis_matrix", "gravity", "forward_dynamics", "pdplus_linear",
+                "pdplus_nonlinear", "desired_trajectory", "closed_loop_rhs"}  # fmt: skip
     expected |= {"regressor", "parameters"} if estimation != "none" else set()
     expected |= {"pdplus_adaptive"} if estimation == "adaptive" else set()
     expected |= {"friction"} if drives in ("friction", "both") else set()
@@ -312,10 +313,12 @@ def test_a_singular_mass_matrix_still_gives_code_that_imports_and_compiles(arm, 
     status = main(["derive", str(spec), "-o", str(out), "--quiet"])
     assert status == 1  # M > 0 is refuted, and the code is written all the same
     folder = out / arm
-    tokens = list(tokenize.generate_tokens(io.StringIO((folder / f"{arm}.py").read_text()).readline))
+    tokens = list(
+        tokenize.generate_tokens(io.StringIO((folder / f"{arm}.py").read_text()).readline)
+    )
     bare = [
         tok.start
-        for before, tok in zip(tokens, tokens[1:])
+        for before, tok in zip(tokens, tokens[1:], strict=False)
         if tok.type == tokenize.NAME and tok.string in ("inf", "nan") and before.string != "import"
     ]
     assert not bare, f"non-finite literals at {bare}"
@@ -357,7 +360,8 @@ def test_float_constants_never_leave_float_range():
 def _xarm_like_urdf(angle: str) -> str:
     """An xArm6-like arm: six revolute joints, frames turned by +-`angle` (meant as pi/2)."""
     joints = [("0 0 0.267", "0"), ("0 0 0", f"-{angle}"), ("0.0535 -0.2845 0", "0"),
-              ("0.0775 0.3425 0", f"-{angle}"), ("0 0 0", angle), ("0.076 0.097 0", f"-{angle}")]  # fmt: skip
+              ("0.0775 0.3425 0", f"-{angle}"), ("0 0 0", angle),
+              ("0.076 0.097 0", f"-{angle}")]  # fmt: skip
     bodies = [(2.38, "0.00015 0.0275 -0.01"), (2.27, "0.0367 -0.22 0.03"),
               (1.88, "0.0686 0.0317 0.0001"), (1.32, "-0.0001 0.0206 -0.024"),
               (1.34, "0.0388 0.0243 0.0011"), (0.17, "0 -0.00677 -0.01098")]  # fmt: skip

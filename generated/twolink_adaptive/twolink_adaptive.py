@@ -16,8 +16,8 @@ differs from math's.
 """
 
 from math import cos as _cos
-from math import sin as _sin
 from math import isfinite as _isfinite
+from math import sin as _sin
 
 import numpy as _np
 

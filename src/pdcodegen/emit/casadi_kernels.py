@@ -205,7 +205,12 @@ def _pivot_divide(a, pivot):
     robot whose M is singular for every q (a massless link, coincident axes) would get
     accelerations of +inf, wrong in sign and where 0/0 is meant. The accelerations are undefined
     there: NaN, the IEEE value for that, which propagates through the back-substitution."""
-    if isinstance(pivot, int | float) and pivot == 0 or isinstance(pivot, ca.SX) and pivot.is_zero():
+    if (
+        isinstance(pivot, int | float)
+        and pivot == 0
+        or isinstance(pivot, ca.SX)
+        and pivot.is_zero()
+    ):
         return ca.SX(float("nan"))
     return _sx(a) / pivot
 

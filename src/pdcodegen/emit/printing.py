@@ -35,7 +35,7 @@ def strip_parentheses(expr: str) -> str:
 
 
 def nonfinite(value: float) -> str | None:
-    """"nan", "inf" or "-inf" for a non-finite value, else None.
+    """The kind of a non-finite value ("nan", "inf" or "-inf"), else None.
 
     Neither language has a literal for these (Python's `repr` gives `inf`, an unknown name; C
     has none at all): each printer spells them with its named constants (C's NAN and INFINITY,

@@ -371,7 +371,9 @@ def emit_python(laws: ControlLaws, kernels: tuple[Kernel, ...]) -> dict[str, str
     runtime = tuple((s.name, float(v)) for s, v in spec.runtime_defaults.items())
     functions = [_function_data(k, runtime) for k in kernels]
     # import only the math functions the bodies call: the module is a product, lint-clean
-    used = sorted({name for f in functions for name in f["calls"]})
+    used = sorted(
+        {name for f in functions for name in f["calls"]} | ({"isfinite"} if runtime else set())
+    )
     data = {
         "name": spec.name,
         "description": spec.description,
@@ -383,10 +385,16 @@ def emit_python(laws: ControlLaws, kernels: tuple[Kernel, ...]) -> dict[str, str
         "runtime": bool(runtime),
         "parameter_names": Code(repr(tuple(n for n, _ in runtime))),
         "default_parameters": Code(repr(dict(runtime))),
-        "admissible": Code(_tuple([
-            repr((s.name, s in spec.runtime_nonnegative, words))
-            for s, _, words in spec.runtime_ranges
-        ]) if runtime else "()"),  # fmt: skip
+        "admissible": Code(
+            _tuple(
+                [
+                    repr((s.name, s in spec.runtime_nonnegative, words))
+                    for s, _, words in spec.runtime_ranges
+                ]
+            )
+            if runtime
+            else "()"
+        ),  # fmt: skip
         "linear_gains": _gains(laws.linear),
         "nonlinear_gains": _gains(laws.nonlinear),
         "torque_limits": None if limits is None else Code(_floats(limits)),

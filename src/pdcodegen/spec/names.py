@@ -44,7 +44,7 @@ C_KEYWORDS = frozenset(
         "alignas", "alignof", "bool", "constexpr", "false", "nullptr", "static_assert",
         "thread_local", "true", "typeof", "typeof_unqual",
         # GNU C
-        "asm", "typeof", "main",
+        "asm", "main",
         # C++
         "catch", "class", "const_cast", "consteval", "constinit", "co_await", "co_return",
         "co_yield", "concept", "decltype", "delete", "dynamic_cast", "explicit", "export",

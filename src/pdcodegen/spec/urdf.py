@@ -204,7 +204,8 @@ def _approximate_angle_notes(where: str, rpy) -> list[str]:
         if multiple != 0 and 1e-15 < distance <= APPROXIMATE_ANGLE:
             out.append(
                 f"{where} <origin rpy> {axis} = {sp.N(value, 12)} is {distance:.1e} rad from "
-                f"{multiple} and kept as written (beyond the snap tolerance {float(SNAP_TOLERANCE):.0e}): "
+                f"{multiple} and kept as written (beyond the snap tolerance "
+                f"{float(SNAP_TOLERANCE):.0e}): "
                 "its sine and cosine are not exact, so the kernels keep terms that an exact "
                 "angle cancels (more operations and code, tiny coefficients); write "
                 f"{multiple} if that is meant"
