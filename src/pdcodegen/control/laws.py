@@ -21,10 +21,13 @@ import sympy as sp
 
 from ..model import Dynamics, RobotModel, model_of
 from ..spec import TIME, GainSpec
+from ..spec import names as reserved
 from .gain_shapes import GAIN_SHAPES, GainShape
 
 
 def _vector(prefix: str, n: int, **assumptions) -> tuple[sp.Symbol, ...]:
+    # a spec's parameter may not take these names: the reader refuses the ones listed there
+    assert prefix in reserved.JOINT_SYMBOL_PREFIXES, prefix
     return tuple(sp.Symbol(f"{prefix}{i + 1}", real=True, **assumptions) for i in range(n))
 
 

@@ -30,6 +30,14 @@ GENERATED_ARGUMENTS = frozenset(
 )  # fmt: skip
 # the generated bodies' own variables: w0 (intermediates), t0 (batch temporaries), p0 ...
 GENERATED_PATTERN = re.compile(r"[wtp]\d+")
+# The derivation's SymPy symbols, one per joint: q1, dq1, s1 = sin q1, c1 = cos q1 and the laws'
+# q_d1, kp1, lambda1, ... A parameter of such a name would be that symbol (SymPy symbols are
+# equal by name and assumptions) and silently merge with it; `control.laws` names its symbols
+# from this list.
+JOINT_SYMBOL_PREFIXES = (
+    "q", "dq", "s", "c", "q_d", "dq_d", "ddq_d", "kp", "kv", "alpha", "beta", "lambda", "kd",
+)  # fmt: skip
+JOINT_SYMBOL = re.compile(rf"({'|'.join(JOINT_SYMBOL_PREFIXES)})[0-9]+")
 
 # C keywords: C89/C99, C11 spelled as C23 keywords, C23, GNU extensions, and C++'s (the header
 # is included from C++: `extern "C"`), with the <iso646.h> operator names C++ reserves.

@@ -51,9 +51,6 @@ _PARAM_RE = re.compile(r"[A-Za-z][A-Za-z0-9_]*")
 # a unit follows a space, a digit or ')': so a parameter named `grad` or `theta_deg` stays a name
 _UNIT_RE = re.compile(r"^(?P<value>.+?)(?:(?<=[0-9.)])\s*|\s+)(?P<unit>deg|rad)$")
 _RESERVED = {"t", "pi", "E", "I", "S", "N", "O", "Q"}
-# the derivation's own symbols (q_i, dq_i, s_i = sin q_i, c_i = cos q_i): a parameter with such a
-# name would be the same SymPy symbol and silently merge with them
-_COORDINATE_RE = re.compile(r"^(q|dq|s|c)[0-9]+$")
 # what an expression may contain; anything else (attribute access, indexing, strings, lambdas)
 # never belongs in a spec and must not reach `parse_expr`, which evaluates its input
 _OPERATORS = {"+", "-", "*", "/", "**", "(", ")", ","}
@@ -1150,12 +1147,13 @@ def _read_parameters(
             or key in _RESERVED
             or key in _FUNCTIONS
             or keyword.iskeyword(key)
-            or _COORDINATE_RE.match(key)
+            or reserved.JOINT_SYMBOL.fullmatch(key)  # q1, c1, q_d1, kp1: the derivation's
         ):
             raise r.fail(
                 where,
                 "expected a parameter name (letters, digits, _; not a reserved name: "
-                "t, pi, E, I, S, N, O, Q, a function, a Python keyword, q1, dq1, s1, c1, ...)",
+                "t, pi, E, I, S, N, O, Q, a function, a Python keyword, q1, dq1, s1, c1, "
+                "q_d1, kp1, ...)",
             )
         symbols[key] = sp.Symbol(key, real=True)
     for key, raw in node.items():
