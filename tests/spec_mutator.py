@@ -438,3 +438,104 @@ def load_only():
     proof and emission stages are replaced by a stub, so a mutant costs milliseconds."""
     with mock.patch("pdcodegen.pipeline.derive_controller", _derive_stub):
         yield
+
+
+# --- names: every identifier position ---------------------------------------------------------
+# A spec's names become identifiers of the generated code (robot: file names, module and C
+# prefix; run-time parameters: struct fields and keyword arguments) and SymPy symbols (every
+# parameter). The name mutator renames one position at a time, consistently (every use of a
+# parameter follows it, so the rest of the spec stays valid and the name is what is tested) or
+# not, with names from the reserved tables and near misses of them.
+
+NAME_BASES = ("onelink", "twolink", "twolink_adaptive")  # small enough to derive in the tests
+TRICKY_NAMES = [
+    "Integer", "Float", "Rational", "Symbol", "Function", "Lambda", "Matrix", "factorial",
+    "size_t", "int8_t", "uint64_t", "nan", "inf", "NaN", "M_payload", "M_PIl", "gamma_",
+    "lam1", "tau1", "dq_r1", "theta_hat1", "kp1", "q_d1", "ddq_d2", "lambda1", "s1", "c2",
+    "w0", "t1", "p0", "p_values", "x", "a", "e", "de", "E", "I", "pi", "mathx", "numpy_arm",
+    "robot", "r2", "x" * 64, "x" * 65, "A" * 3, "_hidden", "ünïcode", "name-dash", "9lives",
+    "", " ", "main_", "errno_", "cos_", "sin", "abs", "Abs", "sqrt", "deg", "rad",
+]  # fmt: skip
+
+
+def _reserved_pool() -> list[str]:
+    from pdcodegen.spec import names as reserved
+
+    tables = (reserved.GENERATED_ARGUMENTS, reserved.C_KEYWORDS, reserved.C_MACROS,
+              reserved.PYTHON_KEYWORDS, reserved.PYTHON_BUILTINS, reserved.C_HEADERS,
+              reserved.PYTHON_MODULES, reserved.WINDOWS_DEVICES)  # fmt: skip
+    return sorted(set().union(*tables))
+
+
+def _new_name(rng: random.Random) -> str:
+    kind = rng.random()
+    if kind < 0.5:
+        return rng.choice(_reserved_pool())
+    if kind < 0.9:
+        return rng.choice(TRICKY_NAMES)
+    length = rng.randint(1, 12)
+    return rng.choice("abcdefghijklmnopqrstuvwxyzM") + "".join(
+        rng.choice("abcdefghijklmnopqrstuvwxyz0123456789_") for _ in range(length)
+    )
+
+
+def _renamed(node, old: str, new: str):
+    """`node` with the word `old` replaced by `new` in every string and key (a parameter's
+    uses in expressions, `runtime`, `controller_parameters`)."""
+    import re
+
+    word = re.compile(rf"(?<![A-Za-z0-9_]){re.escape(old)}(?![A-Za-z0-9_])")
+    if isinstance(node, dict):
+        return {_renamed(k, old, new): _renamed(v, old, new) for k, v in node.items()}
+    if isinstance(node, list):
+        return [_renamed(v, old, new) for v in node]
+    if isinstance(node, str):
+        return word.sub(new.replace("\\", r"\\"), node)
+    return node
+
+
+def _mutate_name(rng: random.Random, tree: dict) -> tuple[dict, str]:
+    """One renamed identifier position of `tree`; returns the new tree and what was done."""
+    new = _new_name(rng)
+    parameters = tree.get("parameters") if isinstance(tree.get("parameters"), dict) else {}
+    positions = ["robot"]
+    positions += ["link"] * bool(tree.get("links"))
+    positions += ["joint"] * isinstance(tree.get("joints"), dict)
+    positions += ["parameter", "parameter", "runtime"] * bool(parameters)
+    position = rng.choice(positions)
+    if position == "robot":
+        tree["name"] = new
+    elif position == "link":
+        rng.choice(tree["links"])["name"] = new
+    elif position == "joint":
+        joints = tree["joints"]
+        old = rng.choice(list(joints))
+        joints[new] = joints.pop(old)
+    elif position == "parameter":  # every use follows, unless the mutant is inconsistent
+        old = rng.choice([k for k in parameters if isinstance(k, str)] or ["m"])
+        if rng.random() < 0.85:
+            tree = _renamed(tree, old, new)
+        else:
+            parameters[new] = parameters.pop(old, 1)
+    else:  # a parameter made run-time (renamed too) or a runtime entry replaced
+        old = rng.choice([k for k in parameters if isinstance(k, str)] or ["m"])
+        runtime = tree.get("runtime") if isinstance(tree.get("runtime"), list) else []
+        if rng.random() < 0.8:
+            tree["runtime"] = [*runtime, old] if old not in runtime else runtime
+            tree = _renamed(tree, old, new)
+        else:
+            tree["runtime"] = [*runtime, new]
+    return tree, f"name {position} -> {new!r}"
+
+
+def name_mutant(seed: int) -> Mutant:
+    """A mutant with one to three renamed identifiers, deterministic in its seed."""
+    rng = random.Random(seed)
+    base_name, base = rng.choice([b for b in _bases() if b[0] in NAME_BASES or rng.random() < 0.1])
+    tree = copy.deepcopy(base)
+    done = []
+    for _ in range(rng.choice([1, 1, 2, 3])):
+        tree, what = _mutate_name(rng, tree)
+        done.append(what)
+    text = yaml.safe_dump(tree, sort_keys=False, width=100_000, allow_unicode=True)
+    return Mutant(seed, base_name, tuple(done), text)

@@ -7,17 +7,22 @@ bound. Most mutants are rejected while loading; for speed the derivation itself 
 (`load_only`), and a sample of valid mutants of the small robots runs the real `prove` CLI.
 The same harness runs 10,000+ mutants in `bench/fuzz_specs.py` (docs/hardening.md).
 A failure names its seed: `spec_mutator.mutant(seed)` rebuilds the input.
+
+Name mutants (`spec_mutator.name_mutant`: the robot's, links', joints', parameters' and run-time
+parameters' names from the reserved tables and near misses) get the same clean answer, and every
+one that derives gives code that works: the Python module imports, the C compiles with -Werror.
 """
 
 from __future__ import annotations
 
+import importlib.util
 import subprocess
 import sys
 import tomllib
 from pathlib import Path
 
 import pytest
-from spec_mutator import load_only, mutant, run_cli, write
+from spec_mutator import NAME_BASES, load_only, mutant, name_mutant, run_cli, write
 
 from pdcodegen.errors import SpecError
 from pdcodegen.spec import load_spec
@@ -123,3 +128,70 @@ def test_in_process_runs_are_the_console_script(tmp_path):
             if checked == 4:
                 break
     assert checked == 4
+
+
+NAME_SEEDS = range(300)
+NAME_DERIVED = 8  # name mutants of the small robots derived for real (a few seconds each)
+
+
+def test_name_mutants_get_a_clean_answer(tmp_path):
+    failures, statuses = [], []
+    with load_only():
+        for seed in NAME_SEEDS:
+            m = name_mutant(seed)
+            spec = write(m, tmp_path)
+            out = tmp_path / f"out{seed}"
+            status, err, seconds = run_cli(["derive", str(spec), "-o", str(out), "--quiet"])
+            statuses.append(status)
+            for problem in _problems(status, err, seconds, out, SECONDS_TO_LOAD):
+                what = ", ".join(m.mutations)
+                failures.append(f"name seed {seed} ({what}): {problem}: {err[:300]}")
+            spec.unlink()
+    assert not failures, "\n".join(failures[:20])
+    assert statuses.count(0) >= 30 and statuses.count(2) >= 30  # both kinds are reached
+
+
+def _loads(spec: Path) -> bool:
+    try:
+        load_spec(spec).require_values("code generation")
+    except SpecError:
+        return False
+    return True
+
+
+@pytest.mark.slow
+def test_name_mutants_that_derive_give_code_that_imports_and_compiles(tmp_path):
+    derived, failures = 0, []
+    for seed in range(50_000, 60_000):
+        m = name_mutant(seed)
+        if m.base not in NAME_BASES or not any(" parameter" in d or "runtime" in d or "robot" in d
+                                               for d in m.mutations):  # fmt: skip
+            continue
+        spec = write(m, tmp_path)
+        if not _loads(spec):
+            continue
+        out = tmp_path / f"out{seed}"
+        status, err, _ = run_cli(["derive", str(spec), "-o", str(out), "--quiet"])
+        assert status in (0, 1), f"name seed {seed} ({m.mutations}): {status} {err[:300]}"
+        (folder,) = (p for p in out.iterdir() if p.is_dir())
+        name = folder.name
+        path = folder / f"{name}.py"
+        module_spec = importlib.util.spec_from_file_location(f"fuzzed_{seed}", path)
+        module = importlib.util.module_from_spec(module_spec)
+        try:
+            module_spec.loader.exec_module(module)
+            module.mass_matrix([0.1] * module.NDOF)
+        except Exception as exc:  # noqa: BLE001 - any failure is the finding
+            failures.append(f"name seed {seed} ({m.mutations}): import: {exc!r}")
+        run = subprocess.run(
+            ["gcc", "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-fsyntax-only",
+             str(folder / f"{name}.c")],
+            capture_output=True, text=True,
+        )  # fmt: skip
+        if run.returncode != 0:
+            failures.append(f"name seed {seed} ({m.mutations}): gcc: {run.stderr[:300]}")
+        derived += 1
+        if derived == NAME_DERIVED:
+            break
+    assert derived == NAME_DERIVED
+    assert not failures, "\n".join(failures)

@@ -166,7 +166,8 @@ def test_sympy_names_are_plain_parameters(tmp_path):
     """The names parse_expr's transformations call (Integer(2), Float('0.5'), Symbol('x'), ...)
     are a spec's own parameters, with their values, wherever an expression uses them."""
     names = ["Integer", "Float", "Rational", "Symbol", "Function", "Lambda", "factorial",
-             "factorial2", "Matrix", "Number", "Expr", "Add", "Mul", "Pow", "Tuple", "Eq"]  # fmt: skip
+             "factorial2", "Matrix", "Number", "Expr", "Add", "Mul", "Pow", "Tuple",
+             "Eq"]  # fmt: skip
     text = _spec(["mp"]).replace('  "mp": 0.05', "\n".join(
         [f"  {n}: {k + 2}" for k, n in enumerate(names)] + ["  mp: 0.05"]
     ))  # fmt: skip
