@@ -179,8 +179,9 @@ PYTHON_MODULES = frozenset(
         "uuid", "venv", "warnings", "wave", "weakref", "webbrowser", "winreg", "winsound",
         "wsgiref", "xdrlib", "xml", "xmlrpc", "zipapp", "zipfile", "zipimport", "zlib",
         "zoneinfo",
-        # imported by the generated module, named in its docs, or the tool itself
-        "numpy", "scipy", "pdcodegen",
+        # the test package (not in sys.stdlib_module_names), the modules `site` imports at
+        # start-up, what the generated module imports or its docs name, and the tool itself
+        "test", "sitecustomize", "usercustomize", "numpy", "scipy", "pdcodegen",
     }
 )  # fmt: skip
 # names Windows refuses as file names, whatever the extension
