@@ -399,4 +399,10 @@ def emit_python(laws: ControlLaws, kernels: tuple[Kernel, ...]) -> dict[str, str
         "nonlinear_gains": _gains(laws.nonlinear),
         "torque_limits": None if limits is None else Code(_floats(limits)),
     }
-    return {f"{spec.name}.py": preamble(spec, "python") + render("python/robot.py.jinja", **data)}
+    filename = f"{spec.name}.py"
+    text = preamble(spec, "python") + render("python/robot.py.jinja", **data)
+    try:  # a product that does not parse must never be written (0.1 s for a 7-joint arm)
+        compile(text, filename, "exec")
+    except SyntaxError as exc:  # a defect of the templates or the printer, not of the spec
+        raise AssertionError(f"the generated {filename} does not parse: {exc}") from None
+    return {filename: text}
