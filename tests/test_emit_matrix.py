@@ -403,3 +403,17 @@ def test_approximate_right_angles_compile_in_float_and_are_noted(tmp_path):
 
 if __name__ == "__main__":
     sys.exit(pytest.main([__file__, "-q"]))
+
+
+def test_a_python_module_that_does_not_parse_is_never_returned(tmp_path, monkeypatch):
+    """A template or printer defect (an empty `try:` once) is an internal error, not a file."""
+    from pdcodegen.emit import python_backend
+
+    spec = tmp_path / "spec.yaml"
+    spec.write_text(_spec_text(False, "regressor", "none", "planar", False))
+    laws = build_control_laws(build_model(load_spec(spec)))
+    kernels = build_kernels(laws)
+    assert compile(python_backend.emit_python(laws, kernels)["m_planar.py"], "m", "exec")
+    monkeypatch.setattr(python_backend, "render", lambda *a, **k: "def parameters():\n    try:\n")
+    with pytest.raises(AssertionError, match="does not parse"):
+        python_backend.emit_python(laws, kernels)
