@@ -417,3 +417,16 @@ def test_a_python_module_that_does_not_parse_is_never_returned(tmp_path, monkeyp
     monkeypatch.setattr(python_backend, "render", lambda *a, **k: "def parameters():\n    try:\n")
     with pytest.raises(AssertionError, match="does not parse"):
         python_backend.emit_python(laws, kernels)
+
+
+def test_adaptive_simulation_without_run_time_parameters(tmp_path):
+    """Issue 21: `simulate --controller adaptive` of such a spec was an internal error."""
+    from pdcodegen.cli import main
+
+    spec = tmp_path / "adaptive.yaml"
+    spec.write_text(_spec_text(False, "adaptive", "none", "planar", False))
+    out = tmp_path / "out"
+    argv = ["simulate", str(spec), "--controller", "adaptive", "-o", str(out), "--path", "python",
+            "--no-cache", "--quiet"]  # fmt: skip
+    assert main(argv) == 0
+    assert (out / "m_planar" / "adaptive" / "metrics.json").is_file()
