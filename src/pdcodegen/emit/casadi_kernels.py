@@ -34,6 +34,7 @@ from ..model import recursive
 from ..model.algebras import SXAlgebra
 from ..model.chain import Chain
 from ..spec import TIME
+from ..spec import names as reserved
 
 _UNARY = {
     sp.sin: ca.sin,
@@ -197,6 +198,23 @@ def plant_friction(model) -> list:
     return [j.friction(v) for j, v in zip(model.chain.joints, model.dq, strict=True)]
 
 
+def _pivot_divide(a, pivot):
+    """a / pivot, NaN when the pivot is a structural zero.
+
+    CasADi folds x / 0 into the constant +inf whatever x is (also for x < 0 and x = 0), so a
+    robot whose M is singular for every q (a massless link, coincident axes) would get
+    accelerations of +inf, wrong in sign and where 0/0 is meant. The accelerations are undefined
+    there: NaN, the IEEE value for that, which propagates through the back-substitution."""
+    if (
+        isinstance(pivot, int | float)
+        and pivot == 0
+        or isinstance(pivot, ca.SX)
+        and pivot.is_zero()
+    ):
+        return ca.SX(float("nan"))
+    return _sx(a) / pivot
+
+
 def _sx(value) -> ca.SX:
     return ca.SX(value) if isinstance(value, int | float) else value
 
@@ -277,7 +295,9 @@ def build_kernels(laws: ControlLaws) -> tuple[Kernel, ...]:
         [[m_in[i * n + j] for j in range(n)] for i in range(n)],
         [x["tau"][i] - b_in[i] for i in range(n)],
     )
-    ddq = recursive.ldl_solve(mass, [x["tau"][i] - _sx(bias[i]) for i in range(n)])
+    ddq = recursive.ldl_solve(
+        mass, [x["tau"][i] - _sx(bias[i]) for i in range(n)], divide=_pivot_divide
+    )
 
     mass_kernel = _kernel(
         "mass_matrix",
@@ -529,6 +549,10 @@ def runtime_port(laws: ControlLaws) -> Port:
 
 
 def _make_kernel(name, doc, ins, outs, steps=(), buffers=(), params=False) -> Kernel:
+    # the spec's names are checked against this table: a name it lacks could clash unseen
+    unlisted = sorted({p.name for p, _ in (*ins, *outs)} - reserved.GENERATED_ARGUMENTS)
+    if unlisted:
+        raise AssertionError(f"{name}: arguments missing from spec.names: {unlisted}")
     if params:  # each call of a composed kernel passes the parameters on
         steps = [Step(s.kernel, ("p", *s.inputs), s.outputs) for s in steps]
     return Kernel(

@@ -40,7 +40,7 @@ from ..control.laws import ControlLaws
 from ..safe_text import Code
 from ..templating import preamble, render
 from .casadi_kernels import Kernel, Port
-from .printing import BINARY, MATH_CALLS, strip_parentheses
+from .printing import BINARY, MATH_CALLS, nonfinite, strip_parentheses
 
 _MAX_DEPTH = 24  # nesting of folded expressions; CPython's parser refuses about 200
 
@@ -77,7 +77,7 @@ class _Node:
     name: str | None = None  # of an assigned intermediate; "" until it is chosen
     depth: int = 0  # nesting of the folded expression
     reads: set[int] = field(default_factory=set)  # assigned nodes its folded expression reads
-    calls: frozenset[str] = frozenset()  # the `math` functions it calls (names of _CALLS)
+    calls: frozenset[str] = frozenset()  # what it takes from `math`: functions, nan, inf
 
     @property
     def atomic(self) -> bool:
@@ -104,9 +104,15 @@ def _nodes(kernel: Kernel):
         if op == ca.OP_INPUT:
             node = _Node(op, text=_input_name(kernel.inputs[ins[0]], ins[1]))
         elif op == ca.OP_CONST:
-            value = f.instruction_constant(k)
-            text = repr(float(value))
-            node = _Node(op, text=text if value >= 0 else f"({text})")
+            value = float(f.instruction_constant(k))
+            special = nonfinite(value)
+            if special is not None:  # math.nan / math.inf, imported as _nan / _inf
+                name = special.lstrip("-")
+                text = f"_{name}" if special[0] != "-" else f"(-_{name})"
+                node = _Node(op, text=text, calls=frozenset({name}))
+            else:
+                text = repr(value)
+                node = _Node(op, text=text if value >= 0 else f"({text})")
         else:
             if not (op in _BINARY or op in _CALLS or op in _SIMPLE):
                 raise ValueError(f"no Python printing for CasADi operation {op}")
@@ -365,7 +371,9 @@ def emit_python(laws: ControlLaws, kernels: tuple[Kernel, ...]) -> dict[str, str
     runtime = tuple((s.name, float(v)) for s, v in spec.runtime_defaults.items())
     functions = [_function_data(k, runtime) for k in kernels]
     # import only the math functions the bodies call: the module is a product, lint-clean
-    used = sorted({name for f in functions for name in f["calls"]})
+    used = sorted(
+        {name for f in functions for name in f["calls"]} | ({"isfinite"} if runtime else set())
+    )
     data = {
         "name": spec.name,
         "description": spec.description,
@@ -377,8 +385,24 @@ def emit_python(laws: ControlLaws, kernels: tuple[Kernel, ...]) -> dict[str, str
         "runtime": bool(runtime),
         "parameter_names": Code(repr(tuple(n for n, _ in runtime))),
         "default_parameters": Code(repr(dict(runtime))),
+        "admissible": Code(
+            _tuple(
+                [
+                    repr((s.name, s in spec.runtime_nonnegative, words))
+                    for s, _, words in spec.runtime_ranges
+                ]
+            )
+            if runtime
+            else "()"
+        ),  # fmt: skip
         "linear_gains": _gains(laws.linear),
         "nonlinear_gains": _gains(laws.nonlinear),
         "torque_limits": None if limits is None else Code(_floats(limits)),
     }
-    return {f"{spec.name}.py": preamble(spec, "python") + render("python/robot.py.jinja", **data)}
+    filename = f"{spec.name}.py"
+    text = preamble(spec, "python") + render("python/robot.py.jinja", **data)
+    try:  # a product that does not parse must never be written (0.1 s for a 7-joint arm)
+        compile(text, filename, "exec")
+    except SyntaxError as exc:  # a defect of the templates or the printer, not of the spec
+        raise AssertionError(f"the generated {filename} does not parse: {exc}") from None
+    return {filename: text}
