@@ -114,3 +114,21 @@ def test_float_inputs_stay_floats():
     got = christoffel_symbols(m, tv)
     assert got == reference
     assert any(e.has(sp.Float) for plane in got for row in plane for e in row)
+
+
+def test_a_symbol_in_a_denominator_is_a_coefficient_with_one_normal_form():
+    """mp / (m3 + mp) and its relatives (a combined centre of mass with a run-time payload):
+    equal expressions reduce to one element, so exact identities hold (issue 21, item 4)."""
+    from pdcodegen.model.trigpoly import TrigRing, TrigVariables
+
+    tv = TrigVariables.for_joints(("revolute",))
+    m3, mp = sp.symbols("m3 mp", real=True)
+    s, c = tv.s(0), tv.c(0)
+    inputs = [m3 * s / (m3 + mp), mp * c / (m3 + mp), 1 / (20 * mp + 40)]
+    tr = TrigRing(tv, inputs)
+    a, b, _ = (tr.element(e) for e in inputs)
+    total = tr.product(a, tr.element(s)) + tr.product(b, tr.element(c))
+    # m3 s^2 / (m3 + mp) + mp c^2 / (m3 + mp) with s^2 = 1 - c^2
+    assert total == tr.element(m3 / (m3 + mp) + (mp - m3) * c**2 / (m3 + mp))
+    assert tr.element(sp.expand(4 * c**2 * mp / 25 - 28 * c**2 * mp / (5 * (20 * mp + 40))))
+    assert tr.element(mp / (m3 + mp) + m3 / (m3 + mp)) == tr.one

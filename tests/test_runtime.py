@@ -60,6 +60,30 @@ controller:
   linear: {kp: [50, 50, 10], kv: [10, 10, 2]}
 """
 
+# a tool of mass mp merged into link 3 (mass m3): the combined centre of mass and inertia are
+# rational functions of the run-time parameter, mp in a denominator (issue 21, item 4)
+COMBINED = """
+name: arm3_combined
+description: three-joint DH arm whose last link carries a payload mp set at run time
+kinematics: dh
+gravity: [0, 0, -9.81]
+runtime: [mp]
+regressor: true
+parameters:
+  m3: 1.5
+  mp: 0.5
+links:
+  - {joint: revolute, a: 0.1, alpha: 90 deg, d: 0.3, mass: 4,
+     com: [0.01, -0.1, 0.02], inertia: {xx: 0.05, yy: 0.04, zz: 0.03, xy: 0.001}}
+  - {joint: revolute, a: 0.4, alpha: 0, d: 0.05, mass: 3,
+     com: [-0.2, 0.01, 0.0], inertia: {xx: 0.01, yy: 0.06, zz: 0.06, yz: -0.002}}
+  - {joint: revolute, a: 0.3, alpha: -90 deg, d: 0, mass: m3 + mp,
+     com: ["(m3*(-0.175))/(m3 + mp)", 0, "0.02*mp/(m3 + mp)"],
+     inertia: {xx: "0.01 + 0.3*m3*mp/(m3 + mp)", yy: 0.02, zz: "0.02 + 0.3*m3*mp/(m3 + mp)"}}
+controller:
+  linear: {kp: [50, 50, 10], kv: [10, 10, 2]}
+"""
+
 
 def _spec_with(spec, values: dict):
     """The same spec with other parameter values (what Pinocchio is built from)."""
@@ -69,15 +93,19 @@ def _spec_with(spec, values: dict):
     return dataclasses.replace(spec, parameters=parameters)
 
 
-@pytest.fixture(scope="module", params=["payload", "arm3"])
+@pytest.fixture(scope="module", params=["payload", "arm3", "combined"])
 def derived(request, tmp_path_factory):
     root = tmp_path_factory.mktemp(request.param)
     if request.param == "payload":
         path, changed = PAYLOAD, {"me": 3.0, "lce": 0.45, "Ie": 0.4}
-    else:
+    elif request.param == "arm3":
         path = root / "arm3_tool.yaml"
         path.write_text(ARM3)
         changed = {"mt": 2.1, "cx": -0.03, "cz": 0.2, "Ixx": 0.01, "Izz": 0.003, "b3": 0.0}
+    else:
+        path = root / "arm3_combined.yaml"
+        path.write_text(COMBINED)
+        changed = {"mp": 2.5}
     result = derive_controller(path, root / "out", log=lambda *_: None)
     name = result.laws.spec.name
     folder = result.directory
@@ -196,8 +224,12 @@ def test_the_proofs_hold_for_every_admissible_value(derived):
     result, *_ = derived
     report = result.report
     statuses = {o.id: o.status for o in report.obligations}
+    # the regressor's identity for every theta is sampled by design (prove.adaptive)
+    assert statuses.pop("kernel-regressor", "not proven") == "not proven"
     assert set(statuses.values()) == {"proven"}, statuses
-    kernels = [o for o in report.obligations if o.id.startswith("kernel-")]
+    kernels = [
+        o for o in report.obligations if o.id.startswith("kernel-") and o.id in statuses
+    ]
     assert kernels and all(o.method == "exact symbolic identity" for o in kernels)
     pd = next(o for o in report.obligations if o.id == "M-positive-definite")
     assert "every admissible value of the run-time parameters" in pd.detail

@@ -152,6 +152,22 @@ class TrigVariables:
         return self.normal_form(expr) == 0
 
 
+def _coefficients(inputs, variables) -> object:
+    """QQ, or the rational functions over QQ of the symbols that appear in a denominator (a
+    run-time mass in a combined centre of mass, m3 c / (m3 + mp)): as ring generators beside
+    their reciprocals such a symbol would make equal expressions look different, as
+    coefficients every element has one reduced form."""
+    denominators: set[sp.Symbol] = set()
+    for expr in inputs:
+        for power in expr.atoms(sp.Pow):
+            if power.exp.is_negative and power.exp.is_Integer:
+                denominators |= power.base.free_symbols
+    denominators -= set(variables)
+    if not denominators:
+        return QQ
+    return QQ.frac_field(*sorted(denominators, key=lambda s: s.name))
+
+
 class TrigRing:
     """The derivation's fast arithmetic: sparse polynomials over the rationals (exact specs).
 
@@ -168,7 +184,7 @@ class TrigRing:
         ]
         self.variables = tv
         inputs = [sp.sympify(e) for e in inputs]
-        self.ring, _ = sring([*base, *tv.dq, *inputs], domain=QQ)
+        self.ring, _ = sring([*base, *tv.dq, *inputs], domain=_coefficients(inputs, base))
         if any(e.has(sp.Float) for e in inputs):
             # specs are exact; a caller's floats stay floats, as `sp.expand` keeps them
             self.ring = PolyRing(self.ring.symbols, EX)
