@@ -4,7 +4,9 @@
 kernels (`recursive`) walk, and, on demand, the exact closed form M(q), C(q, dq), G(q) of eq. (1)
 (`closed_form`), which the proofs compare the kernels with. Building the chain costs nothing
 whatever the robot; the closed form grows fast with the number of joints and general geometry,
-so it is computed only when asked for, within a term budget (`trigpoly.term_budget`).
+so it is computed only when asked for, within budgets that count terms, never seconds
+(`trigpoly.term_budget`, `trigpoly.work_budget` and its total size), so that whether a robot
+has one, and every proof that uses it, is the same on any machine and under any load.
 """
 
 from __future__ import annotations
@@ -15,11 +17,27 @@ from ..spec import RobotSpec
 from .chain import Chain, build_chain
 from .closed_form import Dynamics, closed_form
 from .kinematics import variables_of
-from .trigpoly import SizeBudgetExceeded, TrigVariables, term_budget
+from .trigpoly import SizeBudgetExceeded, TrigVariables, term_budget, work_budget
 
 # Terms a reduced polynomial of the closed form may have. The paper's arms need tens, the
 # PUMA 560 about 200; a general 7-joint arm needs far more than any budget that stays fast.
 CLOSED_FORM_TERMS = 4000
+# Term operations of its derivation in all (the Kinova Gen3 and the Panda do 4e5 before one
+# polynomial outgrows CLOSED_FORM_TERMS, the UR5e 1e5 to finish): a chain of many joints
+# whose polynomials each stay small stops here.
+CLOSED_FORM_OPERATIONS = 1_000_000
+# Terms of M, C and G in all: what the exact checks convert, expand and compare costs in
+# proportion to it (the UR5e has 1745, the PUMA 560 1483; a 6-joint arm with general
+# geometry, each polynomial within CLOSED_FORM_TERMS, can have tens of thousands).
+CLOSED_FORM_TOTAL_TERMS = 5000
+
+
+class ClosedFormTooLarge(SizeBudgetExceeded):
+    """The closed form was derived but has more terms in all than the proofs may handle."""
+
+    def __init__(self, terms: int, budget: int):
+        self.terms, self.budget = terms, budget
+        Exception.__init__(self, f"M, C and G have {terms} terms in all (budget {budget})")
 
 
 @dataclass
@@ -54,8 +72,13 @@ class RobotModel:
         Computed once; a failure is remembered too (the budget is deterministic)."""
         if self._closed is None:
             try:
-                with term_budget(terms):
-                    self._closed = closed_form(self.spec, self.chain, self.symbolic)
+                with term_budget(terms), work_budget(CLOSED_FORM_OPERATIONS):
+                    dyn = closed_form(self.spec, self.chain, self.symbolic)
+                size = dyn.total_terms()
+                self._closed = (
+                    dyn if size <= CLOSED_FORM_TOTAL_TERMS
+                    else ClosedFormTooLarge(size, CLOSED_FORM_TOTAL_TERMS)
+                )  # fmt: skip
             except SizeBudgetExceeded as exc:
                 self._closed = exc
         if isinstance(self._closed, SizeBudgetExceeded):

@@ -52,6 +52,11 @@ class Dynamics:
     def dq(self) -> tuple[sp.Symbol, ...]:
         return self.variables.dq
 
+    def total_terms(self) -> int:
+        """Terms of M, C and G in all (each entry is an expanded sum): the closed form's size."""
+        entries = [*self.mass_matrix, *self.coriolis_matrix, *self.gravity_vector]
+        return sum(len(sp.Add.make_args(e)) for e in entries)
+
     @property
     def parameter_symbols(self) -> tuple[sp.Symbol, ...]:
         """Symbols other than q, dq, s_i, c_i that remain in the expressions."""

@@ -69,7 +69,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import time
 from dataclasses import dataclass
 from fractions import Fraction
 
@@ -83,7 +82,7 @@ from . import recursive
 from .algebras import RingAlgebra, SXAlgebra
 from .chain import Body, Chain
 from .kinematics import variables_of
-from .trigpoly import SizeBudgetExceeded, TrigRing, term_budget
+from .trigpoly import SizeBudgetExceeded, TrigRing, term_budget, work_budget
 
 BODY_PARAMETERS = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
 # (row, column) of the inertia tensor entries of theta, in Pinocchio's order
@@ -103,10 +102,13 @@ RATIONAL_TOLERANCE = 1e-12
 MAX_DENOMINATOR = 1000
 ZERO_TOLERANCE = 1e-12
 CHECK_TOLERANCE = 1e-12  # relative: a rational column must reproduce the samples this well
-# the exact route's budget: terms of one reduced polynomial (`trigpoly.term_budget`; the PUMA
-# 560's largest has 8364, a 7-joint arm's 28399), and a wall-clock guard behind it
+# the exact route's budgets, counts so that the route taken (and the report) does not depend on
+# the machine or its load: terms of one reduced polynomial (`trigpoly.term_budget`; the PUMA
+# 560's largest has 8364, a 7-joint arm's 28399) and term operations in all
+# (`trigpoly.work_budget`; the PUMA 560 needs 1.1e5, a 6-link planar arm 5.6e4, an 8-link one
+# 4.3e5, a 12-link one would take many minutes)
 EXACT_TERMS = 60000
-EXACT_SECONDS = 20.0  # a 12-link planar arm would take minutes
+EXACT_OPERATIONS = 1_000_000
 
 
 # --- the parameter vector ---------------------------------------------------------------------
@@ -346,24 +348,6 @@ def evaluate(function: ca.Function, states: dict[str, np.ndarray]) -> np.ndarray
 # --- the exact regressor ----------------------------------------------------------------------
 
 
-class _OutOfTime(Exception):
-    pass
-
-
-class _RingAlgebra(RingAlgebra):
-    """The proof stage's exact algebra with a wall-clock guard (`deadline`, time.monotonic)
-    checked at every settle."""
-
-    def __init__(self, chain: Chain, tr: TrigRing, deadline: float | None = None):
-        super().__init__(chain, tr)
-        self.deadline = deadline
-
-    def settle(self, values):
-        if self.deadline is not None and time.monotonic() > self.deadline:
-            raise _OutOfTime
-        return super().settle(values)
-
-
 @dataclass(frozen=True)
 class ExactRegressor:
     """Y as a sparse rational matrix A over the reduced monomials: (Y theta)_i = sum over the
@@ -382,16 +366,16 @@ def exact_regressor(
     armature: bool | None = None,
     friction: bool | None = None,
     terms: int | None = EXACT_TERMS,
-    seconds: float | None = EXACT_SECONDS,
+    operations: int | None = EXACT_OPERATIONS,
 ) -> ExactRegressor | None:
     """The exact coefficient matrix of Y, or None when it does not apply: the chain's
     kinematics are not all rational (an opaque angle, sqrt(3)), or the recursion outgrows
-    `terms` (`trigpoly.term_budget`) or `seconds`."""
-    return _exact_regressor(chain, layout(chain, armature, friction), terms, seconds)[0]
+    `terms` (`trigpoly.term_budget`) or `operations` (`trigpoly.work_budget`)."""
+    return _exact_regressor(chain, layout(chain, armature, friction), terms, operations)[0]
 
 
 def _exact_regressor(
-    chain: Chain, lay: Layout, terms: int | None, seconds: float | None
+    chain: Chain, lay: Layout, terms: int | None, operations: int | None
 ) -> tuple[ExactRegressor | None, str | None]:
     """(the exact regressor, None) or (None, why not)."""
     _check_numeric(chain)
@@ -410,10 +394,9 @@ def _exact_regressor(
     tr = TrigRing(tv, [*kinematics, *symbols, *dq_r, *ddq_r])
     if tr.ring.domain != QQ:  # pragma: no cover - rational inputs
         return None, irrational
-    deadline = None if seconds is None else time.monotonic() + seconds
-    alg = _RingAlgebra(parametric, tr, deadline)
+    alg = RingAlgebra(parametric, tr)
     try:
-        with term_budget(terms):
+        with term_budget(terms), work_budget(operations):
             tau = recursive.passivity_rnea(
                 alg,
                 [tr.gen(v) for v in tv.dq],
@@ -421,10 +404,8 @@ def _exact_regressor(
                 [tr.gen(v) for v in ddq_r],
             )
             tau = [tr.reduce(tr.ring(t)) for t in tau]
-    except SizeBudgetExceeded as exc:
+    except SizeBudgetExceeded as exc:  # or its subclass WorkBudgetExceeded
         return None, f"the exact regressor outgrew its term budget ({exc})"
-    except _OutOfTime:
-        return None, f"the exact regressor took longer than {seconds:g} s"
     index = {g: k for k, g in enumerate(tr.ring.symbols)}
     theta_at = {index[s]: k for k, s in enumerate(symbols)}
     variables = {index[s] for s in [*tv.dq, *dq_r, *ddq_r] if s in index}
@@ -623,10 +604,10 @@ def base_parameters(
     exact: bool = True,
     samples: int | None = None,
     terms: int | None = EXACT_TERMS,
-    seconds: float | None = EXACT_SECONDS,
+    operations: int | None = EXACT_OPERATIONS,
 ) -> BaseParameters:
     """The base parameters of `chain` (see the module doc): exact when `exact` and the chain
-    allows it (within `terms` and `seconds`; the PUMA 560 takes about 2 s, a 7-joint arm 9 s),
+    allows it (within `terms` and `operations`; the PUMA 560 takes about 2 s, a 7-joint arm 9 s),
     else numerical with rational clean-up. `seed` seeds the sampled states (`samples` of them,
     default enough for 4 p rows; the checks use seed + 1)."""
     lay = layout(chain, armature, friction)
@@ -636,7 +617,7 @@ def base_parameters(
     w = _stack(function, chain, count, seed)
     fresh = _stack(function, chain, count, seed + 1)
     numeric, margin = _greedy(w)
-    reg, why = _exact_regressor(chain, lay, terms, seconds) if exact else (None, "not asked")
+    reg, why = _exact_regressor(chain, lay, terms, operations) if exact else (None, "not asked")
     if reg is not None:
         note = "exact: rational row reduction of the exact regressor (an identity of polynomials)"
         rows, independent = _exact_rref(reg)

@@ -7,7 +7,10 @@ The opaque sin/cos pairs of constant angles (`chain.ConstantTable`) are reduced 
 
 Exact arithmetic can grow without bound on a large arm, so `TrigRing` honours a size budget
 (`term_budget`): a reduced polynomial of more terms than the budget raises `SizeBudgetExceeded`.
-The budget counts terms, not seconds, so whether a proof fits it does not depend on the machine.
+Polynomials that each stay small can still add up to hours of work (many of them, a long
+chain), so it honours a work budget too (`work_budget`): the term operations of every product
+and reduction are counted, and past the budget `WorkBudgetExceeded` is raised. Both count
+terms, not seconds, so whether a proof fits does not depend on the machine or its load.
 """
 
 from __future__ import annotations
@@ -30,7 +33,38 @@ class SizeBudgetExceeded(Exception):
         super().__init__(f"a polynomial reached {terms} terms (budget {budget})")
 
 
+class WorkBudgetExceeded(SizeBudgetExceeded):
+    """An exact computation did more term operations than its work budget (`work_budget`)."""
+
+    def __init__(self, operations: int, budget: int):
+        self.terms, self.budget = operations, budget
+        Exception.__init__(self, f"{operations} term operations (budget {budget})")
+
+
 _TERM_BUDGET: ContextVar[int | None] = ContextVar("term_budget", default=None)
+# [budget, used] of the innermost `work_budget` block, or None
+_WORK_BUDGET: ContextVar[list[int] | None] = ContextVar("work_budget", default=None)
+
+
+@contextmanager
+def work_budget(operations: int | None):
+    """Within the block, products and reductions are charged their size in terms (a product
+    len(a) len(b), a reduction its input's length: what they cost, machine-independently);
+    past `operations` in all they raise `WorkBudgetExceeded`. An inner block has its own
+    count (a cached closed form computed inside another check costs what it costs anywhere)."""
+    token = _WORK_BUDGET.set(None if operations is None else [operations, 0])
+    try:
+        yield
+    finally:
+        _WORK_BUDGET.reset(token)
+
+
+def _charge(cost: int) -> None:
+    work = _WORK_BUDGET.get()
+    if work is not None:
+        work[1] += cost
+        if work[1] > work[0]:
+            raise WorkBudgetExceeded(work[1], work[0])
 
 
 @contextmanager
@@ -212,6 +246,7 @@ class TrigRing:
         budget = _TERM_BUDGET.get()
         if budget is not None and len(a) * len(b) > 64 * budget:
             raise SizeBudgetExceeded(len(a) * len(b), budget)
+        _charge(len(a) * len(b))
         return self.reduce(a * b)
 
     def reduce(self, p: PolyElement) -> PolyElement:
@@ -219,6 +254,7 @@ class TrigRing:
         budget = _TERM_BUDGET.get()
         if budget is not None and len(p) > 4 * budget:
             raise SizeBudgetExceeded(len(p), budget)  # before the reduction itself gets costly
+        _charge(len(p))
         if not self._trig_index or all(
             monom[ks] < 2 for monom in p.itermonoms() for ks, _ in self._trig_index
         ):

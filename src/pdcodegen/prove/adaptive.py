@@ -25,10 +25,10 @@ from . import lemmas
 from .kernels import (
     TOLERANCE,
     EnergyModel,
-    _batch,
+    backward_error,
     evaluate_kernel,
-    relative_residual,
     seeded_states,
+    stated_bound,
 )
 from .records import EXACT, LEMMA, NOT_PROVEN, PROVEN, REFUTED, Obligation, sampled
 
@@ -73,15 +73,21 @@ def _chain_with(chain, lay, theta: np.ndarray):
     return dataclasses.replace(chain, bodies=tuple(bodies), joints=tuple(joints))
 
 
-def _inverse_dynamics(chain, x, dq_r, ddq_r) -> np.ndarray:
-    """M ddq_r + C(q, dq) dq_r + G + F(dq_r) from the energy model of `chain`."""
-    n = chain.ndof
+def _inverse_dynamics(chain, x, dq_r, ddq_r) -> tuple[np.ndarray, np.ndarray]:
+    """M ddq_r + C(q, dq) dq_r + G + F(dq_r) from the energy model of `chain`, and the size of
+    its terms (`kernels.Scales`)."""
     energy = EnergyModel(chain)
-    m = _batch(energy.mass, [x["q"]]).reshape(-1, n, n)
-    c = _batch(energy.coriolis, [x["q"], x["dq"]]).reshape(-1, n, n)
-    g = _batch(energy.gravity, [x["q"]])
-    return (np.einsum("kij,kj->ki", m, ddq_r) + np.einsum("kij,kj->ki", c, dq_r) + g
-            + energy.friction(dq_r))  # fmt: skip
+    value, size = energy.scales(x["q"], x["dq"]).inverse_dynamics(ddq_r, dq_r)
+    return value + energy.friction(dq_r), size + energy.friction_terms(dq_r)
+
+
+def _summed(y: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """sum_k |Y_ik theta_k|: the size of the terms of Y theta, per joint."""
+    return (
+        np.abs(y) @ np.abs(theta)
+        if theta.ndim == 1
+        else np.einsum("kij,kj->ki", np.abs(y), np.abs(theta))
+    )
 
 
 def _numeric(laws, kernels) -> dict:
@@ -106,9 +112,11 @@ def _numeric(laws, kernels) -> dict:
     thetas += [_physical_theta(rng, chain, lay) for _ in range(3)]
     worst = {"regressor": 0.0}
     for theta in thetas:
-        reference = _inverse_dynamics(_chain_with(chain, lay, theta), x, x["dq_r"],
-                                      x["ddq_r"])  # fmt: skip
-        worst["regressor"] = max(worst["regressor"], relative_residual(y @ theta, reference))
+        reference, size = _inverse_dynamics(_chain_with(chain, lay, theta), x, x["dq_r"],
+                                            x["ddq_r"])  # fmt: skip
+        worst["regressor"] = max(
+            worst["regressor"], backward_error(y @ theta, reference, size + _summed(y, theta))
+        )
     if laws.adaptive is not None and "pdplus_adaptive" in by_name:
         lam = rng.uniform(0.5, 5.0, (STATES, n))
         kd = rng.uniform(0.5, 20.0, (STATES, n))
@@ -123,15 +131,17 @@ def _numeric(laws, kernels) -> dict:
             dq_r, ddq_r = x["dq_d"] - lam * e, x["ddq_d"] - lam * de
             s = de + lam * e
             chain_hat = _chain_with(chain, lay, theta)
-            expected = _inverse_dynamics(chain_hat, x, dq_r, ddq_r) - kd * s
+            expected, size = _inverse_dynamics(chain_hat, x, dq_r, ddq_r)
             x["dq_r"], x["ddq_r"] = dq_r, ddq_r
             y_r = call("regressor", "q", "dq", "dq_r", "ddq_r")[0].reshape(STATES, n, lay.size)
             expected_rate = -gamma[:, None] * np.einsum("kij,ki->kj", y_r, s)
+            rate_size = gamma[:, None] * np.einsum("kij,ki->kj", np.abs(y_r), np.abs(s))
             worst["pdplus_adaptive"] = max(
                 worst["pdplus_adaptive"],
-                relative_residual(tau, expected),
-                relative_residual(rate, expected_rate),
-            )
+                backward_error(tau, expected - kd * s,
+                               size + np.abs(kd * s) + _summed(y_r, theta)),
+                backward_error(rate, expected_rate, rate_size),
+            )  # fmt: skip
     return worst
 
 
@@ -168,12 +178,13 @@ def _kernel_regressor(laws, worst) -> Obligation:
     measured = (
         f"At {STATES} seeded states each, at the spec's theta and at three random physical "
         "theta, Y theta agrees with M ddq_r + C dq_r + G from the energy model of a chain with "
-        f"those bodies: largest relative residual {residual:.2e} (tolerance {TOLERANCE:g})."
+        f"those bodies: largest backward error {stated_bound(residual)} (tolerance "
+        f"{TOLERANCE:g}; in units of the terms summed, `kernels.backward_error`)."
     )
     if not residual <= TOLERANCE:
         return Obligation(method=sampled(STATES), status=REFUTED,
-                          residual=f"largest relative residual {residual:.3e}", detail=measured,
-                          **fields)  # fmt: skip
+                          residual=f"largest backward error {stated_bound(residual)}",
+                          detail=measured, measured=residual, **fields)  # fmt: skip
     return Obligation(
         method=sampled(STATES),
         status=NOT_PROVEN,
@@ -181,6 +192,7 @@ def _kernel_regressor(laws, worst) -> Obligation:
         "parameters, which is linear in theta (CasADi confirms Y free of theta); the pass at "
         "the spec's theta is the feed-forward recursion of kernel-pdplus_*. That this makes "
         "Y theta the model for every theta is not checked symbolically here: " + measured,
+        measured=residual,
         **fields,
     )
 
@@ -197,11 +209,14 @@ def _kernel_adaptive(laws, worst) -> Obligation:
     measured = (
         f"At {STATES} seeded states for each of three random physical theta_hat and random "
         "positive gains, against M ddq_r + C dq_r + G - K_D s from the energy model of a chain "
-        "with theta_hat's bodies and -gamma Y^T s with the regressor kernel: largest relative "
-        f"residual {residual:.2e} (tolerance {TOLERANCE:g})."
+        "with theta_hat's bodies and -gamma Y^T s with the regressor kernel: largest backward "
+        f"error {stated_bound(residual)} (tolerance {TOLERANCE:g})."
     )
     status = NOT_PROVEN if residual <= TOLERANCE else REFUTED
-    return Obligation(method=sampled(STATES), status=status, detail=measured, **fields)
+    return Obligation(method=sampled(STATES), status=status, detail=measured, measured=residual,
+                      residual=None if status == NOT_PROVEN else
+                      f"largest backward error {stated_bound(residual)}",
+                      **fields)  # fmt: skip
 
 
 def _friction_text(friction) -> tuple[str, str]:
@@ -272,4 +287,3 @@ def _generic(generic) -> str:
         "with C from its Christoffel symbols: SymPy expands the residual to zero. It applies "
         "to this robot's code by M-symmetric, C-christoffel and kernel-regressor."
     )
-

@@ -1,11 +1,16 @@
-"""Budgets of the proof stage: no obligation may run unbounded.
+"""Budgets of the proof stage: counts decide, a wall-clock guard only stops a run.
 
-The primary budget is deterministic: exact computations count polynomial terms
-(`model.trigpoly.term_budget`), so whether an obligation fits does not depend on the machine
-and the report is reproducible byte for byte. Behind it, a wall-clock guard (`time_limit`)
-stops anything the term count does not bound; an obligation stopped by it is reported
-"not proven (time budget)". The guard uses SIGALRM, so it works in the main thread on POSIX;
-elsewhere it is a no-op and the term budget alone applies.
+Every budget that can change an obligation's status counts work, never seconds: terms of a
+reduced polynomial (`model.trigpoly.term_budget`), term operations (`model.trigpoly.work_budget`),
+the closed form's size in all (`model.CLOSED_FORM_TOTAL_TERMS`), seeded states. So the report,
+statuses included, is the same on any machine and under any load. An obligation over a count
+budget is "not proven (budget)", never "proven".
+
+Behind the counts, a wall-clock guard (`safety_stop`) catches what they fail to bound: it never
+turns into a status. It stops the whole run with `ProofTimeLimit` (exit status 3: the counts
+should have bounded the obligation, a defect to report), naming the obligation. The limit is
+generous (a loaded machine must never reach it on a run the counts allow), and uses SIGALRM, so
+it applies in the main thread on POSIX; elsewhere it is a no-op and the counts alone apply.
 """
 
 from __future__ import annotations
@@ -14,20 +19,33 @@ import signal
 import threading
 from contextlib import contextmanager
 
-SECONDS_PER_OBLIGATION = 30.0
-SECONDS_PER_STAGE = 300.0  # the whole proof stage; obligations after it are not attempted
+from ..errors import PdcodegenError
+
+SAFETY_SECONDS = 1800.0  # per obligation; the largest allowed by the counts takes ~1 min idle
 
 
-class TimeBudgetExceeded(Exception):
-    """An obligation ran past its wall-clock budget."""
+class ProofTimeLimit(PdcodegenError):
+    """An obligation ran past the wall-clock safety stop: the run stops, no status is made up."""
 
-    def __init__(self, seconds: float):
-        self.seconds = seconds
-        super().__init__(f"over its time budget of {seconds:g} s")
+    exit_status = 3
+
+    def __init__(self, obligation: str, seconds: float):
+        self.obligation, self.seconds = obligation, seconds
+        super().__init__(
+            f"prove: obligation {obligation} ran longer than {seconds:g} s; this limit is a "
+            "safety stop, not a verdict (its count budgets should have bounded it: please "
+            "report it); nothing was written"
+        )
+
+
+class _Expired(BaseException):
+    """Raised by the alarm inside the obligation; a BaseException so that no `except
+    Exception` of the checked code can swallow it."""
 
 
 @contextmanager
-def time_limit(seconds: float | None = SECONDS_PER_OBLIGATION):
+def safety_stop(obligation: str, seconds: float | None = SAFETY_SECONDS):
+    """Run the block; past `seconds` of wall-clock time raise `ProofTimeLimit`."""
     usable = (
         seconds is not None
         and hasattr(signal, "setitimer")
@@ -39,12 +57,14 @@ def time_limit(seconds: float | None = SECONDS_PER_OBLIGATION):
         return
 
     def expire(signum, frame):
-        raise TimeBudgetExceeded(seconds)
+        raise _Expired
 
     previous = signal.signal(signal.SIGALRM, expire)
     signal.setitimer(signal.ITIMER_REAL, seconds)
     try:
         yield
+    except _Expired:
+        raise ProofTimeLimit(obligation, seconds) from None
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0)
         signal.signal(signal.SIGALRM, previous)

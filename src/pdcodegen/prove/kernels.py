@@ -11,6 +11,15 @@
    forward kinematics, COM Jacobians, automatic differentiation for the Christoffel symbols and
    the gradient of the potential energy; no CRBA, no Newton-Euler). When check 1 does not fit
    its budget this is the evidence, and the report says "sampled", never "proven".
+
+The numeric verdict is a backward error: per entry, |kernel - reference| over the size of the
+terms that entry is a sum of (`Scales`), never over the result itself nor with an absolute
+floor, so a result that cancels to ~0 (C dq of an arm whose M hardly depends on q), a link of
+1e-4 kg beside one of 1e3 kg, or an ill-conditioned M do not turn rounding into a refutation,
+while an error of 1e-6 of the terms is still far above `TOLERANCE`. Forward dynamics is judged
+by M qdd + b - tau (Oettli-Prager), not against a solve of an ill-conditioned M. The report
+states the largest backward error as a bound from a fixed ladder (`stated_bound`), never its
+digits: those depend on the CPU.
 """
 
 from __future__ import annotations
@@ -26,12 +35,23 @@ from ..control.laws import ControlLaws
 from ..model import SizeBudgetExceeded, recursive
 from ..model.algebras import RingAlgebra
 from ..model.chain import Chain
-from ..model.trigpoly import TrigRing
+from ..model.trigpoly import TrigRing, work_budget
 
 STATES = 1000  # seeded states for the numeric check
 SEED = 9
-TOLERANCE = 1e-9  # relative, norm-wise; double rounding of the kernels is ~1e-15
-FLOOR = 1e-6  # where a reference is (near) zero, compare absolutely at this scale
+# backward error, entry-wise: double rounding of the kernels' sums is ~n eps ~ 1e-15 of their
+# terms; a wrong kernel (a missing term, a wrong constant) is off by far more than 1e-9
+TOLERANCE = 1e-9
+# term operations (`trigpoly.work_budget`) the exact recursions may do in all, beyond the
+# closed form's own budgets: the UR5e needs 1.5e4, the PUMA 560 1.2e4
+EXACT_OPERATIONS = 1_000_000
+# the bounds the report may state (below the first that holds): decades far from where the
+# rounding of a correct kernel lands (1e-16 .. 1e-14), so another CPU's rounding, which moves
+# a residual by a few ulps of the terms, cannot cross one
+STATED_BOUNDS = (1e-12, TOLERANCE)
+# a diagonal entry of M below this fraction of trace(M) (a massless link) is taken at it, so
+# that the entry-wise scale sqrt(M_ii M_jj) stays positive: relative, never absolute
+DIAGONAL_FLOOR = 1e-12
 
 
 @dataclass(frozen=True)
@@ -105,37 +125,38 @@ def exact_checks(laws: ControlLaws, algorithms: dict | None = None) -> ExactChec
 
     results: dict[str, bool | str] = {}
     try:
-        mass = part("mass_matrix", lambda f: recursive.crba(alg, f), factored.mass_matrix)
-        results["mass_matrix"] = compare(
-            [mass[i][j] for i in range(n) for j in range(n)], [ring(e) for e in dyn.mass_matrix]
-        )
-        coriolis = part(
-            "coriolis_matrix",
-            lambda f: recursive.coriolis_matrix(alg, dq),
-            lambda: factored.coriolis_matrix(dq),
-        )
-        results["coriolis_matrix"] = compare(
-            [coriolis[i][j] for i in range(n) for j in range(n)],
-            [ring(e) for e in dyn.coriolis_matrix],
-        )
-        gravity = part("gravity", lambda f: recursive.gravity(alg, f), factored.gravity)
-        results["gravity"] = compare(gravity, [ring(e) for e in dyn.gravity_vector])
-        bias = part(
-            "bias",
-            lambda f: recursive.passivity_rnea(alg, dq, dq, None, frames=f),
-            lambda: factored.feedforward(dq, dq, None),
-        )
-        closed_bias = [
-            ring(e) for e in (dyn.coriolis_matrix * sp.Matrix(tv.dq) + dyn.gravity_vector)
-        ]
-        results["bias"] = compare(bias, closed_bias)
-        feedforward = part(
-            "feedforward",
-            lambda f: recursive.passivity_rnea(alg, dq, dq_d, ddq_d, frames=f),
-            lambda: factored.feedforward(dq, dq_d, ddq_d),
-        )
-        results["feedforward"] = compare(feedforward, [ring(e) for e in laws.feedforward()])
-    except SizeBudgetExceeded as exc:
+        with work_budget(EXACT_OPERATIONS):
+            mass = part("mass_matrix", lambda f: recursive.crba(alg, f), factored.mass_matrix)
+            results["mass_matrix"] = compare(
+                [mass[i][j] for i in range(n) for j in range(n)], [ring(e) for e in dyn.mass_matrix]
+            )
+            coriolis = part(
+                "coriolis_matrix",
+                lambda f: recursive.coriolis_matrix(alg, dq),
+                lambda: factored.coriolis_matrix(dq),
+            )
+            results["coriolis_matrix"] = compare(
+                [coriolis[i][j] for i in range(n) for j in range(n)],
+                [ring(e) for e in dyn.coriolis_matrix],
+            )
+            gravity = part("gravity", lambda f: recursive.gravity(alg, f), factored.gravity)
+            results["gravity"] = compare(gravity, [ring(e) for e in dyn.gravity_vector])
+            bias = part(
+                "bias",
+                lambda f: recursive.passivity_rnea(alg, dq, dq, None, frames=f),
+                lambda: factored.feedforward(dq, dq, None),
+            )
+            closed_bias = [
+                ring(e) for e in (dyn.coriolis_matrix * sp.Matrix(tv.dq) + dyn.gravity_vector)
+            ]
+            results["bias"] = compare(bias, closed_bias)
+            feedforward = part(
+                "feedforward",
+                lambda f: recursive.passivity_rnea(alg, dq, dq_d, ddq_d, frames=f),
+                lambda: factored.feedforward(dq, dq_d, ddq_d),
+            )
+            results["feedforward"] = compare(feedforward, [ring(e) for e in laws.feedforward()])
+    except SizeBudgetExceeded as exc:  # or WorkBudgetExceeded
         return ExactCheck(results, skipped=f"the exact recursion outgrew its term budget ({exc})")
     return ExactCheck(results)
 
@@ -154,6 +175,7 @@ class EnergyModel:
         frame = ca.SX.eye(4)
         axes, mass = [], ca.SX.zeros(n, n)
         potential = ca.SX(0)
+        gravity_terms = ca.SX.zeros(n, 1)
         gravity = ca.DM([chain.value(g) for g in chain.gravity])
         for i, (joint, body) in enumerate(zip(chain.joints, chain.bodies, strict=True)):
             placement = ca.SX.eye(4)
@@ -182,19 +204,32 @@ class EnergyModel:
             m = chain.value(body.mass)
             mass += m * (jv.T @ jv) + jw.T @ (rotation @ inertia @ rotation.T) @ jw
             potential -= m * ca.dot(gravity, com)
+            # the size of body i's terms of G_j = -sum_i m_i g . Jv_i[:, j] (Cauchy-Schwarz)
+            gravity_terms += (
+                abs(m) * float(np.linalg.norm(np.asarray(gravity))) * ca.sqrt(ca.sum1(jv * jv)).T
+            )
         # the rotors' reflected inertia: constant, on the diagonal (no Christoffel symbol)
         mass += ca.diag(ca.DM([chain.value(a) for a in chain.armature]))
         dm = [ca.jacobian(mass[:, j], q) for j in range(n)]  # dm[j][i, k] = d m_ij / d q_k
         coriolis = ca.SX.zeros(n, n)
+        coriolis_terms = ca.SX.zeros(n, n)  # sum of |Christoffel terms| of each entry
         for k in range(n):
             for j in range(n):
                 coriolis[k, j] = sum(
                     0.5 * (dm[j][k, i] + dm[i][k, j] - dm[j][i, k]) * dq[i] for i in range(n)
                 )
+                coriolis_terms[k, j] = sum(
+                    0.5
+                    * (ca.fabs(dm[j][k, i]) + ca.fabs(dm[i][k, j]) + ca.fabs(dm[j][i, k]))
+                    * ca.fabs(dq[i])
+                    for i in range(n)
+                )
         # matrices leave row-major, as the kernels' do (CasADi's own order is column-major)
         self.mass = ca.Function("M", [q], [ca.vec(mass.T)])
         self.coriolis = ca.Function("C", [q, dq], [ca.vec(coriolis.T)])
         self.gravity = ca.Function("G", [q], [ca.gradient(potential, q)])
+        self.coriolis_terms = ca.Function("C_terms", [q, dq], [ca.vec(coriolis_terms.T)])
+        self.gravity_terms = ca.Function("G_terms", [q], [gravity_terms])
         self._friction = [
             (chain.value(j.viscous), chain.value(j.coulomb), chain.value(j.coulomb_velocity))
             for j in chain.joints
@@ -202,10 +237,100 @@ class EnergyModel:
 
     def friction(self, rate: np.ndarray) -> np.ndarray:
         """F(rate) per joint, in numpy, from the chain's numbers (rows: states)."""
-        out = np.zeros_like(rate)
+        return self._friction_parts(rate)[0]
+
+    def friction_terms(self, rate: np.ndarray) -> np.ndarray:
+        """|viscous rate| + |coulomb tanh(rate / width)| per joint: the size of F's terms."""
+        return self._friction_parts(rate)[1]
+
+    def _friction_parts(self, rate: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        out, size = np.zeros_like(rate), np.zeros_like(rate)
         for i, (viscous, coulomb, width) in enumerate(self._friction):
-            out[:, i] = viscous * rate[:, i] + coulomb * np.tanh(rate[:, i] / width)
-        return out
+            a, b = viscous * rate[:, i], coulomb * np.tanh(rate[:, i] / width)
+            out[:, i], size[:, i] = a + b, np.abs(a) + np.abs(b)
+        return out, size
+
+    def scales(self, q: np.ndarray, dq: np.ndarray) -> Scales:
+        """M, C, G and the size of their terms at every state (rows of q and dq)."""
+        n = q.shape[1]
+        return Scales(
+            mass=_batch(self.mass, [q]).reshape(-1, n, n),
+            coriolis=_batch(self.coriolis, [q, dq]).reshape(-1, n, n),
+            gravity=_batch(self.gravity, [q]),
+            coriolis_terms=_batch(self.coriolis_terms, [q, dq]).reshape(-1, n, n),
+            gravity_terms=_batch(self.gravity_terms, [q]),
+            dq=dq,
+        )
+
+
+@dataclass(frozen=True)
+class Scales:
+    """The energy model at seeded states with the size of each entry's terms, for backward
+    errors. The kernels compute M_ij as a sum of terms no larger than sqrt(M_ii M_jj) in all
+    (Cauchy-Schwarz on the kinetic energy's Gram sums), C_kj from the same bodies' inertia
+    times the rates (the Christoffel terms, and sqrt(M_kk M_jj) |dq|_1 for the Newton-Euler
+    passes' products whose sum cancels when M hardly depends on q), G_j from
+    |g| sum_i m_i |Jv_i[:, j]|."""
+
+    mass: np.ndarray  # (count, n, n)
+    coriolis: np.ndarray
+    gravity: np.ndarray  # (count, n)
+    coriolis_terms: np.ndarray
+    gravity_terms: np.ndarray
+    dq: np.ndarray
+
+    @property
+    def mass_terms(self) -> np.ndarray:
+        """sqrt(D_i D_j), D = diag(M) (at least DIAGONAL_FLOOR trace(M)): entry-wise sizes."""
+        diagonal = np.diagonal(self.mass, axis1=1, axis2=2)
+        trace = np.abs(diagonal).sum(axis=1, keepdims=True)
+        d = np.maximum(np.abs(diagonal), DIAGONAL_FLOOR * trace)
+        return np.sqrt(d[:, :, None] * d[:, None, :])
+
+    @property
+    def coriolis_size(self) -> np.ndarray:
+        rates = np.abs(self.dq).sum(axis=1)[:, None, None]
+        return self.coriolis_terms + self.mass_terms * rates
+
+    def inverse_dynamics(self, ddq: np.ndarray, rate: np.ndarray) -> tuple[np.ndarray, ...]:
+        """M ddq + C(q, dq) rate + G and the size of its terms, per joint."""
+        value = _times(self.mass, ddq) + _times(self.coriolis, rate) + self.gravity
+        size = (
+            _times(self.mass_terms, np.abs(ddq))
+            + _times(self.coriolis_size, np.abs(rate))
+            + self.gravity_terms
+        )
+        return value, size
+
+
+def _times(matrices: np.ndarray, vectors: np.ndarray) -> np.ndarray:
+    return np.einsum("kij,kj->ki", matrices, vectors)
+
+
+def backward_error(ours: np.ndarray, theirs: np.ndarray, size: np.ndarray) -> float:
+    """Largest |ours - theirs| / size over every entry of every state (rows): the error in
+    units of the terms the entry sums. NaN when the kernel gave a non-finite value (which
+    refutes it); an entry that agrees exactly counts 0 even where its terms vanish."""
+    count = len(ours)
+    ours, theirs = ours.reshape(count, -1), theirs.reshape(count, -1)
+    size = np.broadcast_to(size.reshape(count, -1), ours.shape)
+    if not np.isfinite(ours).all():
+        return float("nan")
+    gap = np.abs(ours - theirs)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(gap == 0, 0.0, gap / size)
+    return float(np.max(ratio)) if ratio.size else 0.0
+
+
+def stated_bound(residual: float) -> str:
+    """What the report says about a sampled backward error: a bound from `STATED_BOUNDS`,
+    never the CPU-dependent digits (the console shows those)."""
+    for bound in STATED_BOUNDS:
+        if residual < bound:
+            return f"below {bound:g}"
+    if residual != residual:
+        return "not a number (the kernel returned a non-finite value)"
+    return f"above the tolerance {TOLERANCE:g}"
 
 
 def _skew(a) -> np.ndarray:
@@ -230,17 +355,12 @@ def seeded_states(chain: Chain, count: int = STATES, seed: int = SEED) -> dict[s
         "alpha": rng.uniform(0.2, 3.0, (count, n)),
         "beta": rng.uniform(0.2, 3.0, (count, n)),
         # run-time parameters at the spec's values, which the energy model has too
-        **({"p": np.tile([chain.value(s) for s in chain.runtime], (count, 1))}
-           if chain.runtime else {}),  # fmt: skip
+        **(
+            {"p": np.tile([chain.value(s) for s in chain.runtime], (count, 1))}
+            if chain.runtime
+            else {}
+        ),  # fmt: skip
     }
-
-
-def relative_residual(ours: np.ndarray, theirs: np.ndarray) -> float:
-    """Largest norm-wise relative difference over the states (rows), `FLOOR` where the
-    reference is (near) zero."""
-    ours, theirs = ours.reshape(len(ours), -1), theirs.reshape(len(theirs), -1)
-    scale = np.maximum(np.linalg.norm(theirs, axis=1), FLOOR)
-    return float(np.max(np.linalg.norm(ours - theirs, axis=1) / scale))
 
 
 def evaluate_kernel(kernel, x: dict[str, np.ndarray], *keys: str) -> list[np.ndarray]:
@@ -264,7 +384,7 @@ def _batch(function: ca.Function, args: list[np.ndarray]) -> np.ndarray:
 
 @dataclass(frozen=True)
 class NumericCheck:
-    """Largest relative residual of each kernel against the energy model, and where."""
+    """Largest backward error of each kernel against the energy model."""
 
     states: int
     residuals: dict[str, float]
@@ -273,54 +393,49 @@ class NumericCheck:
 def numeric_checks(laws: ControlLaws, kernels) -> NumericCheck:
     """Each kernel's CasADi Function vs the energy model at `STATES` seeded states."""
     chain = laws.model.chain
-    n = chain.ndof
     energy = EnergyModel(chain)
     x = seeded_states(chain)
-    m = _batch(energy.mass, [x["q"]]).reshape(-1, n, n)
-    c = _batch(energy.coriolis, [x["q"], x["dq"]]).reshape(-1, n, n)
-    g = _batch(energy.gravity, [x["q"]])
+    at = energy.scales(x["q"], x["dq"])
     by_name = {k.name: k for k in kernels}
 
     def kernel(name, *keys):
         return evaluate_kernel(by_name[name], x, *keys)[0]
 
-    def row_major(a):
-        return a.reshape(-1, n, n)
-
-    residual = relative_residual
-
     out = {
-        "mass_matrix": residual(row_major(kernel("mass_matrix", "q")), m),
-        "coriolis_matrix": residual(row_major(kernel("coriolis_matrix", "q", "dq")), c),
-        "gravity": residual(kernel("gravity", "q"), g),
+        "mass_matrix": backward_error(kernel("mass_matrix", "q"), at.mass, at.mass_terms),
+        "coriolis_matrix": backward_error(
+            kernel("coriolis_matrix", "q", "dq"), at.coriolis, at.coriolis_size
+        ),
+        "gravity": backward_error(kernel("gravity", "q"), at.gravity, at.gravity_terms),
     }
-    friction = energy.friction(x["dq"])
-    bias = np.einsum("kij,kj->ki", c, x["dq"]) + g + friction
-    # forward dynamics exists only where M is invertible; a degenerate robot (M singular at
-    # every sampled state) gets a NaN residual, which refutes the kernel
-    invertible = np.linalg.cond(m) < 1e12
-    ddq = np.full_like(x["tau"], np.nan)
-    if invertible.any():
-        rhs = (x["tau"] - bias)[invertible][..., None]
-        ddq[invertible] = np.linalg.solve(m[invertible], rhs)[..., 0]
-    fd = kernel("forward_dynamics", "q", "dq", "tau")
-    out["forward_dynamics"] = (
-        residual(fd[invertible], ddq[invertible]) if invertible.any() else float("nan")
+    friction, friction_size = energy.friction(x["dq"]), energy.friction_terms(x["dq"])
+    bias, bias_size = at.inverse_dynamics(np.zeros_like(x["dq"]), x["dq"])
+    # M ddq + b - tau = 0 for the kernel's ddq, in units of the terms (Oettli-Prager): a
+    # solve of an ill-conditioned M is judged by what it solves, not by another solve
+    ddq = kernel("forward_dynamics", "q", "dq", "tau")
+    out["forward_dynamics"] = backward_error(
+        _times(at.mass, ddq) + bias + friction - x["tau"],
+        np.zeros_like(ddq),
+        _times(at.mass_terms, np.abs(ddq)) + bias_size + friction_size + np.abs(x["tau"]),
     )
     if chain.has_friction:
-        out["friction"] = residual(kernel("friction", "dq"), friction)
-    feedforward = np.einsum("kij,kj->ki", m, x["ddq_d"]) + np.einsum("kij,kj->ki", c, x["dq_d"]) + g
+        out["friction"] = backward_error(kernel("friction", "dq"), friction, friction_size)
+    feedforward, size = at.inverse_dynamics(x["ddq_d"], x["dq_d"])
     if laws.friction_feedforward:
         feedforward = feedforward + energy.friction(x["dq_d"])
+        size = size + energy.friction_terms(x["dq_d"])
     for law in laws.laws:
-        feedback = _feedback(laws, law, x)
+        feedback, feedback_size = _feedback(laws, law, x)
         ours = kernel(f"pdplus_{law.name}", *law.arguments)
-        out[f"pdplus_{law.name}"] = residual(ours, feedback + feedforward)
+        out[f"pdplus_{law.name}"] = backward_error(
+            ours, feedback + feedforward, feedback_size + size
+        )
     return NumericCheck(states=len(x["q"]), residuals=out)
 
 
-def _feedback(laws: ControlLaws, law, x: dict[str, np.ndarray]) -> np.ndarray:
-    """-Kp(e) e - Kv(.) de of the law, evaluated with numpy from its SymPy form."""
+def _feedback(laws: ControlLaws, law, x: dict[str, np.ndarray]) -> tuple[np.ndarray, ...]:
+    """-Kp(e) e - Kv(.) de of the law, evaluated with numpy from its SymPy form, and the size
+    of its two terms per joint."""
     sym = laws.symbols
     n = laws.model.ndof
     args = [*laws.model.q, *laws.model.dq]
@@ -328,8 +443,13 @@ def _feedback(laws: ControlLaws, law, x: dict[str, np.ndarray]) -> np.ndarray:
     for name in ("q_d", "dq_d", "kp", "kv", "alpha", "beta"):
         args += list(getattr(sym, name))
         values += [x[name][:, i] for i in range(n)]
-    fn = sp.lambdify(args, list(law.feedback), modules="numpy")
-    columns = fn(*values)
-    return np.stack(
-        [np.broadcast_to(np.asarray(v, dtype=float), (len(x["q"]),)) for v in columns], 1
-    )
+    count = len(x["q"])
+
+    def evaluated(exprs):
+        columns = sp.lambdify(args, list(exprs), modules="numpy")(*values)
+        return np.stack([np.broadcast_to(np.asarray(v, dtype=float), (count,)) for v in columns], 1)
+
+    proportional = law.kp_matrix * sp.Matrix(laws.error)
+    derivative = law.kv_matrix * sp.Matrix(laws.error_rate)
+    size = np.abs(evaluated(proportional)) + np.abs(evaluated(derivative))
+    return evaluated(law.feedback), size

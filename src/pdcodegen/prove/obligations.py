@@ -12,8 +12,10 @@ Three kinds of obligation, each decided exactly where that can be done:
 - the gain shapes (`shapes`): Lemma 1, positivity, bounds, by closed-form integrals and limits.
 
 Gains, alpha and beta are positive symbols, so a proven law holds for every positive gain, not
-only the spec's. Every obligation runs under a budget (`budget`); over it, it is "not proven
-(budget)". The paper's own statements, checked as printed, are findings (`paper`, for specs
+only the spec's. Every obligation's cost is bounded by counts (`budget`: terms, term
+operations, states), never by seconds; over a count it is "not proven (budget)". A wall-clock
+safety stop behind the counts ends the run with an error; it never decides a status. The
+paper's own statements, checked as printed, are findings (`paper`, for specs
 that ask with `paper_findings: true`; `reference` for printed models a spec gives): they inform,
 they never change the exit status.
 """
@@ -30,8 +32,8 @@ from ..control.gain_shapes import GAIN_SHAPES, GainShape
 from ..control.laws import ControlLaw, ControlLaws
 from ..model import SizeBudgetExceeded
 from . import lemmas, shapes
-from .budget import SECONDS_PER_OBLIGATION, SECONDS_PER_STAGE, TimeBudgetExceeded, time_limit
-from .kernels import TOLERANCE, exact_checks, numeric_checks
+from .budget import safety_stop
+from .kernels import TOLERANCE, exact_checks, numeric_checks, stated_bound
 from .paper import paper_findings
 from .positive_definite import m_positive_definite
 from .records import (
@@ -170,12 +172,9 @@ def prove(
         from .adaptive import regressor_obligations
 
         # the regressor's friction columns are F(dq_r): the adaptive loop compares F(dq) with it
-        friction = (
-            lemmas.friction_symbols(model.ndof, True) if model.chain.has_friction else None
-        )
+        friction = lemmas.friction_symbols(model.ndof, True) if model.chain.has_friction else None
         checks += regressor_obligations(laws, kernels, generic, friction)
-    deadline = time.monotonic() + SECONDS_PER_STAGE
-    obligations = [_timed(key, check, log, deadline) for key, check in checks]
+    obligations = [_timed(key, check, log) for key, check in checks]
 
     findings: list[Finding] = []
     finding_checks = list(_finding_checks(laws, names))
@@ -185,7 +184,7 @@ def prove(
             f"{printed_sources(laws.spec)}: a finding judges that text, not this robot or its code"
         )
     for key, check in finding_checks:
-        findings += _timed_findings(key, check, log, deadline)
+        findings += _timed_findings(key, check, log)
     return ProofReport(laws=laws, obligations=obligations, findings=findings)
 
 
@@ -219,44 +218,21 @@ def _findings_over_budget(exc) -> Finding:
     )
 
 
-def _budget_obligation(key: str, exc: Exception) -> Obligation:
-    return Obligation(
-        id=key,
-        claim=f"{key} (not decided)",
-        equation="",
-        method=BUDGET,
-        status=NOT_PROVEN,
-        detail=f"Stopped: {exc}. Reported as not proven (budget), never as proven.",
-    )
-
-
-def _timed(key: str, check: Callable[[], Obligation], log, deadline: float) -> Obligation:
+def _timed(key: str, check: Callable[[], Obligation], log) -> Obligation:
+    """Run one check; its time goes to the console only (`Obligation.seconds`)."""
     start = time.perf_counter()
-    left = deadline - time.monotonic()
-    try:
-        if left <= 0:
-            raise TimeBudgetExceeded(SECONDS_PER_STAGE)
-        with time_limit(min(left, SECONDS_PER_OBLIGATION)):
-            result = check()
-    except TimeBudgetExceeded as exc:
-        result = _budget_obligation(key, exc)
+    with safety_stop(key):
+        result = check()
     seconds = time.perf_counter() - start
-    log(f"prove: {result.id:<32} {result.status:<11} {seconds:7.2f} s")
+    measured = "" if result.measured is None else f"  (backward error {result.measured:.2e})"
+    log(f"prove: {result.id:<32} {result.status:<11} {seconds:7.2f} s{measured}")
     return replace(result, seconds=seconds)
 
 
-def _timed_findings(key: str, check, log, deadline: float) -> list[Finding]:
+def _timed_findings(key: str, check, log) -> list[Finding]:
     start = time.perf_counter()
-    left = deadline - time.monotonic()
-    try:
-        if left <= 0:
-            raise TimeBudgetExceeded(SECONDS_PER_STAGE)
-        with time_limit(min(left, SECONDS_PER_OBLIGATION)):
-            result = check()
-    except TimeBudgetExceeded as exc:
-        result = Finding(
-            id=key, claim=key, equation="", method=BUDGET, status="not checked", detail=str(exc)
-        )
+    with safety_stop(key):
+        result = check()
     found = result if isinstance(result, list) else [result]
     seconds = (time.perf_counter() - start) / len(found)
     for f in found:
@@ -391,13 +367,8 @@ class _Evidence:
         if self._numeric is None and self.kernels is not None:
             self._numeric = numeric_checks(self.laws, self.kernels)
         if self._exact is None:
-            try:
-                algorithms = self.kernels[0].algorithms if self.kernels else {}
-                self._exact = exact_checks(self.laws, algorithms)
-            except TimeBudgetExceeded as exc:
-                from .kernels import ExactCheck
-
-                self._exact = ExactCheck({}, skipped=f"the exact check ran {exc}")
+            algorithms = self.kernels[0].algorithms if self.kernels else {}
+            self._exact = exact_checks(self.laws, algorithms)
 
     def obligation(self, kernel: str) -> Obligation:
         self._compute()
@@ -406,17 +377,19 @@ class _Evidence:
         if numeric is None:  # symbolic parameters: no code, only the algorithm can be checked
             return self._symbolic(kernel, exact, fields)
         residual = numeric.residuals[kernel]
+        fields["measured"] = residual
         measured = (
             f"The floating-point kernel agrees with an independent evaluation of the "
             f"energy-based model (forward kinematics, COM Jacobians, automatic "
             f"differentiation; no CRBA or Newton-Euler) at {numeric.states} seeded states: "
-            f"largest relative residual {residual:.2e} (tolerance {TOLERANCE:g})."
+            f"largest backward error {stated_bound(residual)} (tolerance {TOLERANCE:g}; "
+            f"{_MEASURE[kernel]})."
         )
         if not residual <= TOLERANCE:  # also a NaN: a kernel that gives no number is refuted
             return Obligation(
                 method=sampled(numeric.states),
                 status=REFUTED,
-                residual=f"largest relative residual {residual:.3e} > {TOLERANCE:g}",
+                residual=f"largest backward error {stated_bound(residual)}",
                 detail=measured,
                 **fields,
             )
@@ -467,6 +440,19 @@ class _Evidence:
             "no code to sample either.",
             **fields,
         )
+
+
+# what each kernel's backward error divides by (`kernels.Scales`), in the report's words
+_MEASURE = {
+    "mass_matrix": "|error of M_ij| / sqrt(M_ii M_jj)",
+    "coriolis_matrix": "|error of C_kj| / (sum of |Christoffel terms| + sqrt(M_kk M_jj) |dq|_1)",
+    "gravity": "|error of G_j| / (|g| sum_i m_i |Jv_i[:, j]|)",
+    "forward_dynamics": "|M qdd + b - tau|_j, b the bias forces, at the kernel's qdd over the "
+    "size of those terms: what the solve solves, not a second solve of an ill-conditioned M",
+    "friction": "|error of F_j| / (|viscous dq_j| + |coulomb tanh(dq_j / w_j)|)",
+    "pdplus_linear": "|error of tau_j| / the size of the feedback and feed-forward terms",
+}
+_MEASURE["pdplus_nonlinear"] = _MEASURE["pdplus_linear"]
 
 
 def _exact_verdict(kernel: str, exact, n: int):
@@ -556,6 +542,8 @@ _KERNEL_CLAIMS = {
         equation="eq. (1)",
     ),
 }
+
+
 def _law_claim(name: str):
     def fields(laws: ControlLaws) -> dict:
         friction = laws.friction_feedforward
@@ -663,9 +651,7 @@ def friction_dissipative(laws: ControlLaws) -> Obligation:
         known = all(v.is_number for v in signs) and signs[0] >= 0 and signs[1] >= 0
         if sp.simplify(slope - expected) != 0 or not (known and signs[2] > 0):
             failing.append(f"joint {i + 1}")
-        shown.append(
-            f"F_{i + 1}(x) = {sp.sstr(b)} x + {sp.sstr(c)} tanh(x / {sp.sstr(width)})"
-        )
+        shown.append(f"F_{i + 1}(x) = {sp.sstr(b)} x + {sp.sstr(c)} tanh(x / {sp.sstr(width)})")
     lemma = (
         "Each F_i(x) = b_i x + c_i tanh(x / w_i) with b_i >= 0, c_i >= 0, w_i > 0 is "
         "non-decreasing: F_i'(x) = b_i + (c_i / w_i)(1 - tanh^2(x / w_i)) >= 0, checked "

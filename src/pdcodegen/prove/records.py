@@ -58,6 +58,9 @@ class Obligation:
     seconds: float = 0.0  # console only: never written into the report files
     claim_latex: str = ""
     residual_latex: str | None = None
+    # console only, like `seconds`: a sampled check's largest backward error, whose digits
+    # depend on the CPU (the files state a bound, `kernels.stated_bound`)
+    measured: float | None = None
 
     def record(self) -> dict:
         """One proof.json record (the issue's keys id, claim, method, status, residual, ...)."""
