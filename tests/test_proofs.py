@@ -460,22 +460,258 @@ def test_where_no_route_applies_m_positive_definite_is_only_sampled():
     assert "does not apply" in ob.detail
 
 
-def test_an_obligation_over_its_time_budget_is_not_proven_and_never_hangs():
+def _statuses(report) -> dict[str, str]:
+    return {o.id: o.status for o in report.obligations}
+
+
+def test_the_wall_clock_never_changes_a_status_or_a_byte(derived, monkeypatch):
+    """A machine 1e6 times slower (every clock reading jumps by 1000 s) gets the same
+    statuses and the same files: budgets are counts, never seconds (issue 21, item 2)."""
     import time
 
+    laws = build_control_laws(derived("twolink"))
+    idle = prove(laws, log=_quiet)
+    clock = {"now": 0.0}
+
+    def jumping():
+        clock["now"] += 1000.0
+        return clock["now"]
+
+    monkeypatch.setattr(time, "monotonic", jumping)
+    monkeypatch.setattr(time, "perf_counter", jumping)
+    loaded = prove(build_control_laws(derived("twolink")), log=_quiet)
+    assert _statuses(loaded) == _statuses(idle)
+    assert loaded.files() == idle.files()
+    assert "not attempted" not in idle.files()["proof.json"]
+
+
+def test_an_obligation_past_the_safety_stop_ends_the_run_and_makes_up_no_status(monkeypatch):
+    import time
+
+    from pdcodegen.prove import budget
     from pdcodegen.prove.obligations import _timed
 
     def endless():
         while True:
             time.sleep(0.01)
 
+    monkeypatch.setattr(budget, "SAFETY_SECONDS", 0.2)
     start = time.monotonic()
-    result = _timed("slow-obligation", endless, _quiet, deadline=time.monotonic() + 0.2)
+    with pytest.raises(budget.ProofTimeLimit) as stopped:
+        _timed("slow-obligation", endless, _quiet)
     assert time.monotonic() - start < 5
-    assert (result.status, result.method) == ("not proven", "not attempted: over its budget")
-    assert "time budget" in result.detail
-    late = _timed("late", lambda: None, _quiet, deadline=time.monotonic() - 1)  # stage is over
-    assert late.status == "not proven"
+    message = str(stopped.value)
+    assert "slow-obligation" in message and "safety stop, not a verdict" in message
+    assert "\n" not in message and stopped.value.exit_status == 3
+    assert _timed("quick", lambda: _quick_obligation(), _quiet).status == "proven"
+
+
+def _quick_obligation():
+    from pdcodegen.prove.records import EXACT, Obligation
+
+    return Obligation(id="quick", claim="", equation="", method=EXACT, status="proven")
+
+
+def test_the_safety_stop_through_the_cli_is_one_line_exit_3_and_writes_nothing(
+    tmp_path, monkeypatch, capsys
+):
+    import time
+
+    from pdcodegen.prove import budget, obligations
+
+    def stuck(model):
+        while True:
+            time.sleep(0.01)
+
+    monkeypatch.setattr(budget, "SAFETY_SECONDS", 0.3)
+    monkeypatch.setattr(obligations, "m_positive_definite", stuck)
+    out = tmp_path / "out"
+    assert main(["prove", str(ROOT / "derive" / "onelink.yaml"), "-o", str(out)]) == 3
+    err = [line for line in capsys.readouterr().err.splitlines() if line.startswith("pdcodegen")]
+    assert len(err) == 1 and "M-positive-definite" in err[0] and "safety stop" in err[0], err
+    assert len(err[0]) <= 300
+    assert not out.exists() or not any(out.rglob("*"))
+
+
+# mantissa digits of a sampled floating-point value (2.53e-14, 5.64e-15, 1.0e-16)
+SAMPLED_DIGITS = r"\d\.\d+e[-+]?\d+"
+
+
+@pytest.mark.parametrize("name", ["twolink", "twolink_adaptive"])
+def test_reports_state_bounds_never_sampled_digits(derived, name):
+    import re
+
+    files = prove(build_control_laws(derived(name)), log=_quiet).files()
+    for text in files.values():
+        assert not re.findall(SAMPLED_DIGITS, text)
+        assert "largest relative residual" not in text
+    assert "largest backward error below 1e-12 (tolerance 1e-09" in files["proof.md"]
+
+
+def test_committed_reports_contain_no_sampled_digits():
+    import re
+
+    reports = sorted((ROOT / "generated").glob("*/proof.*"))
+    assert len(reports) >= 10
+    for path in reports:
+        found = re.findall(r"(?:residual|error|eigenvalue)[^.;)]{0,20}?" + SAMPLED_DIGITS,
+                           path.read_text())  # fmt: skip
+        assert not found, (path, found[:3])
+
+
+def test_a_few_ulps_of_other_rounding_do_not_change_the_report(derived, monkeypatch):
+    """Another CPU rounds differently: every sampled residual 0.1 % larger, the same bytes."""
+    from pdcodegen.prove import adaptive, kernels
+
+    laws = build_control_laws(derived("twolink_adaptive"))
+    here = prove(laws, log=_quiet).files()
+    real = kernels.backward_error
+
+    def elsewhere(*args):
+        return real(*args) * (1 + 1e-3)
+
+    monkeypatch.setattr(kernels, "backward_error", elsewhere)
+    monkeypatch.setattr(adaptive, "backward_error", elsewhere)
+    assert prove(build_control_laws(derived("twolink_adaptive")), log=_quiet).files() == here
+
+
+def test_stated_bounds_come_from_a_fixed_ladder():
+    from pdcodegen.prove.kernels import TOLERANCE, stated_bound
+
+    assert stated_bound(0.0) == stated_bound(3e-16) == stated_bound(9.9e-13) == "below 1e-12"
+    assert stated_bound(2e-12) == stated_bound(9e-10) == f"below {TOLERANCE:g}"
+    assert stated_bound(1.98e-8) == f"above the tolerance {TOLERANCE:g}"
+    assert "not a number" in stated_bound(float("nan"))
+
+
+# --- numerical verdicts on badly scaled and ill-conditioned arms (issue 23, item 8) -----------
+
+_LIMIT = '<limit effort="100" velocity="2" lower="-3" upper="3"/>'
+
+
+def _urdf(name: str, links: list[tuple[str, str, str, str]]) -> str:
+    """A serial URDF: per link (joint origin "xyz|rpy", axis, mass, inertial "xyz|rpy|6 moments")."""
+    parts = [f'<?xml version="1.0"?>\n<robot name="{name}">\n  <link name="base"/>']
+    parent = "base"
+    for k, (origin, axis, mass, inertial) in enumerate(links, start=1):
+        xyz, rpy = origin.split("|")
+        cxyz, crpy, moments = inertial.split("|")
+        ixx, iyy, izz, ixy, ixz, iyz = moments.split()
+        parts.append(
+            f'  <link name="l{k}"><inertial><origin xyz="{cxyz}" rpy="{crpy}"/>'
+            f'<mass value="{mass}"/><inertia ixx="{ixx}" iyy="{iyy}" izz="{izz}" ixy="{ixy}" '
+            f'ixz="{ixz}" iyz="{iyz}"/></inertial></link>\n'
+            f'  <joint name="j{k}" type="revolute"><parent link="{parent}"/>'
+            f'<child link="l{k}"/><origin xyz="{xyz}" rpy="{rpy}"/><axis xyz="{axis}"/>'
+            f"{_LIMIT}</joint>"
+        )
+        parent = f"l{k}"
+    return "\n".join(parts) + "\n</robot>\n"
+
+
+# Three joints on one line in space, their frames turned every which way (axes printed to 8
+# decimals), COMs on the line: M hardly depends on q, so C ~ 0 while the kernels' products of
+# a 1000 kg link's inertia cancel; the last link (1e-4 kg, moments 1e-12) makes
+# cond(M) ~ 1e14, where a second solve of M is no reference for forward dynamics.
+COAXIAL = [
+    ("0 0 0|0 0 0", "0 0 1", "3", "0 0 0.1|0.3 -0.2 0.5|0.2 0.3 0.25 0.01 -0.02 0.03"),
+    ("0 0 0.2|1.2 0.7 -0.4", "-0.64421769 0.71286281 0.27714650", "1000",
+     "-0.12885353740 0.14257256200 0.05542930000|0.9 0.4 -1.3|120 95 140 12 -9 7"),
+    ("-0.0644217687 0.0712862813 0.0277146498|-0.9 1.1 2.3", "0.18882574 -0.76584630 0.61467413",
+     "0.0001", "0.0018882574 -0.0076584630 0.0061467413|-0.6 0.2 0.1|2e-12 3e-12 2.5e-12 1e-13 0 -2e-13"),
+]  # fmt: skip
+# Masses 1e3, 1e-4 and 1 kg, joint 2 within 1e-3 rad of joint 1's axis and 1 mm from it,
+# joint 3 across: a general arm, badly scaled.
+SCALED = [
+    ("0 0 0|0 0 0", "0 0 1", "1000", "0.05 0.02 0.1|0 0 0|40 35 20 1 -2 0.5"),
+    ("0.001 0 0.3|0.001 0 0", "0 0 1", "0.0001", "0.02 0 0.01|0 0 0|1e-7 2e-7 1.5e-7 0 0 0"),
+    ("0.4 0 0.1|1.5707963267948966 0 0", "0 0 1", "1", "0.15 0.01 0|0 0 0|0.01 0.02 0.02 0 0 0"),
+]  # fmt: skip
+
+
+def _arm_laws(tmp_path, name: str, links) -> "object":
+    (tmp_path / f"{name}.urdf").write_text(_urdf(name, links))
+    (tmp_path / f"{name}.yaml").write_text(
+        f"name: {name}\nurdf: {{file: {name}.urdf, base: base, tip: l3}}\n"
+        "gravity: [0, 0, -9.81]\n"
+        "controller:\n  linear: {kp: [50, 50, 10], kv: [10, 10, 2]}\n"
+    )
+    from pdcodegen.spec import load_spec
+
+    return build_control_laws(build_model(load_spec(tmp_path / f"{name}.yaml")))
+
+
+@pytest.mark.parametrize("links", [COAXIAL, SCALED], ids=["coaxial", "scaled"])
+def test_correct_kernels_of_ill_conditioned_arms_are_not_refuted(tmp_path, links):
+    import numpy as np
+
+    from pdcodegen.prove.kernels import EnergyModel, seeded_states
+
+    laws = _arm_laws(tmp_path, "hostile", links)
+    if links is COAXIAL:  # the arm is as hostile as described
+        x = seeded_states(laws.model.chain)
+        at = EnergyModel(laws.model.chain).scales(x["q"], x["dq"])
+        assert np.median(np.linalg.cond(at.mass)) > 1e12
+        assert np.abs(at.coriolis).max() < 1e-6 < at.coriolis_size.max()
+    report = prove(laws, log=_quiet)
+    assert not report.refuted, [(o.id, o.residual) for o in report.obligations if o.residual]
+    kernels = [o for o in report.obligations if o.id.startswith(("kernel-", "C-"))]
+    assert len(kernels) == 6 and all(o.status != "refuted" for o in kernels)
+
+
+def test_rounding_noise_where_c_dq_vanishes_is_not_a_refutation(tmp_path, monkeypatch):
+    """C ~ 0 at every state, the kernel off by 2e-14 where the heavy links' inertia (~100)
+    enters, proportionally less in the 1e-4 kg link's entries (rounding of the products each
+    entry sums): the measure of issue 23's report (relative, floor 1e-6) called that
+    2e-8 > 1e-9, refuted."""
+    import numpy as np
+
+    from pdcodegen.prove import kernels
+
+    laws = _arm_laws(tmp_path, "coaxial", COAXIAL)
+    real = kernels.evaluate_kernel
+    rng = np.random.default_rng(4)
+    energy = kernels.EnergyModel(laws.model.chain)
+
+    def noisy(kernel, x, *keys):
+        out = real(kernel, x, *keys)
+        if kernel.name == "coriolis_matrix":
+            size = energy.scales(x["q"], x["dq"]).mass_terms.reshape(len(x["q"]), -1)
+            weight = size / size.max(axis=1, keepdims=True)
+            out[0] = out[0] + 2e-14 * weight * rng.uniform(-1, 1, out[0].shape)
+        return out
+
+    monkeypatch.setattr(kernels, "evaluate_kernel", noisy)
+    c = _by_id(prove(laws, log=_quiet).obligations)["C-christoffel"]
+    assert c.status != "refuted" and c.measured < 1e-12
+
+
+@pytest.mark.parametrize(
+    "kernel",
+    ["mass_matrix", "coriolis_matrix", "gravity", "forward_dynamics", "pdplus_linear",
+     "pdplus_nonlinear"],
+)  # fmt: skip
+def test_a_relative_error_of_1e_6_is_still_refuted(tmp_path, monkeypatch, kernel):
+    """A false refutation is as wrong as a false proof, and so is a missed one: a kernel 1e-6
+    off (relative) on the badly scaled arm is refuted."""
+    from pdcodegen.prove import kernels
+
+    laws = _arm_laws(tmp_path, "scaled", SCALED)
+    real = kernels.evaluate_kernel
+
+    def wrong(k, x, *keys):
+        out = real(k, x, *keys)
+        return [o * (1 + 1e-6) for o in out] if k.name == kernel else out
+
+    monkeypatch.setattr(kernels, "evaluate_kernel", wrong)
+    report = prove(laws, log=_quiet)
+    ob_id = {"coriolis_matrix": "C-christoffel"}.get(kernel, f"kernel-{kernel}")
+    verdicts = _statuses(report)
+    assert verdicts[ob_id] == "refuted"
+    assert [k for k, v in verdicts.items() if v == "refuted"] == [ob_id]
+    assert "largest backward error above the tolerance 1e-09" in _by_id(report.obligations)[
+        ob_id
+    ].residual
 
 
 def test_a_closed_form_over_its_term_budget_is_reported_not_computed(derived):

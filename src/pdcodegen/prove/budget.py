@@ -44,10 +44,12 @@ class _Expired(BaseException):
 
 
 @contextmanager
-def safety_stop(obligation: str, seconds: float | None = SAFETY_SECONDS):
-    """Run the block; past `seconds` of wall-clock time raise `ProofTimeLimit`."""
+def safety_stop(obligation: str, seconds: float | None = None):
+    """Run the block; past `seconds` (default `SAFETY_SECONDS`) of wall-clock time raise
+    `ProofTimeLimit`."""
+    seconds = SAFETY_SECONDS if seconds is None else seconds
     usable = (
-        seconds is not None
+        seconds > 0
         and hasattr(signal, "setitimer")
         and threading.current_thread() is threading.main_thread()
         and signal.getitimer(signal.ITIMER_REAL)[0] == 0  # an enclosing limit already applies

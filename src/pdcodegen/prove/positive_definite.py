@@ -37,6 +37,12 @@ from .records import (
 
 SAMPLES = 2000  # configurations for the sampled route
 SEED = 560
+# the sampled route judges lambda_min / lambda_max (invariant to the robot's scale): at most
+# SINGULAR is singular to working precision (a massless link, coincident axes), which refutes;
+# above it, the report states the largest of RATIO_BOUNDS below the ratio found, never the
+# eigenvalues' CPU-dependent digits
+SINGULAR = 1e-12
+RATIO_BOUNDS = (1e-1, 1e-2, 1e-3, 1e-4, 1e-6, 1e-9, SINGULAR)
 
 FIELDS = dict(
     id="M-positive-definite",
@@ -427,27 +433,37 @@ def _positive_definite_sampled(
     span = np.where(model.chain.revolute, np.pi, 0.5)
     q = rng.uniform(-span, span, size=(SAMPLES, n))
     eigenvalues = np.linalg.eigvalsh(mass_at(q))
-    smallest = eigenvalues[:, 0]
-    worst = int(np.argmin(smallest))
-    where = ", ".join(f"{v:.4g}" for v in q[worst])
+    largest = np.abs(eigenvalues[:, -1])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(largest > 0, eigenvalues[:, 0] / largest, -np.inf)
+    worst = int(np.argmin(ratio))
     metres = "" if all(model.chain.revolute) else " (prismatic coordinates over +-0.5 m)"
+    status = NOT_PROVEN if ratio[worst] > SINGULAR else REFUTED
+    found = (
+        f"smallest / largest eigenvalue of M at least {_ratio_bound(ratio[worst]):g} at every "
+        "sample"
+        if status == NOT_PROVEN
+        else f"M is singular to working precision (smallest / largest eigenvalue at most "
+        f"{SINGULAR:g}) at q = ({', '.join(f'{v:.4g}' for v in q[worst])})"
+    )
     detail = (
         f"{why} Sampled instead: {SAMPLES} configurations q uniform in [-pi, pi)^n{metres} "
-        f"(numpy seed {SEED}); smallest eigenvalue of M found {smallest[worst]:.6g} "
-        f"at q = ({where}); largest eigenvalue found {eigenvalues[:, -1].max():.6g}. M is "
+        f"(numpy seed {SEED}); {found}. M is "
         "positive semi-definite by construction (sum of m_i Jv_i^T Jv_i + Jw_i^T I_i Jw_i with "
         "m_i >= 0 and I_i >= 0, checked when the spec is read); strict definiteness for all q "
         "is not machine-checked."
     )
     if notes:
         detail = "Exact for the first minors: " + "; ".join(notes) + ". " + detail
-    status = REFUTED if smallest[worst] <= 0 else NOT_PROVEN
     return Obligation(
         method=sampled(SAMPLES),
         status=status,
         detail=detail,
         **FIELDS,
-        residual=f"smallest eigenvalue {smallest[worst]:.6g} at q = ({where})"
-        if status == REFUTED
-        else None,
+        residual=found if status == REFUTED else None,
     )
+
+
+def _ratio_bound(ratio: float) -> float:
+    """The largest of `RATIO_BOUNDS` below `ratio` (> SINGULAR): what the report states."""
+    return next(b for b in RATIO_BOUNDS if ratio > b)
