@@ -590,7 +590,7 @@ _LIMIT = '<limit effort="100" velocity="2" lower="-3" upper="3"/>'
 
 
 def _urdf(name: str, links: list[tuple[str, str, str, str]]) -> str:
-    """A serial URDF: per link (joint origin "xyz|rpy", axis, mass, inertial "xyz|rpy|6 moments")."""
+    """A serial URDF; per link: joint origin "xyz|rpy", axis, mass, inertial "xyz|rpy|moments"."""
     parts = [f'<?xml version="1.0"?>\n<robot name="{name}">\n  <link name="base"/>']
     parent = "base"
     for k, (origin, axis, mass, inertial) in enumerate(links, start=1):
@@ -617,8 +617,9 @@ COAXIAL = [
     ("0 0 0|0 0 0", "0 0 1", "3", "0 0 0.1|0.3 -0.2 0.5|0.2 0.3 0.25 0.01 -0.02 0.03"),
     ("0 0 0.2|1.2 0.7 -0.4", "-0.64421769 0.71286281 0.27714650", "1000",
      "-0.12885353740 0.14257256200 0.05542930000|0.9 0.4 -1.3|120 95 140 12 -9 7"),
-    ("-0.0644217687 0.0712862813 0.0277146498|-0.9 1.1 2.3", "0.18882574 -0.76584630 0.61467413",
-     "0.0001", "0.0018882574 -0.0076584630 0.0061467413|-0.6 0.2 0.1|2e-12 3e-12 2.5e-12 1e-13 0 -2e-13"),
+    ("-0.0644217687 0.0712862813 0.0277146498|-0.9 1.1 2.3",
+     "0.18882574 -0.76584630 0.61467413", "0.0001",
+     "0.0018882574 -0.0076584630 0.0061467413|-0.6 0.2 0.1|2e-12 3e-12 2.5e-12 1e-13 0 -2e-13"),
 ]  # fmt: skip
 # Masses 1e3, 1e-4 and 1 kg, joint 2 within 1e-3 rad of joint 1's axis and 1 mm from it,
 # joint 3 across: a general arm, badly scaled.
@@ -629,16 +630,62 @@ SCALED = [
 ]  # fmt: skip
 
 
-def _arm_laws(tmp_path, name: str, links) -> "object":
+def _arm_laws(tmp_path, name: str, links, tip: str = "l3"):
+    n = len(links)
     (tmp_path / f"{name}.urdf").write_text(_urdf(name, links))
     (tmp_path / f"{name}.yaml").write_text(
-        f"name: {name}\nurdf: {{file: {name}.urdf, base: base, tip: l3}}\n"
+        f"name: {name}\nurdf: {{file: {name}.urdf, base: base, tip: {tip}}}\n"
         "gravity: [0, 0, -9.81]\n"
-        "controller:\n  linear: {kp: [50, 50, 10], kv: [10, 10, 2]}\n"
+        f"controller:\n  linear: {{kp: [{', '.join(['20'] * n)}], kv: [{', '.join(['5'] * n)}]}}\n"
     )
     from pdcodegen.spec import load_spec
 
     return build_control_laws(build_model(load_spec(tmp_path / f"{name}.yaml")))
+
+
+# xArm6-like: right angles between the joints, general COMs and inertia tensors. Each
+# polynomial of its closed form fits CLOSED_FORM_TERMS, but M, C and G have ~9000 terms in
+# all: the exact kernel checks took ~30 s and a wall-clock guard decided C-christoffel's
+# status by the machine's load (issue 21, item 2)
+XARM_LIKE = [
+    ("0 0 0.267|0 0 0", "0 0 1", "2.16",
+     "-0.002 0.02 -0.003|0 0 0|0.0054 0.0050 0.0032 1e-05 4e-05 -0.0009"),
+    ("0 0 0|-1.5707963267948966 0 0", "0 0 1", "1.71",
+     "0.035 -0.20 0.01|0 0 0|0.0316 0.0056 0.0304 -0.0016 0.0001 0.0012"),
+    ("0.0535 -0.2845 0|0 0 0", "0 0 1", "1.38",
+     "0.067 0.11 0.0011|0 0 0|0.0061 0.0033 0.0054 0.0009 -1e-05 2e-05"),
+    ("0.0775 0.3425 0|-1.5707963267948966 0 0", "0 0 1", "1.39",
+     "-0.0002 0.02 -0.026|0 0 0|0.0047 0.0044 0.0013 -1e-06 3e-06 -0.0003"),
+    ("0 0 0|1.5707963267948966 0 0", "0 0 1", "1.28",
+     "0.054 0.012 0.0009|0 0 0|0.0013 0.0023 0.0024 -0.0003 2e-05 -1e-05"),
+    ("0.076 0.097 0|-1.5707963267948966 0 0", "0 0 1", "0.17",
+     "0 -0.0065 -0.008|0 0 0|9e-05 7e-05 0.0001 0 0 -2e-06"),
+]  # fmt: skip
+
+
+def test_a_six_joint_arm_gets_the_same_statuses_on_a_loaded_machine(tmp_path, monkeypatch):
+    import time
+
+    from pdcodegen.model import CLOSED_FORM_TOTAL_TERMS, SizeBudgetExceeded
+
+    laws = _arm_laws(tmp_path, "xarm_like", XARM_LIKE, tip="l6")
+    with pytest.raises(SizeBudgetExceeded, match=rf"in all \(budget {CLOSED_FORM_TOTAL_TERMS}"):
+        laws.model.closed_form()
+    idle = prove(laws, log=_quiet)
+    c = _by_id(idle.obligations)["C-christoffel"]
+    assert (c.status, c.method) == ("not proven", "sampled numerically (1000 seeded states)")
+    assert "terms in all" in c.detail
+    clock = {"now": 0.0}
+
+    def crawling():  # every reading 1000 s later: a machine under any load
+        clock["now"] += 1000.0
+        return clock["now"]
+
+    monkeypatch.setattr(time, "monotonic", crawling)
+    monkeypatch.setattr(time, "perf_counter", crawling)
+    loaded = prove(_arm_laws(tmp_path, "xarm_like", XARM_LIKE, tip="l6"), log=_quiet)
+    assert _statuses(loaded) == _statuses(idle)
+    assert loaded.files() == idle.files()
 
 
 @pytest.mark.parametrize("links", [COAXIAL, SCALED], ids=["coaxial", "scaled"])
