@@ -50,7 +50,7 @@ def test_the_proofs_of_the_adaptive_law(derived):
     # sampled, and said so: not "proven"
     for key in ("kernel-regressor", "kernel-pdplus_adaptive"):
         assert by_id[key].status == "not proven" and "sampled" in by_id[key].method
-        assert "largest relative residual" in by_id[key].detail
+        assert "largest backward error below 1e-12" in by_id[key].detail
 
 
 def test_regressor_agrees_with_pinocchio(derived):

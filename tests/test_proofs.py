@@ -193,7 +193,7 @@ def test_a_coriolis_kernel_not_from_christoffel_symbols_is_refuted(derived, monk
     obligations = _by_id(r.obligations)
     c = obligations["C-christoffel"]
     assert (c.status, c.method) == ("refuted", "sampled numerically (1000 seeded states)")
-    assert "residual" in c.residual
+    assert "backward error above the tolerance" in c.residual
     assert obligations["kernel-pdplus_linear"].status == "proven"  # its C dq_d is the NE pass
     assert r.refuted
     assert "refuted" in r.summary_line()
@@ -772,3 +772,12 @@ def test_a_closed_form_over_its_term_budget_is_reported_not_computed(derived):
         model.closed_form()  # the failure is remembered: the budget is deterministic
     assert not model.has_closed_form()
     assert build_model(derived("puma560").spec).has_closed_form()  # within the default budget
+
+
+def test_sampled_base_parameter_coefficients_are_shown_to_six_digits():
+    """A least-squares beta's last digits depend on the CPU's BLAS: the report shows 6."""
+    from pdcodegen.prove.report import _shown
+
+    x, y = sp.symbols("mx2 Izz1")
+    assert _shown(0.12345678901234566 * x + sp.Rational(1, 3) * y) == "Izz1/3 + 0.123457*mx2"
+    assert _shown(sp.Rational(1, 3) * y - x) == "Izz1/3 - mx2"

@@ -224,8 +224,9 @@ def _timed(key: str, check: Callable[[], Obligation], log) -> Obligation:
     with safety_stop(key):
         result = check()
     seconds = time.perf_counter() - start
-    measured = "" if result.measured is None else f"  (backward error {result.measured:.2e})"
-    log(f"prove: {result.id:<32} {result.status:<11} {seconds:7.2f} s{measured}")
+    # the measured digits depend on the CPU: the console shows them, the files a bound
+    measured = "" if result.measured is None else f" (backward error {result.measured:.2e})"
+    log(f"prove: {result.id:<32} {result.status:<11}{measured} {seconds:7.2f} s")
     return replace(result, seconds=seconds)
 
 

@@ -136,10 +136,17 @@ def _base_view(laws) -> dict | None:
         "exact": base.exact,
         "note": base.note,
         "rows": [
-            {"name": name, "expression": sp.sstr(expr), "value": f"{value:.6g}"}
+            {"name": name, "expression": _shown(expr), "value": f"{value:.6g}"}
             for name, expr, value in zip(base.base_names, base.expressions(), values, strict=True)
         ],
     }
+
+
+def _shown(expr: sp.Expr) -> str:
+    """A base parameter's combination; a sampled, non-rational coefficient (a least-squares
+    solve, whose last digits depend on the CPU's BLAS) to 6 significant digits, as the values."""
+    floats = {f: sp.Float(f, 6) for f in expr.atoms(sp.Float)}
+    return sp.sstr(expr.xreplace(floats) if floats else expr)
 
 
 def _runtime_view(laws) -> list[dict]:
