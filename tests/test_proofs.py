@@ -670,7 +670,8 @@ def test_a_six_joint_arm_gets_the_same_statuses_on_a_loaded_machine(tmp_path, mo
 
     laws = _arm_laws(tmp_path, "xarm_like", XARM_LIKE, tip="l6")
     with pytest.raises(SizeBudgetExceeded, match=rf"in all \(budget {CLOSED_FORM_TOTAL_TERMS}"):
-        laws.model.closed_form()
+        laws.model.proof_closed_form()
+    laws.model.closed_form()  # emit and the Python API still have it
     idle = prove(laws, log=_quiet)
     c = _by_id(idle.obligations)["C-christoffel"]
     assert (c.status, c.method) == ("not proven", "sampled numerically (1000 seeded states)")

@@ -26,14 +26,15 @@ CLOSED_FORM_TERMS = 4000
 # polynomial outgrows CLOSED_FORM_TERMS, the UR5e 1e5 to finish): a chain of many joints
 # whose polynomials each stay small stops here.
 CLOSED_FORM_OPERATIONS = 1_000_000
-# Terms of M, C and G in all: what the exact checks convert, expand and compare costs in
-# proportion to it (the UR5e has 1745, the PUMA 560 1483; a 6-joint arm with general
+# Terms of M, C and G in all, for the proofs (`proof_closed_form`): what the exact checks
+# convert, expand and compare costs in proportion to it (the UR5e has 1745, the PUMA 560 1483; a 6-joint arm with general
 # geometry, each polynomial within CLOSED_FORM_TERMS, can have tens of thousands).
 CLOSED_FORM_TOTAL_TERMS = 5000
 
 
 class ClosedFormTooLarge(SizeBudgetExceeded):
-    """The closed form was derived but has more terms in all than the proofs may handle."""
+    """The closed form was derived but has more terms in all than the proofs may handle
+    (`RobotModel.proof_closed_form`)."""
 
     def __init__(self, terms: int, budget: int):
         self.terms, self.budget = terms, budget
@@ -73,12 +74,7 @@ class RobotModel:
         if self._closed is None:
             try:
                 with term_budget(terms), work_budget(CLOSED_FORM_OPERATIONS):
-                    dyn = closed_form(self.spec, self.chain, self.symbolic)
-                size = dyn.total_terms()
-                self._closed = (
-                    dyn if size <= CLOSED_FORM_TOTAL_TERMS
-                    else ClosedFormTooLarge(size, CLOSED_FORM_TOTAL_TERMS)
-                )  # fmt: skip
+                    self._closed = closed_form(self.spec, self.chain, self.symbolic)
             except SizeBudgetExceeded as exc:
                 self._closed = exc
         if isinstance(self._closed, SizeBudgetExceeded):
@@ -88,6 +84,23 @@ class RobotModel:
     def has_closed_form(self) -> bool:
         try:
             self.closed_form()
+        except SizeBudgetExceeded:
+            return False
+        return True
+
+    def proof_closed_form(self) -> Dynamics:
+        """The closed form for the exact proofs and the report: `closed_form`, and
+        `ClosedFormTooLarge` when M, C and G have more than `CLOSED_FORM_TOTAL_TERMS` terms in
+        all (the proofs then take their other routes; emit and the Python API still get it)."""
+        dyn = self.closed_form()
+        size = dyn.total_terms()
+        if size > CLOSED_FORM_TOTAL_TERMS:
+            raise ClosedFormTooLarge(size, CLOSED_FORM_TOTAL_TERMS)
+        return dyn
+
+    def has_proof_closed_form(self) -> bool:
+        try:
+            self.proof_closed_form()
         except SizeBudgetExceeded:
             return False
         return True

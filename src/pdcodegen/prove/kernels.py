@@ -70,7 +70,7 @@ def exact_checks(laws: ControlLaws, algorithms: dict | None = None) -> ExactChec
     algorithms = algorithms or {}
     model = laws.model
     try:
-        dyn = model.closed_form()
+        dyn = model.proof_closed_form()
     except SizeBudgetExceeded as exc:
         return ExactCheck({}, skipped=f"the closed form outgrew its term budget ({exc})")
     sym = laws.symbols

@@ -194,7 +194,7 @@ def _finding_checks(laws: ControlLaws, names):
     checks = []
     if spec.paper_findings or spec.references:
         try:
-            dyn = laws.dynamics
+            dyn = laws.model.proof_closed_form()
         except SizeBudgetExceeded as exc:
             return [("findings", lambda exc=exc: _findings_over_budget(exc))]
         if spec.paper_findings:
@@ -300,7 +300,7 @@ def m_symmetric(laws: ControlLaws, names) -> Obligation:
         "(CRBA) computes one value per pair (i, j) and writes it to both entries."
     )
     try:
-        dyn = model.closed_form()
+        dyn = model.proof_closed_form()
     except SizeBudgetExceeded:
         return Obligation(method=LEMMA, status=PROVEN, detail=structure, **fields)
     residual = dyn.variables.normal_form(dyn.mass_matrix - dyn.mass_matrix.T)

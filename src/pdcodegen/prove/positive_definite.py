@@ -69,7 +69,7 @@ def m_positive_definite(model: RobotModel) -> Obligation:
     if axis:
         return Obligation(method=LEMMA, status=PROVEN, **FIELDS, detail=lemma_note)
     try:
-        dyn = model.closed_form()
+        dyn = model.proof_closed_form()
     except SizeBudgetExceeded as exc:
         return _positive_definite_sampled(
             chain.ndof,

@@ -93,7 +93,7 @@ def _entry_view(e) -> dict:
 
 
 def _model_view(laws) -> dict | None:
-    if laws.model.ndof > MODEL_MAX_DOF or not laws.model.has_closed_form():
+    if laws.model.ndof > MODEL_MAX_DOF or not laws.model.has_proof_closed_form():
         return None
     dyn = laws.dynamics
     names = latex_names(dyn.ndof)
