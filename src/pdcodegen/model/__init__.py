@@ -27,8 +27,8 @@ CLOSED_FORM_TERMS = 4000
 # whose polynomials each stay small stops here.
 CLOSED_FORM_OPERATIONS = 1_000_000
 # Terms of M, C and G in all, for the proofs (`proof_closed_form`): what the exact checks
-# convert, expand and compare costs in proportion to it (the UR5e has 1745, the PUMA 560 1483; a 6-joint arm with general
-# geometry, each polynomial within CLOSED_FORM_TERMS, can have tens of thousands).
+# convert, expand and compare costs in proportion to it (the UR5e has 1745, the PUMA 560
+# 1483; an xArm6-like arm, each polynomial within CLOSED_FORM_TERMS, about 9200).
 CLOSED_FORM_TOTAL_TERMS = 5000
 
 
