@@ -91,10 +91,12 @@ def _warnings(ident, rows: list[dict]) -> list[str]:
     est = ident.estimate
     out = []
     if est.sigma <= ROUND_OFF * float(est.torque_rms.max()):
+        # sigma's digits here are rounding noise, different on another CPU: state the bound
         return [
-            f"The residual is at round-off level (sigma {est.sigma:.3g}, largest torque RMS "
-            f"{float(est.torque_rms.max()):.3g}): the data fit the model exactly, as simulated "
-            "data without noise do; the standard deviations measure round-off, not noise."
+            f"The residual is at round-off level (sigma below {ROUND_OFF:g} of the largest "
+            f"torque RMS, {float(est.torque_rms.max()):.3g}): the data fit the model exactly, as "
+            "simulated data without noise do; the standard deviations measure round-off, not "
+            "noise."
         ]
     if est.condition > POOR_CONDITION:
         out.append(
