@@ -218,7 +218,10 @@ class TrigRing:
         ]
         self.variables = tv
         inputs = [sp.sympify(e) for e in inputs]
-        self.ring, _ = sring([*base, *tv.dq, *inputs], domain=_coefficients(inputs, base))
+        # the coordinates and the opaque sin/cos pairs stay generators: their relations
+        # (s^2 + c^2 = 1) are what the normal form applies
+        kept = [*base, *tv.dq, *(x for pair in tv.constant_pairs for x in pair)]
+        self.ring, _ = sring([*base, *tv.dq, *inputs], domain=_coefficients(inputs, kept))
         if any(e.has(sp.Float) for e in inputs):
             # specs are exact; a caller's floats stay floats, as `sp.expand` keeps them
             self.ring = PolyRing(self.ring.symbols, EX)
