@@ -288,3 +288,24 @@ def test_a_spec_without_runtime_keeps_its_signatures():
     assert spec.runtime == ()
     header = (TESTS.parent / "generated" / "twolink" / "twolink.h").read_text()
     assert "_params" not in header and "void twolink_mass_matrix(\n    const double q[" in header
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "field"),
+    [
+        ('"(m3*(-0.175))/(m3 + mp)"', '"(m3*(-0.175))/(m3 - mp)"', "links[2].com[0]"),
+        ('zz: "0.02 + 0.3*m3*mp/(m3 + mp)"', 'zz: "0.02 + 0.3*m3/(1 - mp)"', "links[2].inertia"),
+    ],
+)
+def test_a_denominator_that_may_vanish_for_an_admissible_value_exits_2(
+    tmp_path, capsys, old, new, field
+):
+    """m3 + mp > 0 for every mass mp >= 0 (the combined arm derives); m3 - mp and 1 - mp vanish
+    at an admissible mass, where the generated code would divide by zero: exit 2, naming it."""
+    assert old in COMBINED
+    path = tmp_path / "arm3_combined.yaml"
+    path.write_text(COMBINED.replace(old, new))
+    assert cli_main(["derive", str(path), "-o", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and field in err and "may be 0" in err, err
+    assert not (tmp_path / "out").exists()

@@ -1107,7 +1107,42 @@ def _read_runtime(r: _Reader, node, parameters: dict, links, gravity, regressor:
             raise r.fail(where, f"{name!r} sets {nonnegative[symbol][0]}, so it must be >= 0, "
                          f"but its value is {parameters[symbol]}")  # fmt: skip
         out.append(symbol)
-    return tuple(out), frozenset(s for s in out if s in nonnegative)
+    chosen = frozenset(s for s in out if s in nonnegative)
+    _check_denominators(r, links, gravity, parameters, out, chosen)
+    return tuple(out), chosen
+
+
+def _check_denominators(r: _Reader, links, gravity, parameters: dict, runtime, nonnegative):
+    """A run-time parameter may enter a denominator (a payload's mass in a combined centre of
+    mass, m3 c / (m3 + mp)) only where the denominator cannot vanish for any admissible value
+    (>= 0 for a mass, an inertia or a drive, any real otherwise): the generated code divides
+    by it at run time and the proofs hold where it is nonzero."""
+    admissible = {s: sp.Dummy(s.name, nonnegative=True) if s in nonnegative else
+                  sp.Dummy(s.name, real=True) for s in runtime}  # fmt: skip
+    values = {s: v for s, v in parameters.items() if s not in admissible and v is not None}
+    fields = [(f"gravity[{i}]", g) for i, g in enumerate(gravity)]
+    for i, link in enumerate(links):
+        for key in ("mass", "length", "com_distance", "inertia_zz", "a", "d", "armature",
+                    "viscous", "coulomb", "coulomb_velocity"):  # fmt: skip
+            fields.append((f"links[{i}].{key.replace('_distance', '.distance')}",
+                           getattr(link, key)))  # fmt: skip
+        fields += [(f"links[{i}].com[{k}]", c) for k, c in enumerate(link.com or ())]
+        if link.inertia is not None:
+            fields += [(f"links[{i}].inertia", e) for e in link.inertia]
+    for where, expr in fields:
+        if expr is None or not (sp.sympify(expr).free_symbols & set(admissible)):
+            continue
+        for power in sp.sympify(expr).atoms(sp.Pow):
+            base = power.base
+            if not (power.exp.is_negative and base.free_symbols & set(admissible)):
+                continue
+            at = sp.sympify(base).xreplace(values).xreplace(admissible)
+            if not (at.is_positive or at.is_negative):
+                names = ", ".join(sorted(s.name for s in base.free_symbols & set(admissible)))
+                raise r.fail(where, f"the denominator {sp.sstr(base)} may be 0 for an "
+                             f"admissible value of the run-time parameter(s) {names} (masses, "
+                             "inertias and drives >= 0, others any real); write the expression "
+                             "so that it cannot (m3 + mp with m3 > 0)")  # fmt: skip
 
 
 def _read_flag(
