@@ -132,3 +132,37 @@ def test_a_symbol_in_a_denominator_is_a_coefficient_with_one_normal_form():
     assert total == tr.element(m3 / (m3 + mp) + (mp - m3) * c**2 / (m3 + mp))
     assert tr.element(sp.expand(4 * c**2 * mp / 25 - 28 * c**2 * mp / (5 * (20 * mp + 40))))
     assert tr.element(mp / (m3 + mp) + m3 / (m3 + mp)) == tr.one
+
+
+def test_the_work_budget_counts_term_operations_the_same_every_time():
+    """Products and reductions are charged their size in terms: the same computation stops at
+    the same count, whatever the machine; an inner budget does not spend the outer one."""
+    from pdcodegen.model.trigpoly import TrigRing, TrigVariables, WorkBudgetExceeded, work_budget
+
+    tv = TrigVariables.for_joints(("revolute", "revolute", "revolute"))
+    tr = TrigRing(tv, [])
+    p = sum((tr.element(tv.s(i) + tv.c(i)) for i in range(3)), tr.zero)
+
+    def power():
+        x = tr.one
+        for _ in range(6):
+            x = tr.product(x, p)
+        return x
+
+    stops = []
+    for _ in range(2):
+        with pytest.raises(WorkBudgetExceeded) as over, work_budget(500):
+            power()
+        stops.append(str(over.value))
+    assert stops[0] == stops[1] and "(budget 500)" in stops[0]
+    from pdcodegen.model import trigpoly
+
+    with work_budget(10**9):
+        expected = power()
+        cost = trigpoly._WORK_BUDGET.get()[1]
+    with work_budget(cost):  # exactly one power's worth
+        with work_budget(cost):
+            assert power() == expected
+        assert power() == expected  # the inner block spent its own count
+        with pytest.raises(WorkBudgetExceeded):
+            tr.product(p, p)
