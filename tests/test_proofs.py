@@ -782,3 +782,19 @@ def test_sampled_base_parameter_coefficients_are_shown_to_six_digits():
     x, y = sp.symbols("mx2 Izz1")
     assert _shown(0.12345678901234566 * x + sp.Rational(1, 3) * y) == "Izz1/3 + 0.123457*mx2"
     assert _shown(sp.Rational(1, 3) * y - x) == "Izz1/3 - mx2"
+
+
+def test_sympy_work_on_gain_shapes_is_bounded_by_a_call_count(derived, monkeypatch):
+    """A spec's own gain shape may be one SymPy cannot integrate quickly: its obligations are
+    bounded by a count of Python calls, so they are "not proven (budget)" at the same point on
+    any machine (here with a budget the built-in inverse_abs shape needs more than)."""
+    from pdcodegen.prove import budget
+
+    monkeypatch.setattr(budget, "SHAPE_CALLS", 20_000)
+    reports = [prove(build_control_laws(derived("twolink")), log=_quiet) for _ in range(2)]
+    assert reports[0].files() == reports[1].files()
+    lemma = _by_id(reports[0].obligations)["lemma1-inverse_abs"]
+    assert (lemma.status, lemma.method) == ("not proven", "not attempted: over its budget")
+    assert "20000 Python calls" in lemma.detail
+    assert _by_id(reports[0].obligations)["lemma1-constant"].status == "proven"
+    assert not reports[0].refuted

@@ -32,7 +32,7 @@ from ..control.gain_shapes import GAIN_SHAPES, GainShape
 from ..control.laws import ControlLaw, ControlLaws
 from ..model import SizeBudgetExceeded
 from . import lemmas, shapes
-from .budget import safety_stop
+from .budget import CallBudgetExceeded, safety_stop
 from .kernels import TOLERANCE, exact_checks, numeric_checks, stated_bound
 from .paper import paper_findings
 from .positive_definite import m_positive_definite
@@ -218,11 +218,25 @@ def _findings_over_budget(exc) -> Finding:
     )
 
 
+def _budget_obligation(key: str, exc: Exception) -> Obligation:
+    return Obligation(
+        id=key,
+        claim=f"{key} (not decided)",
+        equation="",
+        method=BUDGET,
+        status=NOT_PROVEN,
+        detail=f"Stopped: {exc}. Reported as not proven (budget), never as proven.",
+    )
+
+
 def _timed(key: str, check: Callable[[], Obligation], log) -> Obligation:
     """Run one check; its time goes to the console only (`Obligation.seconds`)."""
     start = time.perf_counter()
     with safety_stop(key):
-        result = check()
+        try:
+            result = check()
+        except CallBudgetExceeded as exc:  # a count, the same on every machine
+            result = _budget_obligation(key, exc)
     seconds = time.perf_counter() - start
     # the measured digits depend on the CPU: the console shows them, the files a bound
     measured = "" if result.measured is None else f" (backward error {result.measured:.2e})"
@@ -233,7 +247,11 @@ def _timed(key: str, check: Callable[[], Obligation], log) -> Obligation:
 def _timed_findings(key: str, check, log) -> list[Finding]:
     start = time.perf_counter()
     with safety_stop(key):
-        result = check()
+        try:
+            result = check()
+        except CallBudgetExceeded as exc:
+            result = Finding(id=key, claim=key, equation="", method=BUDGET, status="not checked",
+                             detail=f"Stopped: {exc}.")  # fmt: skip
     found = result if isinstance(result, list) else [result]
     seconds = (time.perf_counter() - start) / len(found)
     for f in found:

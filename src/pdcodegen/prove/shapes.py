@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import sympy as sp
 
 from ..control.gain_shapes import GainShape
+from .budget import call_budget
 
 U = sp.Symbol("u", positive=True)
 GAIN = sp.Symbol("K", positive=True)
@@ -31,6 +32,7 @@ class ShapeIntegral:
     derivative_checked: bool  # F_+'(u) = u k(u) and F_-'(u) = u k(-u), exactly
 
     @property
+    @call_budget("the symmetry check of a gain shape's integral")
     def even(self) -> bool:
         return sp.simplify(self.positive_branch - self.negative_branch) == 0
 
@@ -53,6 +55,7 @@ def tidy(expr: sp.Expr) -> sp.Expr:
     return sp.factor_terms(sp.expand(sp.expand_log(expr, force=True)))
 
 
+@call_budget("the integral of a gain shape")
 def integral(shape: GainShape) -> ShapeIntegral:
     plus = tidy(sp.integrate(_S * gain(shape, _S), (_S, 0, U)))
     minus = tidy(sp.integrate(_S * gain(shape, -_S), (_S, 0, U)))
@@ -79,6 +82,7 @@ class Verdict:
     reason: str
 
 
+@call_budget("Lemma 1 for a gain shape")
 def lemma1(shape: GainShape, result: ShapeIntegral) -> Verdict:
     """(10) F(x) > 0 for x != 0 and (11) F(x) -> oo as |x| -> oo, on both half-lines."""
     reasons, refuted, unknown = [], False, False
@@ -114,6 +118,7 @@ def lemma1(shape: GainShape, result: ShapeIntegral) -> Verdict:
     return Verdict(status, "; ".join(reasons))
 
 
+@call_budget("the positivity of a gain shape")
 def positive(shape: GainShape) -> Verdict:
     """k(x) > 0 for every real x (so a diagonal gain matrix of it is positive definite)."""
     parts = [gain(shape, U), gain(shape, -U), gain(shape, sp.Integer(0))]
@@ -140,6 +145,7 @@ class Supremum:
     reason: str
 
 
+@call_budget("the supremum of a gain shape's feedback")
 def feedback_supremum(shape: GainShape) -> Supremum:
     """h(u) = u k(+-u)/K for u > 0: increasing with a finite limit gives the (unattained) sup."""
     limits, increasing = [], True
@@ -171,6 +177,7 @@ class LowerBound:
     reason: str
 
 
+@call_budget("the lower bound of a gain shape")
 def lower_bound(shape: GainShape) -> LowerBound:
     x = sp.Symbol("x", real=True)
     k = gain(shape, x)
