@@ -70,7 +70,8 @@ C_KEYWORDS = frozenset(
 # <complex.h>, <stdnoreturn.h>, <assert.h>): a struct field named like an object-like one is
 # replaced by the preprocessor. The function-like ones (isnan, offsetof, ...) only expand before
 # "(", but a C library may define them object-like too, so they are refused as well. Names
-# without a lower-case letter (NAN, EDOM, INT8_MAX) and the POSIX/GNU <math.h> constants (M_PI, and M_PIl, M_PIf128, ... of _GNU_SOURCE) are added below.
+# without a lower-case letter (NAN, EDOM, INT8_MAX) and the POSIX/GNU <math.h> constants
+# (M_PI, and M_PIl, M_PIf128, ... of _GNU_SOURCE) are added below.
 C_MACROS = frozenset(
     {
         "math_errhandling", "errno", "complex", "imaginary", "noreturn", "assert",
