@@ -37,3 +37,12 @@ def private_cache_key(tmp_path_factory):
         os.environ.pop("PDCODEGEN_CACHE_KEY", None)
     else:
         os.environ["PDCODEGEN_CACHE_KEY"] = before
+
+
+# MuJoCo fixes its OpenGL backend when it is first imported: import it the way pdcodegen does
+# (an offscreen backend) before any test module imports it on its own
+from pdcodegen.mujoco_import import import_mujoco  # noqa: E402
+
+import_mujoco()
+# rendering the motion costs seconds a run: the tests of `simulate` skip it unless they test it
+os.environ.setdefault("PDCODEGEN_NO_RENDER", "1")

@@ -100,3 +100,29 @@ def test_mujoco_is_told_the_spec_drives_and_gravity(tmp_path):
     assert list(model.dof_damping[dof]) == [0.2, 0.1, 0.0]
     assert list(model.opt.gravity) == [0.0, 0.0, -9.81]
     assert model.opt.disableflags & int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+
+
+def test_cli_runs_the_mujoco_plant_into_its_own_result_folder(tmp_path):
+    import json
+    import os
+    import subprocess
+    import sys
+
+    out = tmp_path / "out"
+    command = [sys.executable, "-m", "pdcodegen", "simulate", str(ROOT / "derive" / "ur5e.yaml")]
+    done = subprocess.run(
+        [*command, "--controller", "linear", "--plant", "mujoco", "-o", str(out), "--no-cache"],
+        capture_output=True, text=True, timeout=900, env=os.environ.copy(),
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert "plant: MuJoCo" in done.stderr and "MuJoCo 4" in done.stderr
+    folder = out / "ur5e" / "linear-mujoco"
+    metrics = json.loads((folder / "metrics.json").read_text())
+    assert metrics["plant"] == "mujoco"
+    assert max(j["peak_error"] for j in metrics["joints"]) > 0.1  # the initial error is there
+    assert not (out / "ur5e" / "linear").exists()
+    refused = subprocess.run(
+        [*command, "--controller", "linear", "--plant", "mujoco", "--path", "python", "-o",
+         str(out)], capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert refused.returncode == 2 and "--plant mujoco" in refused.stderr

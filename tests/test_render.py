@@ -82,3 +82,27 @@ def test_animation_and_filmstrip_files():
 class _Run:
     def __init__(self, t, q, q_d):
         self.t, self.q, self.q_d = t, q, q_d
+
+
+@needs_renderer
+def test_simulate_writes_the_animation_unless_told_not_to(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    spec = tmp_path / "onelink.yaml"
+    spec.write_text(
+        (ROOT / "derive" / "onelink.yaml").read_text().replace("t_final: 20", "t_final: 2")
+    )
+    env = {k: v for k, v in os.environ.items() if k != "PDCODEGEN_NO_RENDER"}
+    command = [sys.executable, "-m", "pdcodegen", "simulate", str(spec), "--controller", "linear"]
+    done = subprocess.run([*command, "-o", str(tmp_path / "a"), "--no-cache"],
+                          capture_output=True, text=True, timeout=600, env=env)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    folder = tmp_path / "a" / "onelink" / "linear"
+    assert (folder / "animation.gif").stat().st_size > 1000
+    assert (folder / "filmstrip.png").stat().st_size > 1000
+    done = subprocess.run([*command, "-o", str(tmp_path / "b"), "--no-cache", "--no-render"],
+                          capture_output=True, text=True, timeout=600, env=env)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert not (tmp_path / "b" / "onelink" / "linear" / "animation.gif").exists()

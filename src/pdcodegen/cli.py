@@ -155,20 +155,30 @@ def cmd_simulate(args) -> int:
     log = _log(args.quiet)
     spec = load_spec(args.spec, **_spec_options(args))
     log_notes(spec, log, "simulate")
-    out = Path(args.output) / spec.name / args.controller
+    mujoco = args.plant == "mujoco"
+    if mujoco and (args.controller == "adaptive" or args.path == "python"):
+        raise PdcodegenError(
+            "--plant mujoco runs the sampled C controller (--path c) of the linear or nonlinear "
+            "law against MuJoCo's model"
+        )
+    # a run on another plant is another result: it never replaces the pdcodegen plant's
+    leaf = f"{args.controller}-mujoco" if mujoco else args.controller
+    out = Path(args.output) / spec.name / leaf
     check_replaceable(out)
     if args.controller == "adaptive":
         return _simulate_adaptive(args, spec, out, log)
     paths = ("python", "c") if args.path == "both" else (args.path,)
     cache = _cache(args, log)
+    model = build_model(spec)
     result = simulate(
-        build_control_laws(build_model(spec)),
+        build_control_laws(model),
         args.controller,
         paths=paths,
         log=log,
         rate_hz=args.rate,
         saturation=not args.no_saturation,
         cache=cache,
+        plant=args.plant,
     )
     every = max(1, round(result.rate_hz / args.sample_rate))
     files: dict[str, str | bytes] = {"metrics.json": metrics_json(result.metrics)}
@@ -182,6 +192,8 @@ def cmd_simulate(args) -> int:
     joint_types = tuple(link.joint for link in spec.links)
     for figure, png in cached_figures(result, joint_types, cache).items():
         files[f"{figure}.png"] = png
+    if _render(args):
+        files.update(_motion(model.chain, reference, log))
     write_result(
         out, files, **manifest_fields(spec, command="simulate", controller=args.controller)
     )
@@ -189,6 +201,26 @@ def cmd_simulate(args) -> int:
         log(f"simulate: {line}")
     log(f"simulate: wrote {out}/ ({', '.join(sorted(files))})")
     return 0
+
+
+NO_RENDER_VAR = "PDCODEGEN_NO_RENDER"  # set (to anything but "" or "0"): as --no-render
+
+
+def _render(args) -> bool:
+    import os
+
+    return not (args.no_render or os.environ.get(NO_RENDER_VAR, "") not in ("", "0"))
+
+
+def _motion(chain, run, log) -> dict[str, bytes]:
+    """animation.gif and filmstrip.png of the run, or none with one line saying why."""
+    from .simulate.render import RenderUnavailable, motion_figures
+
+    try:
+        return motion_figures(chain, run)
+    except RenderUnavailable as exc:
+        log(f"simulate: no animation: {exc} (--no-render says so in advance)")
+        return {}
 
 
 def _simulate_adaptive(args, spec, out: Path, log) -> int:
@@ -415,6 +447,18 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="derive and compile afresh, neither reading nor writing the cache "
         "($PDCODEGEN_CACHE_DIR, else $XDG_CACHE_HOME/pdcodegen or ~/.cache/pdcodegen)",
+    )
+    p.add_argument(
+        "--plant",
+        choices=("pdcodegen", "mujoco"),
+        default="pdcodegen",
+        help="what the sampled controller drives: pdcodegen's plant (default) or MuJoCo's model "
+        "of the robot's URDF/MJCF (writes OUTPUT/<name>/<controller>-mujoco/)",
+    )
+    p.add_argument(
+        "--no-render",
+        action="store_true",
+        help=f"no animation.gif / filmstrip.png of the motion (also: {NO_RENDER_VAR}=1)",
     )
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
     p.set_defaults(func=cmd_simulate)

@@ -36,6 +36,9 @@ from ..safe_text import visible
 
 SETTLING_THRESHOLD = 1e-3  # rad (or m): the issue's definition of "converged"
 CONTROLLERS = ("linear", "nonlinear")
+# what the sampled controller drives: pdcodegen's own plant (the generated forward dynamics
+# under RK4) or MuJoCo's model of the same robot file (simulate/mujoco_plant.py)
+PLANTS = ("pdcodegen", "mujoco")
 RTOL, ATOL = 1e-10, 1e-12
 # V may rise by this much (relative to V(0)) between samples and still count as non-increasing:
 # the integrator's own error, a few orders above RTOL, not a physical increase.
@@ -101,6 +104,7 @@ class SimulationResult:
     torque_limits: tuple[float, ...] | None = None
     saturation: bool = False  # the limits were applied to the plant
     cached: bool = False  # the generated code and compiled C came from the cache
+    plant: str = "pdcodegen"  # "mujoco": the sampled run's plant is MuJoCo's (mujoco_plant)
 
 
 @dataclass(frozen=True)
@@ -667,16 +671,23 @@ def simulate(
     build_folder: Path | None = None,
     saturation: bool = True,
     cache=None,
+    plant: str = "pdcodegen",
 ) -> SimulationResult:
     """Simulate the spec's scenario under one law along the chosen paths.
 
     `rate_hz` overrides the spec's C-path step rate. With `saturation` (the default) and
     `torque_limits` in the spec, the plant receives the saturated torque, as firmware applies it.
     `cache`: None or False builds the code afresh; True uses the user cache (`cache.Cache()`),
-    a `cache.Cache` that one; ignored when `build_folder` is given.
+    a `cache.Cache` that one; ignored when `build_folder` is given. `plant`: "mujoco" runs the
+    sampled C controller against MuJoCo's model of the robot instead (`mujoco_plant`; the
+    sampled path alone).
     """
     if controller not in CONTROLLERS:
         raise PdcodegenError(f"unknown controller {controller!r} (expected linear or nonlinear)")
+    if plant not in PLANTS:
+        raise PdcodegenError(f"unknown plant {plant!r} (expected {' or '.join(PLANTS)})")
+    if plant == "mujoco":
+        paths = ("c",)
     spec = laws.spec
     if spec.simulation is None:
         raise SpecError(
@@ -727,7 +738,13 @@ def simulate(
             runs["python"] = simulate_python(
                 code, controller, gains, x0, grid, log, saturate, cause=cause
             )
-        if "c" in paths:
+        if "c" in paths and plant == "mujoco":
+            from .mujoco_plant import simulate_mujoco
+
+            runs["c"] = simulate_mujoco(
+                code, spec, controller, gains, x0, steps, rate_hz, log, saturate=saturate
+            )
+        elif "c" in paths:
             runs["c"] = simulate_c(
                 code, controller, gains, x0, steps, rate_hz, log, saturate=saturate
             )
@@ -745,6 +762,8 @@ def simulate(
     metrics = compute_metrics(
         runs, names, controller, spec.name, t_final, rate_hz, kv_argument, limits, saturate
     )
+    if plant != "pdcodegen":  # said where it is not the default (existing outputs unchanged)
+        metrics["plant"] = plant
     return SimulationResult(
         spec.name,
         controller,
@@ -757,6 +776,7 @@ def simulate(
         torque_limits=limits,
         saturation=saturate,
         cached=cached,
+        plant=plant,
     )
 
 
@@ -846,6 +866,11 @@ def summary_lines(result: SimulationResult, joint_types: tuple[str, ...]) -> lis
     ref = result.runs.get("python") or result.runs["c"]
     sampled = "c" in result.runs and ref.path != "c"
     lines = []
+    if result.plant == "mujoco":
+        lines.append(
+            "plant: MuJoCo's model of the robot file (mj_step), driven by the generated C "
+            f"controller at {result.rate_hz:g} Hz with zero-order hold; the runs below are on it"
+        )
     for j, kind in zip(m["joints"], joint_types, strict=True):
         unit, torque_unit = ("rad", "N·m") if kind == "revolute" else ("m", "N")
         head = f"joint {j['joint']} ({visible(j['name'])})"

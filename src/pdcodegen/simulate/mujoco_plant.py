@@ -115,7 +115,7 @@ def _number(expr, values) -> float:
 
 def simulate_mujoco(code, spec, controller: str, gains, x0, steps: int, rate_hz: float, log,
                     saturate: bool = False):  # fmt: skip
-    """The sampled closed loop on MuJoCo's plant: a `closed_loop.Run` of path "mujoco"."""
+    """The sampled closed loop on MuJoCo's plant, as a `closed_loop.Run` of the sampled C path."""
     from ..mujoco_import import import_mujoco
 
     mujoco = import_mujoco()
@@ -175,6 +175,6 @@ def simulate_mujoco(code, spec, controller: str, gains, x0, steps: int, rate_hz:
             name = visible(spec.links[i].name)
             log(f"simulate: mujoco  joint {name} left the model's range at t = {when:.4g} s "
                 "(limits are off in this plant, as in pdcodegen's)")  # fmt: skip
-    run = Run("mujoco", t, q, dq, q_d, dq_d, tau)
+    run = Run("c", t, q, dq, q_d, dq_d, tau)  # the sampled C controller; the plant is MuJoCo
     run.tau_applied = applied
     return run
