@@ -311,3 +311,64 @@ def test_no_file_besides_the_description_is_opened(tmp_path, monkeypatch):
     assert len(chain.segments) == 3
     stripped = mjcf.strip("arm.xml", xml.encode()).text
     assert "file=" not in stripped and "mesh" not in stripped
+
+
+# The Panda's hand as Menagerie writes it (franka_emika_panda/panda.xml): two slide fingers past
+# the tip, coupled by an equality constraint off the chain.
+HAND = """
+                    <body name="link8" pos="0 0 0.107">
+                      <body name="hand" quat="0.9238795 0 0 -0.3826834">
+                        <inertial mass="0.73" pos="-0.01 0 0.03" diaginertia="0.001 0.0025 0.0017"/>
+                        <body name="left_finger" pos="0 0 0.0584">
+                          <inertial mass="0.015" pos="0 0 0"
+                              diaginertia="2.375e-6 2.375e-6 7.5e-7"/>
+                          <joint name="finger_joint1" type="slide" axis="0 1 0" range="0 0.04"/>
+                        </body>
+                        <body name="right_finger" pos="0 0 0.0584" quat="0 0 0 1">
+                          <inertial mass="0.015" pos="0 0 0"
+                              diaginertia="2.375e-6 2.375e-6 7.5e-7"/>
+                          <joint name="finger_joint2" type="slide" axis="0 1 0" range="0.01 0.04"/>
+                        </body>
+                      </body>
+                    </body>
+"""
+PANDA_WITH_HAND = PANDA_LIKE.replace(
+    '<site name="attachment_site" pos="0 0 0.107" quat="0.3826834 0 0 0.9238795"/>', HAND
+).replace(
+    "</actuator>",
+    '</actuator><equality><joint joint1="finger_joint1" joint2="finger_joint2"/></equality>',
+)
+
+
+def test_fingers_past_the_tip_are_held_and_merged(tmp_path):
+    path = tmp_path / "panda_hand.xml"
+    path.write_text(PANDA_WITH_HAND)
+    with load_only():
+        status, err, _ = run_cli(["derive", str(path), "-o", str(tmp_path / "x")])
+    assert status == 2 and "tip" in err, err  # two fingers part ways: the tip must be named
+    done = subprocess.run(
+        [sys.executable, "-m", "pdcodegen", "derive", str(path), "--tip", "hand", "-o",
+         str(tmp_path / "out")], capture_output=True, text=True, timeout=900,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    folder = tmp_path / "out" / "panda"
+    said = done.stderr  # the console says what was merged, as proof.md does
+    assert "<joint name='finger_joint2'> held at 0.01" in said  # its range excludes 0
+    assert said.count("merged into the last body") == 2 and "0.015 kg" in said
+    assert "finger" in (folder / "proof.md").read_text()
+    module = _module(folder, "panda")
+    # MuJoCo's full model, the fingers where they are held: the arm's block of M and its bias
+    model, _ = mjcf.compile_model("hand.xml", PANDA_WITH_HAND.encode())
+    model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
+    data = mujoco.MjData(model)
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        q, dq = rng.uniform(-2, 2, 7), rng.uniform(-2, 2, 7)
+        data.qpos[:7], data.qpos[7:] = q, (0.0, 0.01)
+        data.qvel[:7], data.qvel[7:] = dq, 0.0
+        mujoco.mj_forward(model, data)
+        mass = np.zeros((9, 9))
+        mujoco.mj_fullM(model, data, mass)
+        assert _relative(module.mass_matrix(q), mass[:7, :7]) < TOLERANCE
+        bias = module.coriolis_matrix(q, dq) @ dq + module.gravity(q)
+        assert _relative(bias, data.qfrc_bias[:7]) < TOLERANCE

@@ -17,6 +17,8 @@ geoms: such a body on the chain is an error naming it (give it an `<inertial>`).
 mesh file never stops a derivation, and no file besides the description is ever opened.
 
 Each chain body carries one hinge or slide joint; a body without joints is fixed to its parent.
+Moving bodies past the tip (a gripper's fingers) are held at their joints' zero (or the nearest
+end of a range without it) and merged into the last body, with a note, as for a URDF.
 The joint's axis passes through its `pos` in the body frame, so the joint frame is the body
 frame moved there, and the body's contents are placed back by the opposite translation. Free and
 ball joints, bodies with several joints, and equality constraints touching the chain are errors
@@ -28,6 +30,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
 import sympy as sp
 
 from ..errors import SpecError
@@ -358,10 +361,13 @@ def _check_equalities(m: _Model, chain: set[int], joints: set[int]) -> None:
 
 def _body_parts(m: _Model, b: int, prefix, on_chain: set, last: bool, notes: list):
     """Body `b` and every body welded to it (no joints), off the chain or the chain's next
-    fixed bodies; moving bodies hanging off the last body are left out with a note."""
+    fixed bodies. Moving bodies hanging off the last body (a gripper's fingers) are held at
+    their joint's zero (or the nearest end of its range) and merged, with a note: their mass
+    belongs to the arm's last body. Off an earlier body they are a branch: an error."""
     model = m.model
     parts = [Part(m.names[b], prefix, _inertial(m, b, notes))]
     for c in m.children[b]:
+        origin = _origin(model.body_pos[c], model.body_quat[c], m.path, m.where(c), notes)
         if m.moving(c):
             if c in on_chain:
                 continue
@@ -369,13 +375,48 @@ def _body_parts(m: _Model, b: int, prefix, on_chain: set, last: bool, notes: lis
                 raise _fail(
                     m.path, m.where(c),
                     "a moving body off the chain between base and tip (a branch): pdcodegen "
-                    "takes serial chains",
+                    "takes serial chains; choose base and tip around it",
                 )  # fmt: skip
-            notes.append(f"{m.where(c)} past the tip and the bodies it moves are not modelled")
+            held = _held(m, c, notes)
+            merged = _body_parts(m, c, (*prefix, origin, *held), on_chain, last, notes)
+            mass = sum(float(p.inertial.mass) for p in merged if p.inertial is not None)
+            names = ", ".join(visible(p.link)[:40] for p in merged)
+            notes.append(
+                f"{m.where(c)} past the tip held at its joint's position above and merged into "
+                f"the last body (bodies {names}; {mass:.6g} kg)"
+            )
+            parts += merged
             continue
-        origin = _origin(model.body_pos[c], model.body_quat[c], m.path, m.where(c), notes)
         parts += _body_parts(m, c, (*prefix, origin), on_chain, last, notes)
     return parts
+
+
+def _held(m: _Model, b: int, notes: list) -> tuple[Origin, ...]:
+    """The origins that place body `b`'s frame with each of its joints held at 0, or at the
+    nearest end of a limited range that excludes 0 (a hinge about its axis through its `pos`,
+    a slide along its axis)."""
+    model, mujoco = m.model, m.mujoco
+    out: list[Origin] = []
+    for j in range(int(model.body_jntadr[b]), int(model.body_jntadr[b] + model.body_jntnum[b])):
+        kind = int(model.jnt_type[j])
+        where = f"<joint name='{visible(m.joint_name(j))[:60]}'>"
+        if kind not in (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)):
+            raise _fail(m.path, where, "past the tip, only hinge and slide joints can be held")
+        low, high = (float(v) for v in model.jnt_range[j])
+        value = min(max(0.0, low), high) if model.jnt_limited[j] else 0.0
+        notes.append(f"{where} held at {value:.6g}")
+        if value == 0.0:
+            continue
+        axis = np.array(model.jnt_axis[j], dtype=float)
+        anchor = _lengths(model.jnt_pos[j], m.path, f"{where} pos", notes)
+        if kind == int(mujoco.mjtJoint.mjJNT_SLIDE):
+            out.append(Origin(_lengths(axis * value, m.path, f"{where} axis", notes), (0, 0, 0)))
+            continue
+        half = value / 2
+        quat = (math.cos(half), *(math.sin(half) * axis / np.linalg.norm(axis)))
+        turn = _origin((0.0, 0.0, 0.0), quat, m.path, where, notes)
+        out += [Origin(anchor, (0, 0, 0)), turn, _shift(anchor)]
+    return tuple(out)
 
 
 def read_mjcf(

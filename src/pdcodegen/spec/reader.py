@@ -754,14 +754,14 @@ def load_spec(
         # the plant of an outside simulator is built from a URDF, not from the xacro source
         spec = urdf_spec(str(path), expand(path, xacro_args), base, tip, lock)
         return dataclasses.replace(spec, description_file=None)
+    if suffix == ".xml":
+        return mjcf_spec(str(path), _read_urdf_file(str(path), "", path), base, tip)
     if base is not None or tip is not None:
         raise SpecError(
             str(path), "--base/--tip",
-            "apply to a .urdf or .xacro file given alone; a YAML spec names them in "
+            "apply to a .urdf, .xacro or MJCF .xml file given alone; a YAML spec names them in "
             "urdf: {file, base, tip}",
         )  # fmt: skip
-    if suffix == ".xml":
-        return mjcf_spec(str(path), _read_urdf_file(str(path), "", path))
     try:
         with path.open("rb") as file:
             data = file.read(limits.MAX_SPEC_BYTES + 1)  # bounded: even /dev/zero ends
@@ -1009,13 +1009,16 @@ def urdf_spec(
     )
 
 
-def mjcf_spec(path: str, data: bytes) -> RobotSpec:
-    """The spec an MJCF file alone gives: its chain from the world to the single arm's last
-    moving body, the model's gravity, armature, damping and frictionloss, actuator force limits,
-    the model's name made a C identifier; no gains, trajectory or simulation."""
+def mjcf_spec(
+    path: str, data: bytes, base: str | None = None, tip: str | None = None
+) -> RobotSpec:
+    """The spec an MJCF file alone gives: its chain from `base` (default the world) to `tip`
+    (default the single arm's last moving body), the model's gravity, armature, damping and
+    frictionloss, actuator force limits, the model's name made a C identifier; no gains,
+    trajectory or simulation."""
     from . import mjcf
 
-    chain, gravity = mjcf.read_mjcf(path, data)
+    chain, gravity = mjcf.read_mjcf(path, data, base, tip)
     name = urdf.c_identifier(chain.robot or Path(path).stem)
     if not name or len(name) > MAX_NAME:
         raise SpecError(
@@ -1040,6 +1043,7 @@ def mjcf_spec(path: str, data: bytes) -> RobotSpec:
         torque_limits=efforts,
         notes=chain.notes,
         description_file=path,
+        overrides=_overrides(None, base, tip),
     )
 
 
