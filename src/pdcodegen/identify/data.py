@@ -81,12 +81,13 @@ def _shown(text: str) -> str:
 def _read_text(path: Path) -> tuple[str, str]:
     import hashlib
 
+    from ..files import InputFileError, read_input
+
     try:
-        with path.open("rb") as handle:
-            data = handle.read(MAX_DATA_BYTES + 1)  # bounded: even /dev/zero ends
-    except OSError as exc:
-        raise DataError(path, "", f"cannot read the data file ({exc.strerror or exc})") from None
-    if len(data) > MAX_DATA_BYTES:
+        data = read_input(path, MAX_DATA_BYTES, "a data log")
+    except InputFileError as exc:
+        if not exc.too_large:
+            raise DataError(path, "", f"cannot read the data file ({exc})") from None
         raise DataError(
             path, "", f"larger than {MAX_DATA_BYTES:,} bytes; identify reads logs up to that size "
             "(decimate the log, or keep an excerpt that moves every joint)"
@@ -216,7 +217,7 @@ def read_log(path: str | Path, ndof: int) -> Log:
         bad = int(np.argmax(~(steps > 0))) + 1
         raise DataError(
             path, f"line {line_numbers[bad]}, column t", f"expected t to increase strictly, got "
-            f"{t[bad]!r} after {t[bad - 1]!r} on line {line_numbers[bad - 1]}"
+            f"{float(t[bad])!r} after {float(t[bad - 1])!r} on line {line_numbers[bad - 1]}"
         )  # fmt: skip
 
     def stack(prefix: str) -> np.ndarray:

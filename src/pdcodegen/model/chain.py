@@ -43,6 +43,12 @@ Vector3 = tuple[sp.Expr, sp.Expr, sp.Expr]
 _EXACT_DENOMINATORS = (1, 2, 3, 6)
 
 
+def _cheap_angle(angle: sp.Expr) -> bool:
+    """Whether sin and cos of a constant angle are exact and cheap (a multiple of pi/6)."""
+    ratio = angle / sp.pi
+    return bool(ratio.is_Rational and ratio.q in _EXACT_DENOMINATORS)
+
+
 @dataclass
 class ConstantTable:
     """Opaque constants of one chain: symbol -> value, and which pairs are (sin, cos) of one angle.
@@ -62,8 +68,7 @@ class ConstantTable:
         angle = sp.sympify(angle)
         if angle.free_symbols:  # a symbolic parameter (symbolic derivation): leave it to SymPy
             return sp.cos(angle), sp.sin(angle)
-        ratio = angle / sp.pi
-        if ratio.is_Rational and ratio.q in _EXACT_DENOMINATORS:
+        if _cheap_angle(angle):
             return sp.cos(angle), sp.sin(angle)
         if angle in self._angles:
             s, c = self._angles[angle]
@@ -222,34 +227,46 @@ class _UrdfFrames:
 
     def __init__(self, table: ConstantTable):
         self.table = table
-        self.scratch = ConstantTable()  # opaque pairs of the URDF's own angles: settled away
         self.frame = sp.eye(3)  # A_{i-1} (the base frame: A_0 = I, gravity stays as given)
+        # products of origin sequences already composed: the links of one body share their
+        # path's prefixes, so a body of N fixed links costs N compositions, not N^2 / 2
+        self._composed: dict[tuple, tuple[sp.Matrix, sp.Matrix]] = {(): (sp.eye(3), sp.zeros(3, 1))}
 
     def settle(self, expr) -> sp.Expr:
         """`expr` itself when it is exact and cheap (in Q(sqrt(3)), which holds the sin and cos
         of multiples of 30 degrees), else a rational of its 40-digit value."""
         expr = _expand(expr)
         radicals = {p.base for p in expr.atoms(sp.Pow) if not p.exp.is_Integer}
-        if not expr.free_symbols and radicals <= {3}:  # in Q(sqrt(3)): exact and cheap
-            return expr
-        values = {**self.scratch.values, **self.table.values}
-        return sp.Rational(str(sp.N(expr.xreplace(values), _DIGITS)))
+        if not expr.free_symbols and radicals <= {3} and not _grown(expr):
+            return expr  # in Q(sqrt(3)) with short rationals: exact and cheap
+        return _rational_value(expr.xreplace(self.table.values))
 
     def matrix(self, m: sp.Matrix) -> sp.Matrix:
         return m.applyfunc(self.settle)
 
     def origin(self, origin) -> tuple[sp.Matrix, sp.Matrix]:
-        roll, pitch, yaw = (self.scratch.cos_sin(a) for a in origin.rpy)
-        rotation = self.matrix(_rot_z(*yaw) * _rot_y(*pitch) * _rot_x(*roll))
+        if all(_cheap_angle(a) for a in origin.rpy):
+            roll, pitch, yaw = ((sp.cos(a), sp.sin(a)) for a in origin.rpy)
+            rotation = self.matrix(_rot_z(*yaw) * _rot_y(*pitch) * _rot_x(*roll))
+        else:  # the URDF's own angles are settled away at once, numerically (time linear in them)
+            roll, pitch, yaw = (
+                (sp.cos(a).evalf(_DIGITS + 10), sp.sin(a).evalf(_DIGITS + 10)) for a in origin.rpy
+            )
+            rotation = (_rot_z(*yaw) * _rot_y(*pitch) * _rot_x(*roll)).applyfunc(_rational_value)
         return rotation, sp.Matrix(origin.xyz)
 
     def origins(self, origins) -> tuple[sp.Matrix, sp.Matrix]:
         """The product of origins, each Tr(xyz) R(rpy): (rotation, translation)."""
-        rotation, translation = sp.eye(3), sp.zeros(3, 1)
-        for origin in origins:
-            r, t = self.origin(origin)
+        origins = tuple(origins)
+        done = len(origins)
+        while origins[:done] not in self._composed:
+            done -= 1
+        rotation, translation = self._composed[origins[:done]]
+        for i in range(done, len(origins)):
+            r, t = self.origin(origins[i])
             translation = self.matrix(translation + rotation * t)
             rotation = self.matrix(rotation * r)
+            self._composed[origins[: i + 1]] = (rotation, translation)
         return rotation, translation
 
     def angle(self, y, x, label: str) -> tuple[sp.Expr, sp.Expr]:
@@ -287,6 +304,26 @@ class _UrdfFrames:
         self.frame = frame
         z_angle = sp.Integer(0) if cos_a == 1 else None  # then phi = 0 too
         return placement, translation, z_angle, body
+
+
+# A rational constant of a URDF frame with more digits than this (in numerator or denominator)
+# is rounded to its 40-digit value: exact products of the file's decimals gain digits with every
+# fixed link composed, so a long fixed chain would carry numbers of thousands of digits
+_MAX_EXACT_DIGITS = 3 * _DIGITS
+_MAX_EXACT_BITS = int(_MAX_EXACT_DIGITS * 3.33)
+
+
+def _rational_value(expr: sp.Expr) -> sp.Rational:
+    """The rational of a constant's 40-digit value."""
+    return sp.Rational(str(sp.N(expr, _DIGITS)))
+
+
+def _grown(expr: sp.Expr) -> bool:
+    """Whether an exact constant holds a rational beyond `_MAX_EXACT_DIGITS` digits."""
+    return any(
+        max(abs(int(r.p)).bit_length(), int(r.q).bit_length()) > _MAX_EXACT_BITS
+        for r in expr.atoms(sp.Rational)
+    )
 
 
 def _transform(rotation: sp.Matrix, translation) -> sp.Matrix:

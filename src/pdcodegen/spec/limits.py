@@ -46,6 +46,24 @@ MAX_GAIN_SHAPES = 16  # each one adds its own proof obligations
 MAX_CLAIMS = 100
 MAX_REFERENCES = 10
 
+# --- URDF files ------------------------------------------------------------------------------
+
+# Links (and joints) of one URDF. Real descriptions have tens (the UR5e 11, a PR2 about 90, a
+# robot with its sensors and a gripper a few hundred); every link is read, checked and, on the
+# chain, merged into a body, linear in the count but at SymPy's speed (a body of 300 fixed links
+# takes about 10 s). Checked on the element counts, before anything else reads the file.
+MAX_URDF_LINKS = 500
+# Elements of any kind (visuals, collisions, materials, transmissions, gazebo tags), which the
+# format's own parser reads: a 5 MB file could otherwise hold a million empty elements.
+MAX_URDF_ELEMENTS = 50_000
+# A URDF number of smaller magnitude is 0: CAD exporters write zero as the round-off of their
+# own arithmetic (`rpy="3.1416 2.7629E-18 -4.9305E-36"`, products of inertia of 1e-20), which is
+# below any length, angle, mass or inertia of a robot (a 1 mg part 0.1 mm across has an inertia
+# of 1e-14 kg m^2) and, below 1e-30, beyond the magnitude limit. Each number taken as 0 is
+# listed in the proof report's notes and on the console. (A YAML spec keeps its own rule: a
+# number a person wrote below 1e-30 is refused, not guessed.)
+URDF_ZERO_BELOW = Decimal("1e-15")
+
 # --- expressions ---------------------------------------------------------------------------------
 
 # Characters in one expression (or in any string where a number is expected). The longest in the

@@ -29,6 +29,7 @@ from sympy.parsing.sympy_parser import parse_expr, standard_transformations
 
 from ..control.gain_shapes import GAIN_SHAPES, GainShape
 from ..errors import SpecError
+from ..files import InputFileError, read_input
 from ..safe_text import check_free_text, visible
 from . import limits, urdf
 from .urdf import Segment
@@ -698,12 +699,10 @@ def load_spec(path: str | Path) -> RobotSpec:
     if path.suffix.lower() == ".urdf":
         return urdf_spec(str(path), _read_urdf_file(str(path), "", path))
     try:
-        with path.open("rb") as file:
-            data = file.read(limits.MAX_SPEC_BYTES + 1)  # bounded: even /dev/zero ends
-    except OSError as exc:
-        raise SpecError(str(path), "", f"cannot read file ({exc.strerror})") from None
-    if len(data) > limits.MAX_SPEC_BYTES:
-        raise SpecError(str(path), "", _too_large_file())
+        data = read_input(path, limits.MAX_SPEC_BYTES, "a spec")
+    except InputFileError as exc:
+        problem = _too_large_file() if exc.too_large else f"cannot read file ({exc})"
+        raise SpecError(str(path), "", problem) from None
     try:  # the same text as Path.read_text: UTF-8 and universal newlines (the sha256 is of it)
         text = io.TextIOWrapper(io.BytesIO(data), encoding="utf-8").read()
     except UnicodeDecodeError as exc:
@@ -719,39 +718,31 @@ ROS_GRAVITY = (0, 0, -9.81)  # m/s^2: ROS's z-up base frame (REP 103)
 
 
 def _read_urdf_file(path: str, where: str, file: Path) -> bytes:
+    """The URDF's bytes; the size limit is checked (and reported) by `urdf.read_urdf`."""
     try:
-        with file.open("rb") as handle:
-            data = handle.read(urdf.MAX_URDF_BYTES + 1)
-    except OSError as exc:
-        raise SpecError(path, where, f"cannot read {visible(str(file))} ({exc.strerror})") from None
-    return data
+        return read_input(file, urdf.MAX_URDF_BYTES, "a URDF")
+    except InputFileError as exc:
+        if exc.too_large:
+            raise SpecError(str(file), "", f"a URDF is at most {urdf.MAX_URDF_BYTES} bytes") from None
+        shown = "it" if str(file) == path else visible(str(file))
+        raise SpecError(path, where, f"cannot read {shown} ({exc})") from None
 
 
 def _read_urdf_section(r: _Reader, node: Any) -> tuple[urdf.UrdfChain, bytes]:
-    """`urdf: {file, base, tip}`: the file is relative to the spec, and inside its folder."""
+    """`urdf: {file, base, tip}`: the file is absolute or relative to the spec's folder."""
     node = r.mapping(node, "urdf", {"file"}, {"base", "tip", "snap_angles"})
     snap = _read_flag(r, node, "snap_angles", default=True, where="urdf")
     text = r.text(node["file"], "urdf.file")
     written = Path(text)
-    if (
-        not text
-        or written.is_absolute()
-        or ".." in written.parts
-        or written.suffix.lower() != ".urdf"
-        or check_free_text(text)
-    ):
+    # only a .urdf is ever read, and only as a URDF (a regular file: `files.read_input`)
+    if not text or written.suffix.lower() != ".urdf" or check_free_text(text):
         raise r.fail(
             "urdf.file",
-            f"expected the relative path of a .urdf file in the spec's folder, got {_show(text)}",
+            f"expected the path of a .urdf file (absolute, or relative to the spec's folder), "
+            f"got {_show(text)}",
         )
     folder = Path(r.path).parent if r.path != "<spec>" else Path.cwd()
-    file = folder / written
-    try:
-        inside = file.resolve().is_relative_to(folder.resolve())
-    except OSError:
-        inside = False
-    if not inside:
-        raise r.fail("urdf.file", f"{_show(text)} leads outside the spec's folder (a link?)")
+    file = written if written.is_absolute() else folder / written
     data = _read_urdf_file(r.path, "urdf.file", file)
     base = r.text(node["base"], "urdf.base") if "base" in node else None
     tip = r.text(node["tip"], "urdf.tip") if "tip" in node else None

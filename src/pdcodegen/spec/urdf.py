@@ -21,6 +21,7 @@ from __future__ import annotations
 import re
 from contextvars import ContextVar
 from dataclasses import dataclass
+from decimal import Decimal
 
 import sympy as sp
 
@@ -37,7 +38,8 @@ MAX_URDF_BYTES = 5_000_000  # vendors' URDFs with comments are a few hundred kB
 SNAP_TOLERANCE = sp.Rational(3, 10**10)
 MOVING = {"revolute": "revolute", "continuous": "revolute", "prismatic": "prismatic"}
 _SNAP: ContextVar[bool] = ContextVar("snap", default=True)  # of the read in progress
-_NUMBER = re.compile(r"[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?")
+_FLUSHED: ContextVar[list[str]] = ContextVar("flushed")  # numbers taken as 0, where
+_NUMBER = re.compile(r"[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?", re.ASCII)
 
 
 @dataclass(frozen=True)
@@ -145,26 +147,41 @@ def _xml_root(path: str, text: str):
     except etree.XMLSyntaxError as exc:
         line = getattr(exc, "lineno", None)
         where = f"line {line}" if line else ""
-        raise _fail(path, where, f"malformed XML: {visible(str(exc))[:200]}") from None
+        message = str(exc)
+        if "XML_PARSE_HUGE" in message:  # libxml2's limits for untrusted documents
+            message = (
+                "elements nested more than 256 deep, or one text or name beyond 10 MB: the "
+                "limit of the XML parser for untrusted input"
+            )
+        raise _fail(path, where, f"malformed XML: {visible(message)[:200]}") from None
     if root.tag != "robot":
         raise _fail(path, f"<{visible(str(root.tag))[:40]}>", "expected a <robot> element")
     return root
 
 
 def _number(path: str, where: str, text) -> sp.Expr:
+    """An exact number; below `limits.URDF_ZERO_BELOW` in magnitude it is 0 (CAD exporters
+    write 2.7629E-18 for zero), recorded for the chain's note."""
     text = str(text).strip()
     if not _NUMBER.fullmatch(text) or len(text) > limits.MAX_NUMBER_CHARS:
-        raise _fail(path, where, f"expected a decimal number, got {visible(text)[:40]!r}")
+        ascii_hint = "" if text.isascii() else f" (ASCII digits 0-9), found {_escaped(text)}"
+        raise _fail(path, where, f"expected a decimal number{ascii_hint}, got {_quoted(text)}")
+    magnitude = Decimal(text.lstrip("+-"))  # exact and cheap at any exponent
+    if magnitude and magnitude < limits.URDF_ZERO_BELOW:
+        flushed = _FLUSHED.get(None)
+        if flushed is not None:
+            flushed.append(f"{where} {visible(text)}")
+        return sp.Integer(0)
     problem = limits.literal_problem(text.lstrip("+-"))
     if problem:
-        raise _fail(path, where, f"{problem}, got {visible(text)[:40]!r}")
+        raise _fail(path, where, f"{problem}, got {_quoted(text)}")
     return sp.Rational(text)
 
 
 def _triple(path: str, where: str, text: str | None, default: str) -> tuple:
     parts = (text if text is not None else default).split()
     if len(parts) != 3:
-        raise _fail(path, where, f"expected three numbers, got {visible(str(text))[:60]!r}")
+        raise _fail(path, where, f"expected 3 numbers, got {_quoted(str(text))}")
     return tuple(_number(path, where, p) for p in parts)
 
 
@@ -221,43 +238,18 @@ def read_urdf(
     path: str, data: bytes, base: str | None = None, tip: str | None = None, snap: bool = True
 ) -> UrdfChain:
     """The serial chain of the URDF `data` (the file's bytes) between `base` and `tip`;
-    `snap`: rpy angles within `SNAP_TOLERANCE` of a multiple of pi/6 are taken as it."""
+    `snap`: rpy angles within `SNAP_TOLERANCE` of a multiple of pi/6 are taken as it.
+
+    Every check that bounds the work comes first, each linear in the file: its size, then the
+    element counts (`limits.MAX_URDF_*`), then the link graph (one tree), then every number
+    attribute's syntax, and only then the format's own parser and the chain."""
     text = _checked_text(path, data)
     root = _xml_root(path, text)
+    links, joints = _elements(path, root)
+    children, parent_joint = _tree(path, links, joints)
+    _check_number_syntax(path, root)
     _parse_with_urdf_parser_py(path, text)
-    links = {}
-    for link in root.findall("link"):
-        name = link.get("name")
-        if not name:
-            raise _fail(path, "<link>", "a link without a name")
-        if name in links:
-            raise _fail(path, f"link '{_name(link)}'", "appears twice")
-        links[name] = link
-    joints = {}
-    children: dict[str, list] = {name: [] for name in links}
-    parent_joint: dict[str, object] = {}
-    for joint in root.findall("joint"):
-        where = f"joint '{_name(joint)}'"
-        kind = joint.get("type", "")
-        if kind in ("floating", "planar"):
-            raise _fail(path, where, f"{kind} joints are not supported (a serial arm only)")
-        if kind not in (*MOVING, "fixed"):
-            raise _fail(path, where, f"unknown joint type {visible(kind)[:20]!r}")
-        parent_el, child_el = joint.find("parent"), joint.find("child")
-        parent = parent_el.get("link") if parent_el is not None else None
-        child = child_el.get("link") if child_el is not None else None
-        for role, link in (("parent", parent), ("child", child)):
-            if link not in links:
-                shown = visible(str(link))[:60]
-                raise _fail(path, where, f"its {role} link {shown!r} does not exist")
-        if child in parent_joint:
-            raise _fail(path, where, f"link '{visible(child)}' has two parent joints")
-        joints[joint.get("name")] = joint
-        children[parent].append(joint)
-        parent_joint[child] = joint
     roots = [name for name in links if name not in parent_joint]
-    if len(roots) != 1:
-        raise _fail(path, "<robot>", f"expected one root link, found {len(roots)}")
     base = base or roots[0]
     if base not in links:
         raise _fail(path, "base", f"no link named {visible(base)[:60]!r}")
@@ -266,17 +258,228 @@ def read_urdf(
     if tip not in links:
         raise _fail(path, "tip", f"no link named {visible(tip)[:60]!r}")
     chain = _path(path, base, tip, parent_joint)
+    moving = sum(joint.get("type") in MOVING for joint in chain)
+    if moving > limits.MAX_LINKS:  # before any number of the chain is read
+        raise _fail(
+            path, "<robot>",
+            f"{moving} moving joints between '{visible(base)[:40]}' and '{visible(tip)[:40]}'; "
+            f"at most {limits.MAX_LINKS} are supported (see Limits in docs/spec-format.md)",
+        )  # fmt: skip
     for joint in chain:  # only the chain's joints are driven; a gripper's beyond it may mimic
         if joint.find("mimic") is not None:
             where = f"joint '{_name(joint)}'"
             raise _fail(path, where, "mimic joints are not supported (every joint is driven)")
     notes: list[str] = []
+    flushed: list[str] = []
     _SNAP.set(snap)
+    _FLUSHED.set(flushed)
     segments = _segments(path, chain, links, children, notes)
     if not segments:
         between = f"'{visible(base)}' and '{visible(tip)}'"
         raise _fail(path, "<robot>", f"no moving joint between {between}")
+    if flushed:
+        notes.append(_flush_note(flushed))
     return UrdfChain(path, root.get("name", ""), base, tip, tuple(segments), tuple(notes))
+
+
+def _flush_note(flushed: list[str]) -> str:
+    shown = "; ".join(flushed[:3]) + ("; ..." if len(flushed) > 3 else "")
+    return (
+        f"{len(flushed)} number{'s' if len(flushed) > 1 else ''} of magnitude below "
+        f"{limits.URDF_ZERO_BELOW} taken as 0 (CAD round-off of zero): {shown}"
+    )
+
+
+def _elements(path: str, root) -> tuple[dict, dict]:
+    """The <link> and <joint> elements by name, counted against the limits first."""
+    counted = (
+        ("elements", sum(1 for _ in root.iter()), limits.MAX_URDF_ELEMENTS),
+        ("<link> elements", len(root.findall("link")), limits.MAX_URDF_LINKS),
+        ("<joint> elements", len(root.findall("joint")), limits.MAX_URDF_LINKS),
+    )
+    for what, count, most in counted:
+        if count > most:
+            raise _fail(
+                path, "<robot>",
+                f"{count} {what}; a URDF may have at most {most} (see Limits in "
+                "docs/spec-format.md)",
+            )  # fmt: skip
+    links: dict = {}
+    for link in root.findall("link"):
+        name = link.get("name")
+        if not name:
+            raise _fail(path, _line(link, "<link>"), "a link without a name")
+        if name in links:
+            raise _fail(path, _line(link, f"link '{_name(link)}'"), "appears twice")
+        links[name] = link
+    joints: dict = {}
+    for joint in root.findall("joint"):
+        name = joint.get("name")
+        if not name:
+            raise _fail(path, _line(joint, "<joint>"), "a joint without a name")
+        if name in joints:
+            raise _fail(path, _line(joint, f"joint '{_name(joint)}'"), "appears twice")
+        joints[name] = joint
+    return links, joints
+
+
+def _line(element, where: str) -> str:
+    line = getattr(element, "sourceline", None)
+    return f"line {line}, {where}" if line else where
+
+
+def _tree(path: str, links: dict, joints: dict) -> tuple[dict, dict]:
+    """children (link -> its child joints) and parent_joint (link -> its parent joint), once
+    the links and joints are checked to form one tree: every joint names two existing links,
+    no link has two parents, one root, no cycle. Iterative: a 10,000-link chain is fine."""
+    children: dict[str, list] = {name: [] for name in links}
+    parent_joint: dict[str, object] = {}
+    for joint in joints.values():
+        where = _line(joint, f"joint '{_name(joint)}'")
+        kind = joint.get("type", "")
+        if kind in ("floating", "planar"):
+            raise _fail(path, where, f"{kind} joints are not supported (a serial arm only)")
+        if kind not in (*MOVING, "fixed"):
+            raise _fail(
+                path, where,
+                f"unknown joint type {visible(kind)[:20]!r} (expected revolute, continuous, "
+                "prismatic or fixed)",
+            )  # fmt: skip
+        ends = {}
+        for role in ("parent", "child"):
+            element = joint.find(role)
+            link = element.get("link") if element is not None else None
+            if link is None:
+                raise _fail(path, where, f"expected a <{role} link=\"...\"> element")
+            if link not in links:
+                shown = visible(str(link))[:60]
+                raise _fail(path, where, f"its {role} link {shown!r} does not exist")
+            ends[role] = link
+        parent, child = ends["parent"], ends["child"]
+        if parent == child:
+            raise _fail(path, where, f"link '{visible(child)[:60]}' is its own parent (a cycle)")
+        if child in parent_joint:
+            other = _name(parent_joint[child])
+            raise _fail(
+                path, where,
+                f"link '{visible(child)[:60]}' has two parent joints ('{other}' and "
+                f"'{_name(joint)}'): a URDF is a tree",
+            )  # fmt: skip
+        children[parent].append(joint)
+        parent_joint[child] = joint
+    roots = [name for name in links if name not in parent_joint]
+    if len(roots) > 1:
+        shown = ", ".join(f"'{visible(r)[:40]}'" for r in roots[:4])
+        more = f" and {len(roots) - 4} more" if len(roots) > 4 else ""
+        raise _fail(
+            path, "<robot>",
+            f"{len(roots)} root links (links no joint has as its child): {shown}{more}; a URDF "
+            "is one tree: connect them by joints or remove the ones not used",
+        )  # fmt: skip
+    reached = set(roots)
+    stack = list(roots)
+    while stack:
+        for joint in children[stack.pop()]:
+            child = joint.find("child").get("link")
+            reached.add(child)
+            stack.append(child)
+    if len(reached) < len(links):  # the links left are on, or hang below, a cycle
+        start = next(name for name in links if name not in reached)
+        raise _fail(path, "<robot>", _cycle(start, parent_joint))
+    return children, parent_joint
+
+
+def _cycle(start: str, parent_joint: dict) -> str:
+    """The cycle above `start` (every link has one parent, so following them must loop)."""
+    order, seen, link = [], {}, start
+    while link not in seen:
+        seen[link] = len(order)
+        order.append(link)
+        link = parent_joint[link].find("parent").get("link")
+    loop = order[seen[link]:][::-1]  # parent first
+    shown = [f"'{visible(name)[:30]}'" for name in loop[:6]]
+    if len(loop) > 6:
+        shown.append(f"... ({len(loop)} links)")
+    joints = ", ".join(f"'{_name(parent_joint[name])}'" for name in loop[:3])
+    return (
+        f"the joints form a cycle: links {' -> '.join(shown)} -> '{visible(loop[0])[:30]}' "
+        f"(joints {joints}{', ...' if len(loop) > 3 else ''}); a URDF is a tree, fix the "
+        "<parent link> of one of them"
+    )
+
+
+# The number attributes `urdf_parser_py` reads (with `float`), and how many numbers each holds:
+# checked first, so that a bad one is reported with its element, not as the parser's
+# "could not convert string to float" or "Invalid vector length"
+_NUMBER_ATTRIBUTES = {
+    "origin": {"xyz": 3, "rpy": 3},
+    "axis": {"xyz": 3},
+    "mass": {"value": 1},
+    "inertia": dict.fromkeys(("ixx", "ixy", "ixz", "iyy", "iyz", "izz"), 1),
+    "limit": dict.fromkeys(("effort", "velocity", "lower", "upper"), 1),
+    "dynamics": dict.fromkeys(("damping", "friction"), 1),
+    "safety_controller": dict.fromkeys(
+        ("soft_lower_limit", "soft_upper_limit", "k_position", "k_velocity"), 1
+    ),
+    "calibration": dict.fromkeys(("rising", "falling", "reference_position"), 1),
+    "mimic": dict.fromkeys(("multiplier", "offset"), 1),
+    "box": {"size": 3},
+    "cylinder": dict.fromkeys(("radius", "length"), 1),
+    "sphere": {"radius": 1},
+    "color": {"rgba": 4},
+}
+_WORDS = {1: "a number", 3: "3 numbers", 4: "4 numbers"}
+
+
+def _check_number_syntax(path: str, root) -> None:
+    for tag, attributes in _NUMBER_ATTRIBUTES.items():
+        for element in root.iter(tag):
+            for key, count in attributes.items():
+                value = element.get(key)
+                if value is None:
+                    continue
+                parts = value.split()
+                if len(parts) == count and all(_FLOAT.fullmatch(p) for p in parts):
+                    continue
+                bad = next((p for p in parts if not _FLOAT.fullmatch(p)), None)
+                problem = f"expected {_WORDS[count]}"
+                if bad is not None and not bad.isascii():
+                    problem += f" (ASCII digits 0-9), found {_escaped(bad)}"
+                raise _fail(
+                    path, _owner(element, f"<{tag} {key}>"),
+                    f"{problem}, got {_quoted(value)}",
+                )  # fmt: skip
+    mesh_scale = [e for e in root.iter("mesh") if e.get("scale") is not None]
+    for element in mesh_scale:  # one number or three
+        parts = element.get("scale").split()
+        if len(parts) not in (1, 3) or not all(_FLOAT.fullmatch(p) for p in parts):
+            raise _fail(
+                path, _owner(element, "<mesh scale>"),
+                f"expected 1 or 3 numbers, got {_quoted(element.get('scale'))}",
+            )  # fmt: skip
+
+
+# what `float` takes and a URDF writes; `_number` is stricter where the chain needs the value
+_FLOAT = re.compile(r"[+-]?(?:(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?|inf|nan)", re.IGNORECASE | re.ASCII)
+
+
+def _owner(element, what: str) -> str:
+    """`line L, joint 'j3' <origin rpy>`: the element's line and the link or joint holding it."""
+    owner = element.getparent()
+    while owner is not None and owner.tag not in ("link", "joint", "robot"):
+        owner = owner.getparent()
+    inside = f"{owner.tag} '{_name(owner)}' " if owner is not None and owner.tag != "robot" else ""
+    return _line(element, f"{inside}{what}")
+
+
+def _escaped(text: str) -> str:
+    """Non-ASCII characters as escapes, so a look-alike digit shows what it is."""
+    return repr(text[:12].encode("ascii", "backslashreplace").decode("ascii"))
+
+
+def _quoted(text: str) -> str:
+    text = visible(str(text))
+    return repr(text if len(text) <= 40 else text[:37] + "...")
 
 
 def _parse_with_urdf_parser_py(path: str, text: str) -> None:
@@ -405,13 +608,16 @@ def _segments(path: str, chain: list, links: dict, children: dict, notes: list) 
 
 
 def _body(path, link, prefix, links, children, on_chain, last, notes) -> tuple[Part, ...]:
-    """`link` and every link fixed to it (off the chain, or the chain's next fixed links).
+    """`link` and every link fixed to it (off the chain, or the chain's next fixed links), in
+    depth-first order; iterative, so a long fixed chain costs no recursion.
 
     Moving joints hanging off the last body (a gripper's fingers past the tip) are not part of
     the chain: left out, with a note. Off any earlier body they are a branch: an error."""
     parts = [Part(link, prefix, _inertial(path, links[link], notes))]
-    for joint in children[link]:
-        child = joint.find("child").get("link")
+    # (joint, the path to its parent link): visited in document order, depth first
+    stack = [(joint, prefix) for joint in reversed(children[link])]
+    while stack:
+        joint, prefix = stack.pop()
         if joint.get("type") != "fixed":
             if id(joint) in on_chain:
                 continue
@@ -426,6 +632,9 @@ def _body(path, link, prefix, links, children, on_chain, last, notes) -> tuple[P
                 "(their mass is not in the last body)"
             )
             continue
+        child = joint.find("child").get("link")
         origin = _origin(path, f"joint '{_name(joint)}'", joint.find("origin"), notes)
-        parts += _body(path, child, (*prefix, origin), links, children, on_chain, last, notes)
+        path_to_child = (*prefix, origin)
+        parts.append(Part(child, path_to_child, _inertial(path, links[child], notes)))
+        stack.extend((below, path_to_child) for below in reversed(children[child]))
     return tuple(parts)
