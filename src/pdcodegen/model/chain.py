@@ -32,7 +32,9 @@ sin^2 + cos^2 = 1 as the only relation used, so no angle ever turns into nested 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from fractions import Fraction
 
+import mpmath
 import sympy as sp
 
 from ..spec import RobotSpec
@@ -248,25 +250,28 @@ class _UrdfFrames:
         if all(_cheap_angle(a) for a in origin.rpy):
             roll, pitch, yaw = ((sp.cos(a), sp.sin(a)) for a in origin.rpy)
             rotation = self.matrix(_rot_z(*yaw) * _rot_y(*pitch) * _rot_x(*roll))
-        else:  # the URDF's own angles are settled away at once, numerically (time linear in them)
-            roll, pitch, yaw = (
-                (sp.cos(a).evalf(_DIGITS + 10), sp.sin(a).evalf(_DIGITS + 10)) for a in origin.rpy
-            )
-            rotation = (_rot_z(*yaw) * _rot_y(*pitch) * _rot_x(*roll)).applyfunc(_rational_value)
+        else:  # the URDF's own angles are settled away at once, in 50-digit arithmetic
+            with mpmath.workdps(_DIGITS + 10):
+                roll, pitch, yaw = ((mpmath.cos(v), mpmath.sin(v)) for v in map(_mpf, origin.rpy))
+                product = [mpmath.matrix(m.tolist()) for m in (_rot_z(*yaw), _rot_y(*pitch),
+                                                                _rot_x(*roll))]  # fmt: skip
+                product = product[0] * product[1] * product[2]
+                rotation = sp.Matrix(3, 3, [_rational_value(sp.Float(product[i, j], _DIGITS + 10))
+                                            for i in range(3) for j in range(3)])  # fmt: skip
         return rotation, sp.Matrix(origin.xyz)
 
     def origins(self, origins) -> tuple[sp.Matrix, sp.Matrix]:
         """The product of origins, each Tr(xyz) R(rpy): (rotation, translation)."""
-        origins = tuple(origins)
-        done = len(origins)
-        while origins[:done] not in self._composed:
+        keys = tuple(map(id, origins))  # the origins are the spec's own objects, alive throughout
+        done = len(keys)
+        while keys[:done] not in self._composed:
             done -= 1
-        rotation, translation = self._composed[origins[:done]]
-        for i in range(done, len(origins)):
+        rotation, translation = self._composed[keys[:done]]
+        for i in range(done, len(keys)):
             r, t = self.origin(origins[i])
-            translation = self.matrix(translation + rotation * t)
-            rotation = self.matrix(rotation * r)
-            self._composed[origins[: i + 1]] = (rotation, translation)
+            translation = self.matrix(translation + _product(rotation, t))
+            rotation = self.matrix(_product(rotation, r))
+            self._composed[keys[: i + 1]] = (rotation, translation)
         return rotation, translation
 
     def angle(self, y, x, label: str) -> tuple[sp.Expr, sp.Expr]:
@@ -311,6 +316,29 @@ class _UrdfFrames:
 # fixed link composed, so a long fixed chain would carry numbers of thousands of digits
 _MAX_EXACT_DIGITS = 3 * _DIGITS
 _MAX_EXACT_BITS = int(_MAX_EXACT_DIGITS * 3.33)
+
+
+def _product(a: sp.Matrix, b: sp.Matrix) -> sp.Matrix:
+    """a * b; in integer arithmetic when every entry is rational (SymPy's own matrix product
+    costs milliseconds, and a body of hundreds of fixed links composes hundreds)."""
+    if not all(x.is_Rational for x in (*a, *b)):
+        return a * b
+    left = [[Fraction(int(a[i, k].p), int(a[i, k].q)) for k in range(a.cols)] for i in range(a.rows)]
+    right = [[Fraction(int(b[k, j].p), int(b[k, j].q)) for j in range(b.cols)]
+             for k in range(b.rows)]  # fmt: skip
+    out = [
+        sum((left[i][k] * right[k][j] for k in range(a.cols)), Fraction(0))
+        for i in range(a.rows)
+        for j in range(b.cols)
+    ]
+    return sp.Matrix(a.rows, b.cols, [sp.Rational(f.numerator, f.denominator) for f in out])
+
+
+def _mpf(value: sp.Expr):
+    """A constant angle as an mpmath number at the working precision."""
+    return mpmath.mpf(sp.Float(value, mpmath.mp.dps)) if not value.is_Rational else (
+        mpmath.mpf(int(value.p)) / int(value.q)
+    )
 
 
 def _rational_value(expr: sp.Expr) -> sp.Rational:

@@ -49,10 +49,10 @@ MAX_REFERENCES = 10
 # --- URDF files ------------------------------------------------------------------------------
 
 # Links (and joints) of one URDF. Real descriptions have tens (the UR5e 11, a PR2 about 90, a
-# robot with its sensors and a gripper a few hundred); every link is read, checked and, on the
-# chain, merged into a body, linear in the count but at SymPy's speed (a body of 300 fixed links
-# takes about 10 s). Checked on the element counts, before anything else reads the file.
-MAX_URDF_LINKS = 500
+# humanoid with hands about 100); every link is read, checked and, on the chain, merged into a
+# body, in time linear in the count but at SymPy's speed (a body of 250 fixed links takes 10 to
+# 30 s on a loaded machine). Checked on the element counts, before anything else reads the file.
+MAX_URDF_LINKS = 250
 # Elements of any kind (visuals, collisions, materials, transmissions, gazebo tags), which the
 # format's own parser reads: a 5 MB file could otherwise hold a million empty elements.
 MAX_URDF_ELEMENTS = 50_000
