@@ -14,7 +14,7 @@ import traceback
 from pathlib import Path
 
 from . import __version__
-from .errors import PdcodegenError, SpecError
+from .errors import PdcodegenError, SpecError, error_line, one_line, shortened
 from .safe_text import visible
 
 EXIT_OK, EXIT_REFUTED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
@@ -38,14 +38,24 @@ def _positive_rate(text: str) -> float:
     return value
 
 
+def _load(path: str, args):
+    """The spec at `path`, its warnings printed on stderr (unless --quiet)."""
+    from .spec import load_spec
+
+    spec = load_spec(path)
+    if not getattr(args, "quiet", False):
+        for warning in spec.warnings:
+            print(error_line(PdcodegenError(warning), label="warning"), file=sys.stderr)
+    return spec
+
+
 def cmd_derive(args) -> int:
     from .output import check_replaceable
     from .pipeline import derive_controller
-    from .spec import load_spec
 
     names = {}
     for path in args.spec:  # every spec and output folder is checked before anything is written
-        spec = load_spec(path)
+        spec = _load(path, args)
         spec.require_values("code generation")
         if spec.name in names:
             raise PdcodegenError(
@@ -74,10 +84,9 @@ def cmd_prove(args) -> int:
     from .output import check_replaceable, write_result
     from .pipeline import manifest_fields
     from .prove.obligations import prove
-    from .spec import load_spec
 
     log = _log(args.quiet)
-    spec = load_spec(args.spec)
+    spec = _load(args.spec, args)
     out = Path(args.output) / spec.name / "proof"
     check_replaceable(out)
     report = prove(build_control_laws(build_model(spec)), log=log)
@@ -100,11 +109,11 @@ def cmd_simulate(args) -> int:
     from .pipeline import manifest_fields
     from .simulate.closed_loop import metrics_json, simulate, summary_lines, trajectory_csv
     from .simulate.plots import cached_figures, require_matplotlib
-    from .spec import load_spec
 
     require_matplotlib()
     log = _log(args.quiet)
-    spec = load_spec(args.spec)
+    spec = _load(args.spec, args)
+    spec.require_simulation(args.controller)  # every missing field at once, before any work
     out = Path(args.output) / spec.name / args.controller
     check_replaceable(out)
     if args.controller == "adaptive":
@@ -189,7 +198,6 @@ def cmd_identify(args) -> int:
     from .identify.spec_writer import check_spec, check_target, identified_spec, write_new_file
     from .output import check_replaceable, write_result
     from .pipeline import manifest_fields
-    from .spec import load_spec
 
     log = _log(args.quiet)
     if args.window is not None and not (
@@ -199,7 +207,7 @@ def cmd_identify(args) -> int:
             f"--window: expected a positive number of seconds, at most {MAX_WINDOW_S:g}, "
             f"got {args.window:g}"
         )
-    spec = load_spec(args.spec)
+    spec = _load(args.spec, args)
     spec.require_values("identification")
     out = Path(args.output) / spec.name / "identify"
     check_replaceable(out)
@@ -233,7 +241,8 @@ class _Parser(argparse.ArgumentParser):
     """argparse, but a usage error is one line on stderr and exit status 2."""
 
     def error(self, message: str):
-        self.exit(EXIT_BAD_INPUT, f"pdcodegen: error: {visible(message)} (see {self.prog} -h)\n")
+        line = error_line(PdcodegenError(message), suffix=f" (see {one_line(self.prog)} -h)")
+        self.exit(EXIT_BAD_INPUT, line + "\n")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -368,20 +377,18 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _one_line(text: str) -> str:
-    return visible(" ".join(str(text).split()))
-
-
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
     except PdcodegenError as exc:
-        print(f"pdcodegen: error: {_one_line(exc)}", file=sys.stderr)
+        print(error_line(exc), file=sys.stderr)
         return exc.exit_status
     except OSError as exc:  # the environment: a full or read-only disk, a missing tool, ...
-        where = f"{exc.filename}: " if exc.filename else ""
-        print(f"pdcodegen: error: {_one_line(where + (exc.strerror or str(exc)))}", file=sys.stderr)
+        problem = exc.strerror or str(exc)
+        if exc.filename:
+            problem = f"{shortened(one_line(exc.filename), 120, keep_end=True)}: {problem}"
+        print(error_line(PdcodegenError(problem)), file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("pdcodegen: interrupted", file=sys.stderr)
@@ -391,12 +398,12 @@ def main(argv: list[str] | None = None) -> int:
         # one of pdcodegen's own modules failing to import is our bug
         package = (exc.name or "").split(".")[0]
         if package and package != "pdcodegen":
-            print(
-                f"pdcodegen: error: the Python package {package!r} is missing or does not "
-                f"import ({_one_line(exc)[:200]}); install pdcodegen with its dependencies "
-                "(pip install -c constraints.txt .)",
-                file=sys.stderr,
+            problem = PdcodegenError(
+                f"the Python package {package!r} is missing or does not import "
+                f"({shortened(one_line(exc), 100)}); install pdcodegen with its dependencies "
+                "(pip install -c constraints.txt .)"
             )
+            print(error_line(problem), file=sys.stderr)
             return EXIT_BAD_INPUT
         return _internal_error(exc, args.debug)
     except Exception as exc:  # noqa: BLE001 - anything else is our bug: say so, in one line
@@ -407,8 +414,11 @@ def _internal_error(exc: BaseException, debug: bool) -> int:
     if debug:
         traceback.print_exception(exc)
     print(
-        f"pdcodegen: internal error: {type(exc).__name__}: {_one_line(exc)[:300]} "
-        "(please report it; run with --debug for the traceback)",
+        error_line(
+            PdcodegenError(f"{type(exc).__name__}: {one_line(exc)}"),
+            label="internal error",
+            suffix=" (please report it; run with --debug for the traceback)",
+        ),
         file=sys.stderr,
     )
     return EXIT_INTERNAL

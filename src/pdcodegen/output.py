@@ -189,14 +189,28 @@ def _recover(parent: Path, target: Path) -> None:
         shutil.rmtree(p, ignore_errors=True)
 
 
-def _write_tree(folder: Path, files: dict[str, bytes]) -> None:
+# what to do about the errors of the environment a write meets most
+_WRITE_HINTS = {
+    errno.EFBIG: ": the file size limit (ulimit -f) is below the file's size; raise it",
+    errno.ENOSPC: ": the disk is full; free space or write elsewhere (-o)",
+    errno.EDQUOT: ": the disk quota is exceeded; free space or write elsewhere (-o)",
+}
+
+
+def _write_tree(folder: Path, files: dict[str, bytes], target: Path) -> None:
+    """`files` into `folder` (the staging copy of `target`, named in errors)."""
     for rel, data in sorted(files.items()):
         path = folder / rel
         path.parent.mkdir(parents=True, exist_ok=True)
-        with open(path, "wb") as handle:
-            handle.write(data)
-            handle.flush()
-            os.fsync(handle.fileno())
+        try:
+            with open(path, "wb") as handle:
+                handle.write(data)
+                handle.flush()
+                os.fsync(handle.fileno())
+        except OSError as exc:  # a write's own error names no file ("File too large", ENOSPC)
+            if exc.filename is None:
+                exc.filename = str(target / rel)  # the file as the result will hold it
+            raise
     os.chmod(folder, 0o755)
 
 
@@ -234,7 +248,7 @@ def write_result(target: str | Path, files: dict[str, bytes | str], **about) -> 
             check_replaceable(target)
             staging = Path(tempfile.mkdtemp(prefix=f"{_STAGING}{target.name}-", dir=parent))
             try:
-                _write_tree(staging, data)
+                _write_tree(staging, data, target)
                 old = _swap_in(staging, target)
             except BaseException:
                 shutil.rmtree(staging, ignore_errors=True)
@@ -243,7 +257,8 @@ def write_result(target: str | Path, files: dict[str, bytes | str], **about) -> 
                 shutil.rmtree(old, ignore_errors=True)
     except OSError as exc:
         where = exc.filename or parent
+        hint = _WRITE_HINTS.get(exc.errno, "")
         raise OutputError(
-            f"{_shown(Path(where))}: cannot write the output ({exc.strerror or exc})"
+            f"{_shown(Path(where))}: cannot write the output ({exc.strerror or exc}){hint}"
         ) from None
     return target

@@ -36,6 +36,8 @@ def derive_controller(
 
     stage = _Stages(log)
     log(f"derive: {spec.name}: {spec.ndof} joints, {spec.kinematics} kinematics")
+    for note in spec.notes:  # how the input was read (also in proof.md)
+        log(f"derive: note: {note}")
     with stage("model: kinematic chain and control laws"):
         laws = build_control_laws(build_model(spec))
     with stage("kernels: recursive algorithms in CasADi"):

@@ -18,6 +18,7 @@ from importlib import metadata
 
 import numpy as np
 
+from ..spec.limits import UNLIMITED_TORQUE
 from .closed_loop import SETTLING_THRESHOLD, SimulationResult, never_increases
 
 FIGURES = ("position", "velocity", "error", "error_log", "torque", "lyapunov")
@@ -207,7 +208,7 @@ def scenario_figures(result: SimulationResult, joint_types: tuple[str, ...]) -> 
         if result.saturation and ref.tau_applied is not None:
             ax.plot(ref.t, ref.tau_applied[:, i], "C2--", lw=1.0, label="applied (saturated)")
         ax.plot(ref.t, ref.feedback[:, i], "C3", lw=1.0, label="feedback -Kp e - Kv ė")
-        if limits is not None:
+        if limits is not None and limits[i] < UNLIMITED_TORQUE:  # a joint without one: no line
             unit = _torque_unit(joint_types[i])
             ax.axhline(limits[i], color="k", lw=0.9, ls="-.")
             ax.axhline(-limits[i], color="k", lw=0.9, ls="-.", label=f"limit ±{limits[i]:g} {unit}")

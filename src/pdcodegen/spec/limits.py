@@ -64,6 +64,14 @@ MAX_URDF_ELEMENTS = 50_000
 # number a person wrote below 1e-30 is refused, not guessed.)
 URDF_ZERO_BELOW = Decimal("1e-15")
 
+# The torque limit of a URDF joint without <limit effort> when other joints have one: none in
+# effect (finite, so the generated code carries no infinity), and a warning names the joint.
+UNLIMITED_TORQUE = 10**30
+# Warnings (not errors) for values that are possible but usually a mistake: a link heavier than
+# this (kg) is more likely grams or a typo than an arm's link (a 1,000 kg payload robot's
+# heaviest link is a few hundred kg).
+SUSPICIOUS_LINK_MASS = 1000
+
 # --- expressions ---------------------------------------------------------------------------------
 
 # Characters in one expression (or in any string where a number is expected). The longest in the

@@ -51,6 +51,12 @@ _NAME_RE = re.compile(r"[a-z][a-z0-9_]*")
 _PARAM_RE = re.compile(r"[A-Za-z][A-Za-z0-9_]*")
 # a unit follows a space, a digit or ')': so a parameter named `grad` or `theta_deg` stays a name
 _UNIT_RE = re.compile(r"^(?P<value>.+?)(?:(?<=[0-9.)])\s*|\s+)(?P<unit>deg|rad)$")
+# a unit on a number literal inside an angle expression (`30 deg * sin(t)`)
+_INNER_UNIT_RE = re.compile(
+    r"(?<![\w.])(?P<number>(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?)\s*"
+    r"(?P<unit>deg|rad)\b",
+    re.ASCII,
+)
 _RESERVED = {"t", "pi", "E", "I", "S", "N", "O", "Q"}
 # the derivation's own symbols (q_i, dq_i, s_i = sin q_i, c_i = cos q_i): a parameter with such a
 # name would be the same SymPy symbol and silently merge with them
@@ -78,6 +84,21 @@ _FUNCTIONS = {
 _SHOW = reprlib.Repr()
 _SHOW.maxlevel, _SHOW.maxstring, _SHOW.maxother, _SHOW.maxlong = 2, 60, 60, 40
 _SHOW.maxlist = _SHOW.maxdict = _SHOW.maxtuple = _SHOW.maxset = 4
+
+
+def _non_ascii(token: str, text: str) -> str:
+    """What a non-ASCII character in an expression is, escaped, and what to write instead."""
+    import unicodedata
+
+    ch = next(c for c in token if not c.isascii())
+    name = unicodedata.name(ch, "")
+    digit = unicodedata.digit(ch, None)
+    hint = (
+        f"write the ASCII digit {digit}" if digit is not None
+        else "write numbers with the ASCII digits 0-9 and names in ASCII letters"
+    )  # fmt: skip
+    shown = ascii(text[:40])
+    return f"expected ASCII, found U+{ord(ch):04X}{f' {name}' if name else ''} in {shown}: {hint}"
 
 
 def _has_unit(node: Any) -> bool:
@@ -213,6 +234,9 @@ class RobotSpec:
     inputs: tuple[tuple[str, str], ...] = ()
     # how the input was interpreted where a reader should know (URDF angles taken as exact ...)
     notes: tuple[str, ...] = ()
+    # values that are allowed but usually a mistake (gravity pointing up, a 3,000 kg link): the
+    # CLI prints them on stderr (not with --quiet)
+    warnings: tuple[str, ...] = ()
     # parameters the generated code takes at run time (`runtime:`), in the spec's order, and
     # those of them the admissible set keeps >= 0 (they set a mass, an inertia or a drive)
     runtime: tuple[sp.Symbol, ...] = ()
@@ -282,6 +306,35 @@ class RobotSpec:
     @property
     def free_parameters(self) -> tuple[sp.Symbol, ...]:
         return tuple(s for s, v in self.parameters.items() if v is None)
+
+    def require_simulation(self, controller: str) -> None:
+        """Raise one SpecError listing every field `simulate --controller CONTROLLER` needs
+        and the spec lacks (not one per run)."""
+        needed = {
+            "simulation": "t_final",
+            "trajectory": "q_d",
+            f"controller.{controller}": "its gains",
+        }
+        missing = [
+            f"{key} ({what})"
+            for key, what in needed.items()
+            if (key == "simulation" and self.simulation is None)
+            or (key == "trajectory" and self.trajectory is None)
+            or (key.startswith("controller.") and not self._has_controller(controller))
+        ]
+        if missing:
+            fields = ", ".join(k.split(" ")[0] for k in missing)
+            raise SpecError(
+                self.path,
+                fields,
+                f"missing: `simulate --controller {controller}` needs {', '.join(missing)} "
+                "(see docs/spec-format.md)",
+            )
+
+    def _has_controller(self, controller: str) -> bool:
+        if controller == "adaptive":
+            return self.adaptive is not None
+        return controller in self.controllers
 
     def require_values(self, purpose: str) -> None:
         """Raise a SpecError naming the first parameter left symbolic (null): `purpose` needs it."""
@@ -428,6 +481,12 @@ class _Reader:
                 raise self.fail(where, f"a unit ({unit['unit']}) is only allowed on angles")
             text = unit["value"]
             scale = sp.pi / 180 if unit["unit"] == "deg" else sp.Integer(1)
+        if angle and "deg" not in self.symbols and "rad" not in self.symbols:
+            # a unit inside an expression, on a number: `30 deg * sin(t)` is (30*pi/180)*sin(t)
+            text = _INNER_UNIT_RE.sub(
+                lambda m: f"({m['number']}*pi/180)" if m["unit"] == "deg" else f"({m['number']})",
+                text,
+            )
         key = (text, scale, allow_time, allow_q)
         if key in self._parsed:
             return self._parsed[key]
@@ -526,9 +585,12 @@ class _Reader:
                 if tok.string in ("deg", "rad") and tok.string not in names:
                     raise self.fail(
                         where,
-                        f"misplaced unit {tok.string!r} in {_show(text)} "
-                        f"(expected '<number or expression> {tok.string}')",
+                        f"misplaced unit {tok.string!r} in {_show(text)} (a unit follows a "
+                        f"number, '30 {tok.string} * sin(t)', or ends an angle: "
+                        f"'(90/3) {tok.string}'; units only in angle fields)",
                     )
+                if not tok.string.isascii():
+                    raise self.fail(where, _non_ascii(tok.string, text))
                 if tok.string not in names and tok.string in self.parameter_names:
                     raise self.fail(
                         where,
@@ -542,6 +604,8 @@ class _Reader:
                 continue
             if tok.type == tokenize.OP and tok.string in _OPERATORS:
                 continue
+            if not tok.string.isascii():
+                raise self.fail(where, _non_ascii(tok.string, text))
             raise self.fail(
                 where,
                 f"expected a number or expression of + - * / ** and parameters, "
@@ -624,7 +688,24 @@ class _UniqueKeyLoader(yaml.SafeLoader):
         return super().construct_yaml_int(node)
 
 
+    def construct_object(self, node, deep=False):
+        # a constructor's own ValueError (a date like 2001-02-30) gets the node's position
+        try:
+            return super().construct_object(node, deep=deep)
+        except (ValueError, OverflowError) as exc:
+            raise yaml.constructor.ConstructorError(
+                None, None, f"a value cannot be read ({_clip(str(exc), 80)})", node.start_mark
+            ) from None
+
+
 _UniqueKeyLoader.add_constructor("tag:yaml.org,2002:int", _UniqueKeyLoader.construct_yaml_int)
+
+
+def _reader_position(text: str, position: int) -> str:
+    """`line L, column C` of a character offset (PyYAML's reader reports only the offset)."""
+    before = text[:position]
+    line = before.count("\n") + 1
+    return f"line {line}, column {position - (before.rfind(chr(10)) + 1) + 1}"
 
 
 def _check_expanded_size(root: yaml.Node) -> None:
@@ -795,8 +876,50 @@ def _urdf_links(
             )
         )
     efforts = [segment.effort for segment in chain.segments]
-    limits_ = tuple(efforts) if all(e is not None for e in efforts) else None
+    limits_ = None
+    if any(e is not None for e in efforts):  # a joint without one is not limited, said so
+        unlimited = sp.Integer(limits.UNLIMITED_TORQUE)
+        limits_ = tuple(unlimited if e is None else e for e in efforts)
     return tuple(links), limits_
+
+
+def _urdf_effort_warnings(chain: urdf.UrdfChain) -> list[str]:
+    missing = [s.joint for s in chain.segments if s.effort is None]
+    if not missing or len(missing) == len(chain.segments):
+        return []
+    shown = ", ".join(f"'{visible(j)[:40]}'" for j in missing[:4])
+    return [
+        f"{visible(chain.file)}: joint{'s' if len(missing) > 1 else ''} {shown} "
+        f"{'have' if len(missing) > 1 else 'has'} no <limit effort>: not torque-limited (limit "
+        f"{limits.UNLIMITED_TORQUE:.0e}); the other joints keep their limits (torque_limits: "
+        "in a spec sets them all)"
+    ]
+
+
+def _model_warnings(path: str, kinematics: str, gravity, links, values: dict) -> list[str]:
+    """Allowed values that are usually a mistake (printed as warnings, not errors)."""
+    out = []
+    g = [sp.sympify(x).xreplace(values) for x in gravity]
+    if kinematics != "planar" and all(x.is_number for x in g):
+        gx, gy, gz = (float(x) for x in g)
+        if gz > 0 and gz >= max(abs(gx), abs(gy)):
+            out.append(
+                f"{visible(path)}: gravity [{gx:g}, {gy:g}, {gz:g}] points up (+z): gravity is "
+                "the acceleration of free fall, [0, 0, -9.81] in a z-up base frame"
+            )
+    for i, link in enumerate(links):
+        mass = sp.sympify(link.mass).xreplace(values)
+        if mass.is_number and float(mass) > limits.SUSPICIOUS_LINK_MASS:
+            where = (
+                f"the body of joint '{visible(link.segment.joint)[:40]}'"
+                if link.segment is not None
+                else f"links[{i}].mass"
+            )
+            out.append(
+                f"{visible(path)}: {where}: {float(mass):g} kg is heavier than an arm's link "
+                f"(above {limits.SUSPICIOUS_LINK_MASS} kg): masses are in kg"
+            )
+    return out
 
 
 def urdf_spec(path: str, data: bytes) -> RobotSpec:
@@ -827,6 +950,10 @@ def urdf_spec(path: str, data: bytes) -> RobotSpec:
         links=links,
         torque_limits=efforts,
         notes=chain.notes,
+        warnings=tuple(
+            _urdf_effort_warnings(chain)
+            + _model_warnings(path, "urdf", ROS_GRAVITY, links, {})
+        ),
     )
 
 
@@ -853,6 +980,14 @@ def _parse_spec(text: str, path: str) -> RobotSpec:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else ""
         problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        if isinstance(exc, yaml.reader.ReaderError):  # a character YAML does not allow
+            where = _reader_position(text, exc.position)
+            problem = (
+                f"the character U+{exc.character:04X} is not allowed in YAML (control "
+                "characters other than tab and newline); remove it"
+                if isinstance(exc.character, int)
+                else "invalid text"
+            )
         if isinstance(exc, _LimitError):
             kind, problem = "YAML too large", f"{problem} (see Limits in docs/spec-format.md)"
         elif isinstance(exc, yaml.constructor.ConstructorError):
@@ -884,6 +1019,13 @@ def _parse_spec(text: str, path: str) -> RobotSpec:
     bootstrap = _Reader(path, {})
     from_urdf = isinstance(tree, dict) and "urdf" in tree
     if from_urdf:  # the robot from a URDF file; the spec adds what a URDF lacks
+        for key in ("kinematics", "links"):
+            if key in tree:
+                raise bootstrap.fail(
+                    key,
+                    f"a spec with urdf: takes its kinematics and links from the URDF; remove "
+                    f"{key}: (or urdf:, to describe the robot in the spec)",
+                )
         bootstrap.mapping(tree, "", {"name", "urdf"}, common_optional | {"gravity", "joints"})
     else:
         bootstrap.mapping(tree, "", {"name", "kinematics", "gravity", "links"}, common_optional)
@@ -936,7 +1078,7 @@ def _parse_spec(text: str, path: str) -> RobotSpec:
     trajectory = None
     if "trajectory" in tree:
         traj = r.mapping(tree["trajectory"], "trajectory", {"q_d"}, set())
-        trajectory = r.vector(traj["q_d"], "trajectory.q_d", n, allow_time=True)
+        trajectory = _read_trajectory(r, traj["q_d"], tuple(link.joint == "revolute" for link in links))
     revolute = tuple(link.joint == "revolute" for link in links)
     simulation = (
         _read_simulation(r, tree["simulation"], revolute) if "simulation" in tree else None
@@ -951,6 +1093,9 @@ def _parse_spec(text: str, path: str) -> RobotSpec:
         r, tree.get("runtime"), parameters, links, gravity, regressor
     )
     believed = _read_believed(r, tree.get("simulation"), runtime, nonnegative)
+    warnings = _model_warnings(path, kinematics, gravity, links, r.values)
+    if from_urdf and "torque_limits" not in tree:
+        warnings = _urdf_effort_warnings(chain) + warnings
 
     return RobotSpec(
         path=path,
@@ -976,6 +1121,7 @@ def _parse_spec(text: str, path: str) -> RobotSpec:
         adaptive=adaptive,
         believed=believed,
         regressor=regressor,
+        warnings=tuple(warnings),
     )
 
 
@@ -1382,6 +1528,19 @@ def _read_simulation(r: _Reader, node: Any, revolute: tuple[bool, ...]) -> Simul
         dq0=r.vector(node.get("dq0", zeros), "simulation.dq0", n),
         rate_hz=rate_hz,
         claims=tuple(claims),
+    )
+
+
+def _read_trajectory(r: _Reader, node: Any, revolute: tuple[bool, ...]) -> tuple:
+    """q_d(t), one expression of t per joint; angles (units allowed) for revolute joints."""
+    where = "trajectory.q_d"
+    if not isinstance(node, list):
+        raise r.fail(where, f"expected a list, got {_kind(node)}")
+    if len(node) != len(revolute):
+        raise r.fail(where, f"expected {len(revolute)} entries, got {len(node)}")
+    return tuple(
+        r.scalar(v, f"{where}[{i}]", angle=rot, allow_time=True)
+        for i, (v, rot) in enumerate(zip(node, revolute, strict=True))
     )
 
 
