@@ -433,7 +433,7 @@ def test_a_motion_that_excites_nothing_is_bad_input(tmp_path, capsys, monkeypatc
     run = _identify(capsys, TWOLINK, data, tmp_path / "out")
     assert run.status == 2, run.stderr
     assert (
-        "does not excite every base parameter: the column-scaled regressor's condition number is"
+        "does not excite every base parameter: the scaled regressor's condition number is"
         in run.stderr
         and "least excited: " in run.stderr
     )

@@ -130,7 +130,7 @@ HOSTILE_YAML = [
     ("list-key", "? [a, b]\n: 1\n", "line 1", "a mapping key must be a name, found a list"),
     ("mapping-key", "? {a: 1}\n: 1\n", "line 1", "found a mapping"),
     ("int-4301-digits", "name: " + "9" * 4301 + "\n", "line 1", "an integer of 4301"),
-    ("impossible-date", "name: 2001-02-30\n", "YAML error", "day is out of range"),
+    ("impossible-date", "name: 2001-02-30\n", "line 1, column 7", "YAML error: a value cannot be read (day is out of range"),
     ("nodes", "name: [" + ", ".join(["1"] * 20_001) + "]\n", "line 1", "more than 20000"),
 ]
 
@@ -159,11 +159,11 @@ def test_file_size_limit(tmp_path, changes):
         parse_spec("#" * (limits.MAX_SPEC_BYTES + 1))
 
 
-def test_a_device_file_is_read_only_up_to_the_limit(tmp_path):
+def test_a_device_file_is_refused_before_reading(tmp_path):
     if not Path("/dev/zero").exists():
         pytest.skip("no /dev/zero")
     start = time.perf_counter()
-    with pytest.raises(SpecError, match="at most"):
+    with pytest.raises(SpecError, match="a character device, not a regular file"):
         load_spec("/dev/zero")
     assert time.perf_counter() - start < SECONDS
 

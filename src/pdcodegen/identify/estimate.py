@@ -107,10 +107,9 @@ def least_squares(function, base: BaseParameters, states: States, data_path: str
         weakest = np.argsort(-np.abs(vt[-1]))[:3]
         listed = ", ".join(names[k] for k in weakest)
         raise DataError(
-            data_path, "", f"the logged motion does not excite every base parameter: the "
-            f"column-scaled regressor's condition number is {condition:.3g} (above "
-            f"{MAX_CONDITION:.0e}); least excited: {listed}. Log a richer motion (every joint "
-            "moving, several frequencies, velocities and accelerations)"
+            data_path, "", f"does not excite every base parameter: the scaled regressor's "
+            f"condition number is {condition:.3g} (above {MAX_CONDITION:.0e}); least excited: "
+            f"{listed[:60]}. Log a richer motion (all joints, several frequencies)"
         )  # fmt: skip
     scaled = solve_triangular(r11, factor[:r, r])
     values = scaled / norms
