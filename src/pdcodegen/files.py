@@ -51,13 +51,17 @@ def read_input(path: str | Path, limit: int, what: str = "an input file") -> byt
     try:
         fd = os.open(path, flags)
     except OSError as exc:
+        try:  # a socket cannot be opened at all (ENXIO): say what it is, not "no such device"
+            mode = os.stat(path).st_mode
+        except OSError:
+            mode = None
+        if mode is not None and not stat.S_ISREG(mode):
+            raise InputFileError(_not_regular(mode, what)) from None
         raise InputFileError(exc.strerror or str(exc)) from None
     try:
         info = os.fstat(fd)
         if not stat.S_ISREG(info.st_mode):
-            raise InputFileError(
-                f"{_kind(info.st_mode)}, not a regular file; {what} must be a regular file"
-            )
+            raise InputFileError(_not_regular(info.st_mode, what))
         if info.st_size > limit:
             raise InputFileError(_too_large(info.st_size, limit, what), too_large=True)
         os.set_blocking(fd, True)  # a regular file: reads never block anyway
@@ -76,6 +80,10 @@ def read_input(path: str | Path, limit: int, what: str = "an input file") -> byt
     if len(data) > limit:
         raise InputFileError(_too_large(len(data), limit, what), too_large=True)
     return data
+
+
+def _not_regular(mode: int, what: str) -> str:
+    return f"{_kind(mode)}, not a regular file; {what} must be a regular file"
 
 
 def _too_large(size: int, limit: int, what: str) -> str:
