@@ -251,6 +251,44 @@ def random_urdf(
     )
 
 
+def long_chain_urdf(fixed: int, moving: int = 1, seed: int = 0) -> str:
+    """`moving` revolute joints from `base_link`, then `fixed` links in a row, each fixed to the
+    one before with a random origin and carrying a random <inertial>: the hostile long chains
+    of a limits test (`fixed` in the thousands) or a long body to merge (a few hundred)."""
+    rng = np.random.default_rng(seed)
+
+    def inertial() -> str:
+        xyz, rpy = _triple(rng.uniform(-0.1, 0.1, 3)), _triple(rng.uniform(-1, 1, 3))
+        s2 = rng.uniform(0.001, 0.01, 3)
+        moments = (s2[1] + s2[2], s2[0] + s2[2], s2[0] + s2[1])
+        return (
+            f'<inertial><origin xyz="{xyz}" rpy="{rpy}"/><mass value="{_num(rng.uniform(0.1, 2))}"/>'
+            f'<inertia ixx="{_num(moments[0])}" ixy="0" ixz="0" iyy="{_num(moments[1])}" iyz="0" '
+            f'izz="{_num(moments[2])}"/></inertial>'
+        )
+
+    out = ['<?xml version="1.0"?>', f'<robot name="long chain {fixed} {moving}">',
+           '  <link name="base_link"/>']  # fmt: skip
+    previous = "base_link"
+    for i in range(moving):
+        out.append(f'  <link name="m{i}">{inertial()}</link>')
+        out.append(
+            f'  <joint name="j{i}" type="revolute"><parent link="{previous}"/><child link="m{i}"/>'
+            f'<origin xyz="0 0 0.1" rpy="{_triple(rng.uniform(-1, 1, 3))}"/><axis xyz="0 0 1"/>'
+            '<limit effort="10" velocity="1" lower="-3" upper="3"/></joint>'
+        )
+        previous = f"m{i}"
+    for i in range(fixed):
+        out.append(f'  <link name="f{i}">{inertial()}</link>')
+        out.append(
+            f'  <joint name="fixed{i}" type="fixed"><parent link="{previous}"/>'
+            f'<child link="f{i}"/><origin xyz="{_triple(rng.uniform(-0.05, 0.05, 3))}" '
+            f'rpy="{_triple(rng.uniform(-1, 1, 3))}"/></joint>'
+        )
+        previous = f"f{i}"
+    return "\n".join([*out, "</robot>", ""])
+
+
 def random_urdf_spec_yaml(
     urdf_file: str,
     base: str,

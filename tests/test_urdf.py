@@ -45,6 +45,8 @@ from random_urdf import (
 )
 from spec_mutator import load_only, run_cli
 
+from pdcodegen.errors import SpecError
+
 ROOT = Path(__file__).resolve().parents[1]
 TESTS = Path(__file__).resolve().parent
 UR5E = ROOT / "derive" / "ur5e.urdf"
@@ -156,7 +158,16 @@ def _named(root: Path) -> Case:
     return Case(spec, "my_robot_2", text, chain_joints(text), None)
 
 
+def _cad_round_off(root: Path) -> Case:
+    """A vendor-like URDF as CAD exporters write it: zeros as 2.7629E-18, -4.9305E-36, ...
+    (Kinova's own rpy), which Pinocchio reads as written and pdcodegen takes as 0."""
+    spec = root / "cad.urdf"
+    spec.write_text(CAD_ROUND_OFF)
+    return Case(spec, "tiny", CAD_ROUND_OFF, chain_joints(CAD_ROUND_OFF), None)
+
+
 CASES = {f"random-{n}-{seed}": _random_case(n, seed) for n, seed in RANDOM} | {
+    "cad-round-off": _cad_round_off,
     "ur5e": _ur5e,
     "sub-chain": _sub_chain,
     "side-branches": _side_branches,
@@ -599,3 +610,171 @@ def test_a_robot_name_that_is_no_c_identifier_is_refused(tmp_path, name):
         status, err, seconds = run_cli(["derive", str(path), "-o", str(out), "--quiet"])
     _assert_one_line(status, err, seconds, [path], out)
     _contains(err, ["name"])
+
+
+# --- the link graph: one tree, or one line naming the links and joints ------------------------
+
+
+def _reparented(text: str, joint: str, parent: str) -> str:
+    """`text` with the <parent link> of `joint` changed (one edit, as a user's typo)."""
+    root = ET.fromstring(text)
+    element = next(j for j in root.findall("joint") if j.get("name") == joint)
+    element.find("parent").set("link", parent)
+    return ET.tostring(root, encoding="unicode")
+
+
+# joint3's parent made link5, its own descendant: link3 ... link5 are a cycle apart from the root
+# (the defect: a 2-joint robot instead of 6, silently); the chain's other links stay a tree
+DISCONNECTED_CYCLE = _reparented(random_urdf(361, 6), "joint3", "link5")
+STRAY_ROOT = '\n  <link name="stray_marker"/>'
+SECOND_PARENT = """
+  <joint name="j_extra" type="fixed"><parent link="base_link"/><child link="l2"/></joint>"""
+UNKNOWN_CHILD = """
+  <joint name="j_ghost" type="fixed"><parent link="l2"/><child link="ghost_link"/></joint>"""
+DUPLICATE_JOINT = """
+  <joint name="j1" type="fixed"><parent link="l2"/><child link="l3"/></joint>
+  <link name="l3"/>"""
+DEEP_XML = '\n  <link name="deep">' + "<a>" * 300 + "</a>" * 300 + "</link>"
+VISUAL = '\n  <link name="l3"><visual><origin xyz="0.1 zero 0"/><geometry><box size="1 1 1"/>'
+VISUAL += '</geometry></visual></link>\n  <joint name="j3f" type="fixed"><parent link="l2"/>'
+VISUAL += '<child link="l3"/></joint>'
+
+REFUSED_URDF |= {
+    "disconnected-cycle": (DISCONNECTED_CYCLE, ["cycle", ["link3", "link4", "link5"]]),
+    "own-parent": (tiny_urdf(j2_parent="l2"), ["j2", "l2", "own parent"]),
+    "two-root-links": (tiny_urdf(extra=STRAY_ROOT), ["stray_marker", "root"]),
+    "two-parent-joints": (tiny_urdf(extra=SECOND_PARENT), ["l2", "j2", "j_extra"]),
+    "unknown-child-link": (tiny_urdf(extra=UNKNOWN_CHILD), ["j_ghost", "ghost_link"]),
+    "joint-named-twice": (tiny_urdf(extra=DUPLICATE_JOINT), ["j1", "twice"]),
+    # numbers `urdf_parser_py` would report without their element
+    "comma-decimal-rpy": (
+        tiny_urdf().replace('rpy="1.5707963267948966 0 0"', 'rpy="1,5 0"'),
+        ["joint 'j2' <origin rpy>", "3 numbers", "'1,5 0'", "line "],
+    ),
+    "two-number-axis": (tiny_urdf(axis="0 1"), ["joint 'j2' <axis xyz>", "3 numbers"]),
+    "word-in-a-visual-origin": (
+        tiny_urdf(extra=VISUAL), ["link 'l3' <origin xyz>", "3 numbers", "zero"]
+    ),
+    "arabic-indic-digit-mass": (
+        tiny_urdf(l2=INERTIAL.format(mass="\u0661")), ["link 'l2'", "<mass value>", "\\u0661"]
+    ),
+    "xml-nested-300-deep": (tiny_urdf(extra=DEEP_XML), ["nested more than 256", "line"]),
+}
+
+
+def test_no_urdf_message_is_the_parsers_own(tmp_path):
+    """The cases above, each answered in our words: urdf_parser_py's and lxml's messages name
+    no element (`could not convert string to float`, `Invalid vector length`, the libxml2
+    option `XML_PARSE_HUGE`)."""
+    for vector in ("comma-decimal-rpy", "two-number-axis", "word-in-a-visual-origin",
+                   "xml-nested-300-deep"):  # fmt: skip
+        path = tmp_path / f"{vector}.urdf"
+        path.write_text(REFUSED_URDF[vector][0])
+        with load_only():
+            status, err, _ = run_cli(["derive", str(path), "-o", str(tmp_path / "o"), "--quiet"])
+        assert status == 2, err
+        for leak in ("could not convert", "Invalid vector", "XML_PARSE_HUGE", "not a valid URDF"):
+            assert leak not in err, err
+
+
+def test_a_cycle_holding_base_and_tip_is_refused_quickly(tmp_path):
+    """Before: `derive` walked the cycle without end, its memory growing."""
+    (tmp_path / "robot.urdf").write_text(DISCONNECTED_CYCLE)
+    spec = tmp_path / "spec.yaml"
+    for base, tip in (("link3", "link5"), ("link4", None), ("base_link", "link4")):
+        spec.write_text(
+            "name: cyclic\nurdf: {file: robot.urdf, base: " + base
+            + (f", tip: {tip}" if tip else "") + "}\n"
+        )  # fmt: skip
+        out = tmp_path / "out"
+        with load_only():
+            status, err, seconds = run_cli(["derive", str(spec), "-o", str(out), "--quiet"])
+        _assert_one_line(status, err, seconds, [tmp_path / "robot.urdf"], out)
+        _contains(err, ["cycle", "<parent link>"])
+
+
+# --- limits: checked on the counts, before any work --------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "fixed, moving, expected",
+    [
+        (10_000, 1, ["elements", "at most 50000"]),
+        (0, 8_000, ["elements", "at most 50000"]),
+        (300, 1, ["302 <link> elements", "at most 250"]),
+        (0, 21, ["21 moving joints", "at most 20"]),
+    ],
+    ids=["10000-fixed-links", "8000-moving-links", "300-fixed-links", "21-moving-joints"],
+)
+def test_long_chains_are_refused_quickly_naming_the_limit(tmp_path, fixed, moving, expected):
+    from random_urdf import long_chain_urdf
+
+    path = tmp_path / "long.urdf"
+    path.write_text(long_chain_urdf(fixed, moving))
+    out = tmp_path / "out"
+    with load_only():
+        status, err, seconds = run_cli(["derive", str(path), "-o", str(out), "--quiet"])
+    _assert_one_line(status, err, seconds, [path], out)
+    _contains(err, [*expected, "Limits"])
+
+
+def test_a_body_of_many_fixed_links_is_merged_in_bounded_time(tmp_path):
+    """240 fixed links behind one moving joint (under the limit): merged exactly enough in
+    bounded time (before: 300 of them were still being merged after 400 s), and the body is
+    Pinocchio's, which merges fixed links too: the same mass, distance of the COM from the
+    joint and principal moments (frame-invariant: our frame turns z onto the axis)."""
+    from random_urdf import long_chain_urdf
+
+    from pdcodegen.model.chain import build_chain
+    from pdcodegen.spec import load_spec
+
+    text = long_chain_urdf(240, 1, seed=5)
+    path = tmp_path / "body.urdf"
+    path.write_text(text)
+    start = time.perf_counter()
+    chain = build_chain(load_spec(str(path)))
+    assert time.perf_counter() - start < 120
+    (body,) = chain.bodies
+    model = pin.buildModelFromXML(text)
+    theirs = model.inertias[1]
+    assert float(body.mass) == pytest.approx(theirs.mass, rel=1e-12)
+    com = np.array([float(x) for x in body.com])
+    assert np.linalg.norm(com) == pytest.approx(np.linalg.norm(theirs.lever), rel=1e-9)
+    ours = np.linalg.eigvalsh(np.array(body.inertia.evalf(20), dtype=float))
+    np.testing.assert_allclose(ours, np.linalg.eigvalsh(theirs.inertia), rtol=1e-9)
+
+
+# --- CAD round-off: numbers below 1e-15 are zero, with a note ---------------------------------
+
+CAD_ROUND_OFF = (
+    tiny_urdf()
+    .replace('rpy="0 0 0"/><axis', 'rpy="3.1416 2.7629E-18 -4.9305E-36"/><axis', 1)
+    .replace('xyz="0.3 0 0"', 'xyz="0.3 -1.2E-17 4.4E-34"', 1)
+    .replace('ixz="-0.002"', 'ixz="-3.3E-40"')
+)
+
+
+@pytest.mark.parametrize("case", ["cad-round-off"])
+def test_cad_round_off_is_taken_as_zero_and_said_so(derivations, case):
+    """Before: "expected 0 or a magnitude of at least 1e-30" (Kinova's URDF refused). The
+    kernels agree with Pinocchio on the file as written (the comparison test above, same case);
+    the proof report lists what was taken as 0."""
+    from pdcodegen.spec import load_spec
+
+    built, folder = derivations(case)
+    (note,) = [n for n in load_spec(str(built.spec)).notes if "taken as 0" in n]
+    assert note.startswith("6 numbers of magnitude below 1e-15 taken as 0"), note
+    assert "joint 'j1' <origin rpy> 2.7629E-18" in note, note
+    proof = (folder / "proof.md").read_text()
+    assert "taken as 0 (CAD round-off of zero)" in proof
+    assert "-4.9305E-36" in proof or "-4.9305E-36" in note
+
+
+def test_a_yaml_spec_keeps_refusing_numbers_below_the_magnitude_limit(tmp_path):
+    """The flush is for URDF numbers (written by programs); a person's 1e-31 in a spec is
+    still refused, not guessed."""
+    from pdcodegen.spec.reader import parse_spec
+
+    text = (ROOT / "derive" / "onelink.yaml").read_text()
+    with pytest.raises(SpecError, match="at least 1e-30"):
+        parse_spec(re.sub(r"(\n\s*m: )[^\n#]*", r"\g<1>1e-31", text, count=1), "x.yaml")

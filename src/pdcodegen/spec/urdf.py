@@ -286,7 +286,7 @@ def _flush_note(flushed: list[str]) -> str:
     shown = "; ".join(flushed[:3]) + ("; ..." if len(flushed) > 3 else "")
     return (
         f"{len(flushed)} number{'s' if len(flushed) > 1 else ''} of magnitude below "
-        f"{limits.URDF_ZERO_BELOW} taken as 0 (CAD round-off of zero): {shown}"
+        f"{limits.URDF_ZERO_BELOW:.0e} taken as 0 (CAD round-off of zero): {shown}"
     )
 
 
