@@ -4,6 +4,7 @@ parse exactly (rational numbers, angle units, parameters, symbolic parameters, b
 from __future__ import annotations
 
 import copy
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -413,3 +414,147 @@ def test_shipped_specs_load(path):
     expected = {"onelink": 1, "twolink": 2, "puma560": 6, "kinova_gen3": 7, "panda": 7, "ur5e": 6,
                 "twolink_adaptive": 2}
     assert spec.ndof == expected[spec.name]
+
+
+# ---- what users write: the messages and warnings of issue 21 item 9 / issue 23 item 11 -------
+
+TWOLINK = ROOT / "derive" / "twolink.yaml"
+
+
+def _cli(argv: list[str]) -> tuple[int, str]:
+    import contextlib
+    import io
+
+    from pdcodegen import cli
+
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        status = cli.main(argv)
+    return status, err.getvalue()
+
+
+@pytest.mark.parametrize(
+    ("written", "value"),
+    [
+        ("30 deg*sin(t)", sp.pi / 6 * sp.sin(sp.Symbol("t", real=True))),
+        ("sin(30 deg * t)", sp.sin(sp.pi / 6 * sp.Symbol("t", real=True))),
+        ("0.5 rad * cos(t)", sp.cos(sp.Symbol("t", real=True)) / 2),
+        ("(1/2)*sin(t) deg", sp.pi / 360 * sp.sin(sp.Symbol("t", real=True))),
+    ],
+)
+def test_degrees_inside_a_trajectory_expression(written, value):
+    tree = yaml.safe_load(TWOLINK.read_text())
+    tree["trajectory"]["q_d"][0] = written
+    spec = parse_spec(yaml.safe_dump(tree), "x.yaml")
+    assert sp.simplify(spec.trajectory[0] - value) == 0
+
+
+def test_a_misplaced_unit_says_the_working_form():
+    tree = yaml.safe_load(TWOLINK.read_text())
+    tree["trajectory"]["q_d"][0] = "deg * sin(t)"
+    with pytest.raises(SpecError, match=r"'30 deg \* sin\(t\)'") as info:
+        parse_spec(yaml.safe_dump(tree), "x.yaml")
+    assert info.value.field == "trajectory.q_d[0]"
+
+
+def test_a_non_ascii_digit_is_named_and_escaped():
+    """Before: "got '١' in '١'", showing the look-alike, not what it is."""
+    tree = yaml.safe_load(TWOLINK.read_text())
+    tree["trajectory"]["q_d"][1] = "\u0661"
+    with pytest.raises(SpecError) as info:
+        parse_spec(yaml.safe_dump(tree, allow_unicode=True), "x.yaml")
+    message = str(info.value)
+    assert "U+0661 ARABIC-INDIC DIGIT ONE" in message and "'\\u0661'" in message, message
+    assert "ASCII digit 1" in message and "\u0661" not in message, message
+
+
+@pytest.mark.parametrize(
+    ("text", "position", "expected"),
+    [
+        ("name: x\nwhen: 2001-02-30\n", "line 2, column 7", "day is out of range"),
+        ('name: x\ndescription: "ring\x07"\n', "line 2, column 19", "U+0007 is not allowed"),
+    ],
+    ids=["impossible-date", "bel-character"],
+)
+def test_yaml_value_and_character_errors_have_a_position(tmp_path, text, position, expected):
+    path = _write(tmp_path, text)
+    with pytest.raises(SpecError) as info:
+        load_spec(path)
+    assert info.value.field == position and expected in str(info.value), str(info.value)
+
+
+def test_kinematics_with_urdf_gets_its_own_message():
+    with pytest.raises(SpecError, match="takes its kinematics and links from the URDF") as info:
+        parse_spec("name: x\nkinematics: dh\nurdf: {file: r.urdf}\n", "x.yaml")
+    assert info.value.field == "kinematics"
+
+
+def test_an_absolute_urdf_file_is_read(tmp_path):
+    from test_urdf import tiny_urdf
+
+    urdf = tmp_path / "elsewhere" / "robot.urdf"
+    urdf.parent.mkdir()
+    urdf.write_text(tiny_urdf())
+    (tmp_path / "specs").mkdir()
+    spec = tmp_path / "specs" / "robot.yaml"
+    spec.write_text(f"name: absolute\nurdf: {{file: {urdf}}}\n")
+    assert [link.segment.joint for link in load_spec(spec).links] == ["j1", "j2"]
+    spec.write_text("name: relative\nurdf: {file: ../elsewhere/robot.urdf}\n")
+    assert load_spec(spec).ndof == 2
+
+
+def test_simulate_lists_every_missing_field_at_once(tmp_path):
+    """Before: one run per missing field (simulation, then trajectory, then the gains)."""
+    tree = yaml.safe_load(TWOLINK.read_text())
+    for key in ("simulation", "trajectory", "controller"):
+        del tree[key]
+    path = _write(tmp_path, tree)
+    status, err = _cli(["simulate", str(path), "--controller", "linear", "-o", str(tmp_path / "o")])
+    assert status == 2 and err.count("\n") == 1, err
+    for field in ("simulation (t_final)", "trajectory (q_d)", "controller.linear (its gains)"):
+        assert field in err, err
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize(
+    ("change", "expected"),
+    [
+        ({"gravity": [0, 0, 9.81]}, "points up (+z)"),
+        ({"links": {0: {"mass": 3482}}}, "links[0].mass: 3482 kg is heavier than an arm's link"),
+    ],
+    ids=["gravity-up", "heavy-link"],
+)
+def test_suspicious_values_are_warned_about_not_refused(tmp_path, change, expected):
+    tree = copy.deepcopy(DH)
+    for key, value in change.items():
+        if key == "links":
+            for i, fields in value.items():
+                tree["links"][i].update(fields)
+        else:
+            tree[key] = value
+    path = _write(tmp_path, tree)
+    spec = load_spec(path)
+    assert any(expected in w for w in spec.warnings), spec.warnings
+    status, err = _cli(["prove", str(path), "-o", str(tmp_path / "o")])
+    assert status in (0, 1) and f"pdcodegen: warning: {path}" in err and expected in err, err
+    status, err = _cli(["prove", str(path), "-o", str(tmp_path / "o"), "--quiet"])
+    assert "warning" not in err, err
+    assert not load_spec(_write(tmp_path, DH)).warnings  # the unchanged spec: no warning
+
+
+def test_a_urdf_joint_without_effort_is_unlimited_and_the_others_keep_theirs(tmp_path):
+    """Before: one joint without <limit effort> silently dropped every torque limit."""
+    from test_urdf import tiny_urdf
+
+    from pdcodegen.spec.limits import UNLIMITED_TORQUE
+
+    text = tiny_urdf().replace('effort="10"', 'effort="7"', 1)
+    text = re.sub(r'(<joint name="j2".*?)<limit [^>]*/>', r"\1", text, count=1, flags=re.S)
+    assert text.count("<limit ") == 1
+    path = tmp_path / "robot.urdf"
+    path.write_text(text)
+    spec = load_spec(path)
+    assert spec.torque_limits == (7, UNLIMITED_TORQUE)
+    (warning,) = spec.warnings
+    assert "joint 'j2' has no <limit effort>" in warning and "keep their limits" in warning
+

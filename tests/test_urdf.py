@@ -659,6 +659,9 @@ REFUSED_URDF |= {
         tiny_urdf(l2=INERTIAL.format(mass="\u0661")), ["link 'l2'", "<mass value>", "\\u0661"]
     ),
     "xml-nested-300-deep": (tiny_urdf(extra=DEEP_XML), ["nested more than 256", "line"]),
+    "limit-without-effort": (
+        tiny_urdf().replace(' effort="10"', "", 1), ["joint 'j1' <limit>", "effort"]
+    ),
 }
 
 

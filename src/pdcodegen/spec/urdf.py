@@ -449,6 +449,16 @@ def _check_number_syntax(path: str, root) -> None:
                     path, _owner(element, f"<{tag} {key}>"),
                     f"{problem}, got {_quoted(value)}",
                 )  # fmt: skip
+    for joint in root.iter("joint"):  # the format requires both (urdfdom, urdf_parser_py)
+        limit = joint.find("limit")
+        if limit is not None and joint.getparent() is root:
+            absent = [key for key in ("effort", "velocity") if limit.get(key) is None]
+            if absent:
+                raise _fail(
+                    path, _owner(limit, "<limit>"),
+                    f"expected the attribute{'s' if len(absent) > 1 else ''} "
+                    f"{' and '.join(absent)} (the format requires effort and velocity)",
+                )  # fmt: skip
     mesh_scale = [e for e in root.iter("mesh") if e.get("scale") is not None]
     for element in mesh_scale:  # one number or three
         parts = element.get("scale").split()
