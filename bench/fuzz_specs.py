@@ -1,15 +1,18 @@
 """The long fuzz run: 10,000+ seeded spec mutants through `pdcodegen derive`, with a watchdog.
 
 python bench/fuzz_specs.py [--count 10000] [--start 0] [--timeout 30] [--full 20] [--json FILE]
+                           [--urdf]
 
-Mutants come from `tests/spec_mutator.py` (the fuzz test's, seeds 0 ... count-1) and run in a
+Mutants come from `tests/spec_mutator.py` (the fuzz test's, seeds 0 ... count-1; with `--urdf`
+its URDF mutants, alone or through a spec) and run in a
 worker process through the CLI's own `main`, loading and validation as `pdcodegen derive`
 does them, with the derivation stubbed (`load_only`); `--full N` also runs N valid mutants of
 onelink / twolink through the whole `pdcodegen prove`. The parent kills a worker whose mutant
 runs past `--timeout` seconds (counted as a run over the bound) and goes on with the next seed;
 workers run under a 4 GiB address-space limit, so a memory blow-up ends as an error, not a
 swapped machine. Reported: exit statuses, tracebacks (must be 0), internal errors (status 3),
-status-2 answers that are not one line or that wrote output, runs over the bound, run times,
+status-2 answers that are not one line, longer than 300 characters, naming no input file or that
+wrote output, runs over the bound, run times,
 peak memory of the workers (getrusage), and the most frequent rejections. The result is in
 docs/hardening.md.
 """
@@ -34,17 +37,22 @@ sys.path.insert(0, str(ROOT / "tests"))
 MEMORY_LIMIT = 4 << 30  # address space of a worker, bytes
 
 
-def _worker(start: int, stop: int, full: list[int]) -> None:
-    """Run seeds start..stop-1 (and the `full` seeds through the real prove), one JSON line each."""
+def _worker(start: int, stop: int, full: list[int], urdf: bool = False) -> None:
+    """Run seeds start..stop-1 (and the `full` seeds through the real prove), one JSON line each;
+    `urdf`: URDF mutants (`spec_mutator.urdf_mutant`) instead of spec mutants."""
     resource.setrlimit(resource.RLIMIT_AS, (MEMORY_LIMIT, MEMORY_LIMIT))
-    from spec_mutator import load_only, mutant, run_cli, write
+    from spec_mutator import load_only, mutant, run_cli, urdf_mutant, write, write_urdf_mutant
 
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
 
         def one(seed: int, command: str, stub: bool) -> None:
-            m = mutant(seed)
-            spec = write(m, folder)
+            if urdf and stub:
+                m = urdf_mutant(seed)
+                spec = write_urdf_mutant(m, folder)
+            else:
+                m = mutant(seed)
+                spec = write(m, folder)
             out = folder / f"out{seed}"
             argv = [command, str(spec), "-o", str(out), "--quiet"]
             if stub:
@@ -63,11 +71,14 @@ def _worker(start: int, stop: int, full: list[int]) -> None:
                 "traceback": "Traceback" in err,
                 "wrote": wrote,
                 "seconds": seconds,
-                "message": err.strip()[:300],
+                "message": err.strip()[:400],
+                "length": len(err.rstrip("\n")),
+                "names_file": spec.name in err or out.name in err or ".urdf" in err,
                 "maxrss_kib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss,
             }
             print(json.dumps(record), flush=True)
-            spec.unlink()
+            for path in folder.glob(f"fuzz_{seed}.*"):
+                path.unlink()
             if out.exists():
                 subprocess.run(["rm", "-rf", str(out)], check=False)
 
@@ -101,7 +112,7 @@ def _valid_small(count: int) -> list[int]:
     return seeds
 
 
-def _run(seeds: list[int], full: list[int], timeout: float, full_timeout: float):
+def _run(seeds: list[int], full: list[int], timeout: float, full_timeout: float, urdf: bool):
     """Feed seeds to workers; yields records, and a record with status "timeout" for a hang."""
     queue = [("load", s) for s in seeds] + [("full", s) for s in full]
     position = 0
@@ -110,7 +121,8 @@ def _run(seeds: list[int], full: list[int], timeout: float, full_timeout: float)
         fulls = [s for kind, s in queue[position:] if kind == "full"]
         start, stop = (loads[0], loads[-1] + 1) if loads else (0, 0)
         worker = subprocess.Popen(
-            [sys.executable, __file__, "--worker", str(start), str(stop), *map(str, fulls)],
+            [sys.executable, __file__, *(["--urdf"] if urdf else []), "--worker", str(start),
+             str(stop), *map(str, fulls)],  # fmt: skip
             stdout=subprocess.PIPE,
             text=True,
             cwd=ROOT,
@@ -157,16 +169,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--timeout", type=float, default=30.0, help="seconds per mutant")
     parser.add_argument("--full", type=int, default=0, help="valid small mutants to prove")
     parser.add_argument("--json", type=Path, help="write every record to this file")
+    parser.add_argument("--urdf", action="store_true", help="URDF mutants instead of specs")
     parser.add_argument("--worker", nargs="+", type=int, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.worker:
-        _worker(args.worker[0], args.worker[1], args.worker[2:])
+        _worker(args.worker[0], args.worker[1], args.worker[2:], urdf=args.urdf)
         return 0
 
     began = time.perf_counter()
     full = _valid_small(args.full) if args.full else []
     records = list(
-        _run(list(range(args.start, args.start + args.count)), full, args.timeout, 300.0)
+        _run(list(range(args.start, args.start + args.count)), full, args.timeout, 300.0,
+             args.urdf)  # fmt: skip
     )
     elapsed = time.perf_counter() - began
     peak_kib = max(
@@ -179,6 +193,8 @@ def main(argv: list[str] | None = None) -> int:
     odd = [r for r in records if r["status"] not in (0, 1, 2, 3)]  # timeouts, dead workers
     not_one_line = [r for r in records if r["status"] == 2 and r["lines"] != 1]
     wrote = [r for r in records if r["status"] == 2 and r["wrote"]]
+    too_long = [r for r in records if r["status"] == 2 and r["length"] > 300]
+    unnamed = [r for r in records if r["status"] == 2 and not r["names_file"]]
     over = [r for r in records if r.get("seconds", 0) > args.timeout or r["status"] == "timeout"]
     times = sorted(r["seconds"] for r in records if isinstance(r["status"], int))
     reasons = collections.Counter(
@@ -193,6 +209,9 @@ def main(argv: list[str] | None = None) -> int:
     print(
         f"  status 2 not on one line: {len(not_one_line)}; status 2 that wrote output: {len(wrote)}"
     )
+    print(
+        f"  status 2 longer than 300 characters: {len(too_long)}; naming no input: {len(unnamed)}"
+    )
     print(f"  runs over {args.timeout:g} s: {len(over)}; other failures: {len(odd)}")
     if times:
         p99 = times[min(len(times) - 1, int(len(times) * 0.99))]
@@ -205,11 +224,11 @@ def main(argv: list[str] | None = None) -> int:
     print("  most frequent rejections:")
     for reason, n in reasons.most_common(12):
         print(f"    {n:5d}  {reason}")
-    for r in (tracebacks + internal + odd + not_one_line + wrote + over)[:20]:
+    for r in (tracebacks + internal + odd + not_one_line + wrote + over + too_long + unnamed)[:20]:
         print(f"  FAIL seed {r['seed']}: {r['status']} {r.get('mutations')} {r.get('message')}")
     if args.json:
         args.json.write_text(json.dumps(records, indent=1) + "\n")
-    bad = tracebacks or internal or odd or not_one_line or wrote or over
+    bad = tracebacks or internal or odd or not_one_line or wrote or over or too_long or unnamed
     return 1 if bad or peak_kib > (1 << 20) else 0
 
 

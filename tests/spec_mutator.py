@@ -438,3 +438,202 @@ def load_only():
     proof and emission stages are replaced by a stub, so a mutant costs milliseconds."""
     with mock.patch("pdcodegen.pipeline.derive_controller", _derive_stub):
         yield
+
+
+# --- URDF mutants: the URDF input position (issue 23) --------------------------------------------
+
+# numbers as URDF attributes hold them: refused ones, CAD round-off (taken as 0), look-alikes
+URDF_NUMBERS = [
+    "1,5", "nan", "inf", "-inf", "1e999", "1e-999", "1e31", "1e-31", "2.7629E-18",
+    "-4.9305E-36", "1e-15", "-0", "0x10", "1_0", "+-1", "", " ", "9" * 60, "\u0661",
+    "\uff11", "1.5.2", "0.1 0.2", "1e", ".", "-",
+]  # fmt: skip
+URDF_NAMES = ["", " ", "a" * 5000, "l\u202e2", "x\"y", "<b>", "link1", "base_link", "\u0661"]
+_NUMERIC = {
+    "origin": ("xyz", "rpy"), "axis": ("xyz",), "mass": ("value",),
+    "inertia": ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"),
+    "limit": ("effort", "velocity", "lower", "upper"), "dynamics": ("damping", "friction"),
+    "box": ("size",), "color": ("rgba",),
+}  # fmt: skip
+
+
+@dataclass(frozen=True)
+class UrdfMutant:
+    seed: int
+    base: str  # the URDF it came from
+    mutations: tuple[str, ...]
+    urdf: str  # the URDF's text
+    spec: str | None  # a YAML spec naming it (urdf: {file, base, tip}), or None: the URDF alone
+
+
+def _urdf_bases() -> list[tuple[str, str]]:
+    from random_urdf import random_urdf
+
+    out = [(path.name, path.read_text(encoding="utf-8")) for path in sorted(DERIVE.glob("*.urdf"))]
+    out += [(f"random_urdf({s}, {n})", random_urdf(s, n)) for s, n in ((3, 2), (11, 4), (17, 6))]
+    return out
+
+
+def _fixed_chain(rng: random.Random, parent: str, count: int) -> list[str]:
+    inertial = (
+        '<inertial><mass value="0.1"/><inertia ixx="1e-3" ixy="0" ixz="0" iyy="1e-3" iyz="0" '
+        'izz="1e-3"/></inertial>'
+    )
+    out = []
+    for i in range(count):
+        out.append(f'<link name="fz{i}">{inertial if rng.random() < 0.7 else ""}</link>')
+        out.append(
+            f'<joint name="fzj{i}" type="fixed"><parent link="{parent}"/><child link="fz{i}"/>'
+            f'<origin xyz="0 0 0.01" rpy="0 {rng.choice(["0", "0.1", "1.5707963"])} 0"/></joint>'
+        )
+        parent = f"fz{i}"
+    return out
+
+
+def _moving_chain(rng: random.Random, parent: str, count: int) -> list[str]:
+    out = []
+    for i in range(count):
+        out.append(
+            f'<link name="mz{i}"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" '
+            'ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>'
+        )
+        out.append(
+            f'<joint name="mzj{i}" type="{rng.choice(["revolute", "continuous", "prismatic"])}">'
+            f'<parent link="{parent}"/><child link="mz{i}"/><axis xyz="0 0 1"/>'
+            '<limit effort="1" velocity="1" lower="-1" upper="1"/></joint>'
+        )
+        parent = f"mz{i}"
+    return out
+
+
+def _mutate_urdf(rng: random.Random, root) -> str:
+    """One mutation of the URDF tree `root` (xml.etree), in place; returns what it did."""
+    import xml.etree.ElementTree as ET
+
+    links = root.findall("link")
+    joints = root.findall("joint")
+    names = [link.get("name") for link in links]
+    kind = rng.choice(
+        ["cycle", "cycle", "own-parent", "stray-root", "second-parent", "unknown-link",
+         "drop-link", "duplicate", "fixed-chain", "fixed-chain", "moving-chain", "number",
+         "number", "number", "cad", "cad", "name", "attribute", "joint-type", "many-elements",
+         "deep", "mimic", "no-limit"]
+    )  # fmt: skip
+    if not joints or not links:
+        return "noop"
+    joint = rng.choice(joints)
+    if kind == "cycle":  # a parent below the child: a cycle cut off from the root
+        child = joint.find("child").get("link")
+        below, stack = [], [child]
+        by_parent: dict[str, list] = {}
+        for j in joints:
+            by_parent.setdefault(j.find("parent").get("link"), []).append(j)
+        while stack:  # an earlier mutation may have made a cycle already: visit each once
+            link = stack.pop()
+            if link in below:
+                continue
+            below.append(link)
+            stack += [j.find("child").get("link") for j in by_parent.get(link, [])]
+        joint.find("parent").set("link", rng.choice(below[1:] or below))
+    elif kind == "own-parent":
+        joint.find("parent").set("link", joint.find("child").get("link"))
+    elif kind == "stray-root":
+        ET.SubElement(root, "link", name=f"stray{rng.randrange(100)}")
+    elif kind == "second-parent":
+        extra = ET.SubElement(root, "joint", name="second", type="fixed")
+        ET.SubElement(extra, "parent", link=rng.choice(names))
+        ET.SubElement(extra, "child", link=joint.find("child").get("link"))
+    elif kind == "unknown-link":
+        joint.find(rng.choice(["parent", "child"])).set("link", "no_such_link")
+    elif kind == "drop-link":
+        root.remove(rng.choice(links))
+    elif kind == "duplicate":
+        root.append(copy.deepcopy(rng.choice([*links, *joints])))
+    elif kind in ("fixed-chain", "moving-chain"):
+        count = rng.choice([5, 50, 240, 260, 1000, 10_000] if kind == "fixed-chain" else
+                           [2, 19, 21, 100, 5000])  # fmt: skip
+        build = _fixed_chain if kind == "fixed-chain" else _moving_chain
+        for text in build(rng, rng.choice(names), count):
+            root.append(ET.fromstring(text))
+        return f"{kind} x{count}"
+    elif kind in ("number", "cad"):
+        elements = [e for tag in _NUMERIC for e in root.iter(tag)]
+        if not elements:
+            return "noop"
+        element = rng.choice(elements)
+        key = rng.choice(_NUMERIC[element.tag])
+        if kind == "number":
+            element.set(key, rng.choice(URDF_NUMBERS))
+        else:  # CAD round-off in every number of the element
+            for key in _NUMERIC[element.tag]:
+                if element.get(key) is not None:
+                    values = element.get(key).split()
+                    tiny = [rng.choice(["2.7629E-18", "-4.9305E-36", "1.1E-40", v]) for v in values]
+                    element.set(key, " ".join(tiny))
+        return f"{kind} <{element.tag} {key}>"
+    elif kind == "name":
+        element = rng.choice([*links, *joints])
+        element.set("name", rng.choice(URDF_NAMES))
+    elif kind == "attribute":
+        element = rng.choice([e for e in root.iter() if e.attrib] or [joint])
+        key = rng.choice(sorted(element.attrib))
+        if rng.random() < 0.5:
+            del element.attrib[key]
+        else:
+            element.set(rng.choice(["colour", key.upper(), "xmlns:x"]), "1")
+    elif kind == "joint-type":
+        joint.set("type", rng.choice(["floating", "planar", "spherical", "", "FIXED", "fixed"]))
+    elif kind == "many-elements":
+        for _ in range(rng.choice([100, 60_000])):
+            ET.SubElement(root, "material", name="m")
+    elif kind == "deep":
+        node = rng.choice(links)
+        for _ in range(rng.choice([50, 300])):
+            node = ET.SubElement(node, "visual")
+    elif kind == "mimic":
+        ET.SubElement(joint, "mimic", joint=rng.choice([j.get("name") or "" for j in joints]))
+    elif kind == "no-limit":
+        limit = joint.find("limit")
+        if limit is not None:
+            joint.remove(limit) if rng.random() < 0.5 else limit.attrib.pop("effort", None)
+    return kind
+
+
+def urdf_mutant(seed: int) -> UrdfMutant:
+    """The URDF mutant of this seed (deterministic): one to three mutations of a shipped or
+    random URDF, given alone (`derive robot.urdf`) or through a YAML spec with base and tip."""
+    import xml.etree.ElementTree as ET
+
+    rng = random.Random(seed)
+    base_name, text = rng.choice(_urdf_bases())
+    root = ET.fromstring(text)
+    done = [_mutate_urdf(rng, root) for _ in range(rng.choice([1, 1, 2, 3]))]
+    urdf = ET.tostring(root, encoding="unicode")
+    spec = None
+    if rng.random() < 0.4:
+        links = [link.get("name") or "" for link in root.findall("link")] or ["base_link"]
+        fields = [f"file: fuzz_{seed}.urdf"]
+        for key in ("base", "tip"):
+            if rng.random() < 0.5:
+                fields.append(f"{key}: {json_string(rng.choice(links))}")
+        spec = f"name: fuzz_urdf\nurdf: {{{', '.join(fields)}}}\n"
+        done.append("spec " + ", ".join(fields[1:]))
+    return UrdfMutant(seed, base_name, tuple(done), urdf, spec)
+
+
+def json_string(text: str) -> str:
+    """`text` as a YAML flow scalar (JSON is YAML)."""
+    import json
+
+    return json.dumps(text)
+
+
+def write_urdf_mutant(m: UrdfMutant, folder: Path) -> Path:
+    """The mutant's files; returns the path `pdcodegen derive` is given."""
+    urdf = folder / f"fuzz_{m.seed}.urdf"
+    urdf.write_text(m.urdf, encoding="utf-8", errors="surrogatepass")
+    if m.spec is None:
+        return urdf
+    spec = folder / f"fuzz_{m.seed}.yaml"
+    spec.write_text(m.spec, encoding="utf-8")
+    return spec

@@ -1,9 +1,9 @@
 """Fuzzing the CLI with mutated specs: whatever the input, a clean answer, quickly.
 
-Seeded structural mutants of the shipped specs (`spec_mutator`) go through `pdcodegen derive`
-in this process. For every one: exit status 0, 1 or 2 (never 3, an internal error), no
-traceback, exactly one line on stderr with status 2, nothing written with status 2, and a time
-bound. Most mutants are rejected while loading; for speed the derivation itself is stubbed
+Seeded structural mutants of the shipped specs and of URDFs (`spec_mutator`) go through
+`pdcodegen derive` in this process. For every one: exit status 0, 1 or 2 (never 3, an internal
+error), no traceback, exactly one line on stderr with status 2, of at most 300 characters and
+naming an input file, nothing written with status 2, and a time bound. Most mutants are rejected while loading; for speed the derivation itself is stubbed
 (`load_only`), and a sample of valid mutants of the small robots runs the real `prove` CLI.
 The same harness runs 10,000+ mutants in `bench/fuzz_specs.py` (docs/hardening.md).
 A failure names its seed: `spec_mutator.mutant(seed)` rebuilds the input.
@@ -11,25 +11,31 @@ A failure names its seed: `spec_mutator.mutant(seed)` rebuilds the input.
 
 from __future__ import annotations
 
+import random
 import subprocess
 import sys
 import tomllib
 from pathlib import Path
 
 import pytest
-from spec_mutator import load_only, mutant, run_cli, write
+from spec_mutator import load_only, mutant, run_cli, urdf_mutant, write, write_urdf_mutant
 
-from pdcodegen.errors import SpecError
+from pdcodegen.errors import MAX_ERROR_LINE, SpecError, error_line
 from pdcodegen.spec import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 SEEDS = range(300)
+URDF_SEEDS = range(100_000, 100_150)  # URDF mutants: a seed range of their own
 SECONDS_TO_LOAD = 5.0  # the issue's bound for a hostile input
 SECONDS_TO_PROVE = 120.0  # one small robot, derivation and proof, on a loaded CI machine
 FULL_RUNS = 3  # valid mutants of onelink / twolink that run the whole `prove`
 
 
-def _problems(status: int, err: str, seconds: float, out: Path, bound: float) -> list[str]:
+def _problems(
+    status: int, err: str, seconds: float, out: Path, bound: float, files: tuple[Path, ...] = ()
+) -> list[str]:
+    """What is wrong with one run's answer; `files`: the inputs, one of which (or the output
+    folder) an exit-2 line must name."""
     problems = []
     if status not in (0, 1, 2):
         problems.append(f"exit status {status}")
@@ -38,6 +44,11 @@ def _problems(status: int, err: str, seconds: float, out: Path, bound: float) ->
     if status == 2:
         if len(err.splitlines()) != 1 or not err.endswith("\n"):
             problems.append(f"{len(err.splitlines())} lines on stderr")
+        if len(err.rstrip("\n")) > MAX_ERROR_LINE:
+            problems.append(f"a line of {len(err.rstrip())} characters")
+        named = [f.name for f in files] + [out.name, ".urdf"]  # a spec's URDF has its own name
+        if files and not any(name in err for name in named):
+            problems.append("names no input file")
         if out.exists() and any(p.is_file() for p in out.rglob("*")):
             problems.append("wrote output")
     if seconds > bound:
@@ -54,7 +65,7 @@ def test_mutated_specs_get_a_clean_answer(tmp_path):
             out = tmp_path / f"out{seed}"
             status, err, seconds = run_cli(["derive", str(spec), "-o", str(out), "--quiet"])
             statuses.append(status)
-            for problem in _problems(status, err, seconds, out, SECONDS_TO_LOAD):
+            for problem in _problems(status, err, seconds, out, SECONDS_TO_LOAD, (spec,)):
                 failures.append(
                     f"seed {seed} ({m.base}: {', '.join(m.mutations)}): {problem}: {err[:300]}"
                 )
@@ -62,6 +73,40 @@ def test_mutated_specs_get_a_clean_answer(tmp_path):
     assert not failures, "\n".join(failures[:20])
     # the mutator must reach past the YAML: some mutants stay valid, most are rejected
     assert statuses.count(0) >= 10 and statuses.count(2) >= len(SEEDS) // 2
+
+
+def test_mutated_urdfs_get_a_clean_answer(tmp_path):
+    """URDF mutants (`spec_mutator.urdf_mutant`: cycles, long fixed and moving chains, hostile
+    and CAD numbers, names, attributes, huge element counts), alone or through a spec."""
+    failures, statuses = [], []
+    with load_only():
+        for seed in URDF_SEEDS:
+            m = urdf_mutant(seed)
+            path = write_urdf_mutant(m, tmp_path)
+            out = tmp_path / f"out{seed}"
+            status, err, seconds = run_cli(["derive", str(path), "-o", str(out), "--quiet"])
+            statuses.append(status)
+            for problem in _problems(status, err, seconds, out, SECONDS_TO_LOAD, (path,)):
+                failures.append(f"urdf seed {seed} ({', '.join(m.mutations)}): {problem}: {err}")
+    assert not failures, "\n".join(failures[:20])
+    assert statuses.count(0) >= 5 and statuses.count(2) >= len(URDF_SEEDS) // 2
+
+
+def test_the_error_line_rule_holds_for_hostile_messages():
+    """errors.error_line: whatever the path, field and problem, one line of at most
+    MAX_ERROR_LINE characters that keeps the file's name and the field."""
+    rng = random.Random(23)
+    pieces = ["x" * 5000, "a\nb\r\nc", "\u202e", "\x00", "é" * 400, "9" * 300, "", " ", "\t"]
+    for _ in range(500):
+        folder = "/".join(rng.choice(["d", "x" * 200, "dir\nname"]) for _ in range(rng.randint(1, 30)))
+        path = f"{folder}/robot{rng.randrange(10)}.yaml"
+        field = rng.choice(["links[0].mass", "", "line 3, column 7", rng.choice(pieces)])
+        problem = "".join(rng.choice(pieces) for _ in range(rng.randint(1, 6)))
+        line = error_line(SpecError(path, field, problem))
+        assert "\n" not in line and "\r" not in line and len(line) <= MAX_ERROR_LINE, line
+        assert line.startswith("pdcodegen: error: ") and path.rsplit("/", 1)[1] in line, line
+        if field.startswith(("links", "line")):
+            assert field in line, line
 
 
 def _valid_small_mutants(count: int, tmp_path: Path) -> list[int]:
