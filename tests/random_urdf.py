@@ -261,8 +261,9 @@ def long_chain_urdf(fixed: int, moving: int = 1, seed: int = 0) -> str:
         xyz, rpy = _triple(rng.uniform(-0.1, 0.1, 3)), _triple(rng.uniform(-1, 1, 3))
         s2 = rng.uniform(0.001, 0.01, 3)
         moments = (s2[1] + s2[2], s2[0] + s2[2], s2[0] + s2[1])
+        mass = _num(rng.uniform(0.1, 2))
         return (
-            f'<inertial><origin xyz="{xyz}" rpy="{rpy}"/><mass value="{_num(rng.uniform(0.1, 2))}"/>'
+            f'<inertial><origin xyz="{xyz}" rpy="{rpy}"/><mass value="{mass}"/>'
             f'<inertia ixx="{_num(moments[0])}" ixy="0" ixz="0" iyy="{_num(moments[1])}" iyz="0" '
             f'izz="{_num(moments[2])}"/></inertial>'
         )

@@ -3,8 +3,9 @@
 Seeded structural mutants of the shipped specs and of URDFs (`spec_mutator`) go through
 `pdcodegen derive` in this process. For every one: exit status 0, 1 or 2 (never 3, an internal
 error), no traceback, exactly one line on stderr with status 2, of at most 300 characters and
-naming an input file, nothing written with status 2, and a time bound. Most mutants are rejected while loading; for speed the derivation itself is stubbed
-(`load_only`), and a sample of valid mutants of the small robots runs the real `prove` CLI.
+naming an input file, nothing written with status 2, and a time bound. Most mutants are
+rejected while loading; for speed the derivation itself is stubbed (`load_only`), and a sample
+of valid mutants of the small robots runs the real `prove` CLI.
 The same harness runs 10,000+ mutants in `bench/fuzz_specs.py` (docs/hardening.md).
 A failure names its seed: `spec_mutator.mutant(seed)` rebuilds the input.
 """
@@ -98,7 +99,8 @@ def test_the_error_line_rule_holds_for_hostile_messages():
     rng = random.Random(23)
     pieces = ["x" * 5000, "a\nb\r\nc", "\u202e", "\x00", "é" * 400, "9" * 300, "", " ", "\t"]
     for _ in range(500):
-        folder = "/".join(rng.choice(["d", "x" * 200, "dir\nname"]) for _ in range(rng.randint(1, 30)))
+        parts = [rng.choice(["d", "x" * 200, "dir\nname"]) for _ in range(rng.randint(1, 30))]
+        folder = "/".join(parts)
         path = f"{folder}/robot{rng.randrange(10)}.yaml"
         field = rng.choice(["links[0].mass", "", "line 3, column 7", rng.choice(pieces)])
         problem = "".join(rng.choice(pieces) for _ in range(rng.randint(1, 6)))

@@ -130,7 +130,8 @@ HOSTILE_YAML = [
     ("list-key", "? [a, b]\n: 1\n", "line 1", "a mapping key must be a name, found a list"),
     ("mapping-key", "? {a: 1}\n: 1\n", "line 1", "found a mapping"),
     ("int-4301-digits", "name: " + "9" * 4301 + "\n", "line 1", "an integer of 4301"),
-    ("impossible-date", "name: 2001-02-30\n", "line 1, column 7", "YAML error: a value cannot be read (day is out of range"),
+    ("impossible-date", "name: 2001-02-30\n", "line 1, column 7",
+     "YAML error: a value cannot be read (day is out of range"),  # fmt: skip
     ("nodes", "name: [" + ", ".join(["1"] * 20_001) + "]\n", "line 1", "more than 20000"),
 ]
 

@@ -91,7 +91,7 @@ def _read_text(path: Path) -> tuple[str, str]:
         raise DataError(
             path, "", f"larger than {MAX_DATA_BYTES:,} bytes; identify reads logs up to that size "
             "(decimate the log, or keep an excerpt that moves every joint)"
-        )  # fmt: skip
+        ) from None  # fmt: skip
     try:
         text = io.TextIOWrapper(io.BytesIO(data), encoding="utf-8", newline=None).read()
     except UnicodeDecodeError as exc:

@@ -323,9 +323,8 @@ def _product(a: sp.Matrix, b: sp.Matrix) -> sp.Matrix:
     costs milliseconds, and a body of hundreds of fixed links composes hundreds)."""
     if not all(x.is_Rational for x in (*a, *b)):
         return a * b
-    left = [[Fraction(int(a[i, k].p), int(a[i, k].q)) for k in range(a.cols)] for i in range(a.rows)]
-    right = [[Fraction(int(b[k, j].p), int(b[k, j].q)) for j in range(b.cols)]
-             for k in range(b.rows)]  # fmt: skip
+    left = [[Fraction(int(x.p), int(x.q)) for x in a.row(i)] for i in range(a.rows)]
+    right = [[Fraction(int(x.p), int(x.q)) for x in b.row(k)] for k in range(b.rows)]
     out = [
         sum((left[i][k] * right[k][j] for k in range(a.cols)), Fraction(0))
         for i in range(a.rows)
@@ -336,9 +335,9 @@ def _product(a: sp.Matrix, b: sp.Matrix) -> sp.Matrix:
 
 def _mpf(value: sp.Expr):
     """A constant angle as an mpmath number at the working precision."""
-    return mpmath.mpf(sp.Float(value, mpmath.mp.dps)) if not value.is_Rational else (
-        mpmath.mpf(int(value.p)) / int(value.q)
-    )
+    if value.is_Rational:
+        return mpmath.mpf(int(value.p)) / int(value.q)
+    return mpmath.mpf(sp.Float(value, mpmath.mp.dps))
 
 
 def _rational_value(expr: sp.Expr) -> sp.Rational:

@@ -687,7 +687,6 @@ class _UniqueKeyLoader(yaml.SafeLoader):
             )
         return super().construct_yaml_int(node)
 
-
     def construct_object(self, node, deep=False):
         # a constructor's own ValueError (a date like 2001-02-30) gets the node's position
         try:
@@ -804,7 +803,8 @@ def _read_urdf_file(path: str, where: str, file: Path) -> bytes:
         return read_input(file, urdf.MAX_URDF_BYTES, "a URDF")
     except InputFileError as exc:
         if exc.too_large:
-            raise SpecError(str(file), "", f"a URDF is at most {urdf.MAX_URDF_BYTES} bytes") from None
+            problem = f"a URDF is at most {urdf.MAX_URDF_BYTES} bytes"
+            raise SpecError(str(file), "", problem) from None
         shown = "it" if str(file) == path else visible(str(file))
         raise SpecError(path, where, f"cannot read {shown} ({exc})") from None
 
@@ -1075,11 +1075,11 @@ def _parse_spec(text: str, path: str) -> RobotSpec:
         if "controller" in tree
         else ({}, True)
     )
+    revolute = tuple(link.joint == "revolute" for link in links)
     trajectory = None
     if "trajectory" in tree:
         traj = r.mapping(tree["trajectory"], "trajectory", {"q_d"}, set())
-        trajectory = _read_trajectory(r, traj["q_d"], tuple(link.joint == "revolute" for link in links))
-    revolute = tuple(link.joint == "revolute" for link in links)
+        trajectory = _read_trajectory(r, traj["q_d"], revolute)
     simulation = (
         _read_simulation(r, tree["simulation"], revolute) if "simulation" in tree else None
     )

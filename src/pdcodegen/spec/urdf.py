@@ -470,7 +470,9 @@ def _check_number_syntax(path: str, root) -> None:
 
 
 # what `float` takes and a URDF writes; `_number` is stricter where the chain needs the value
-_FLOAT = re.compile(r"[+-]?(?:(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?|inf|nan)", re.IGNORECASE | re.ASCII)
+_FLOAT = re.compile(
+    r"[+-]?(?:(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?|inf|nan)", re.IGNORECASE | re.ASCII
+)
 
 
 def _owner(element, what: str) -> str:
