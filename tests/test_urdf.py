@@ -639,7 +639,8 @@ VISUAL = '\n  <link name="l3"><visual><origin xyz="0.1 zero 0"/><geometry><box s
 VISUAL += '</geometry></visual></link>\n  <joint name="j3f" type="fixed"><parent link="l2"/>'
 VISUAL += '<child link="l3"/></joint>'
 
-REFUSED_URDF |= {
+# id -> (URDF text, the strings the one line must contain), as REFUSED_URDF
+REFUSED_GRAPH_OR_NUMBERS = {
     "disconnected-cycle": (DISCONNECTED_CYCLE, ["cycle", ["link3", "link4", "link5"]]),
     "own-parent": (tiny_urdf(j2_parent="l2"), ["j2", "l2", "own parent"]),
     "two-root-links": (tiny_urdf(extra=STRAY_ROOT), ["stray_marker", "root"]),
@@ -659,10 +660,25 @@ REFUSED_URDF |= {
         tiny_urdf(l2=INERTIAL.format(mass="\u0661")), ["link 'l2'", "<mass value>", "\\u0661"]
     ),
     "xml-nested-300-deep": (tiny_urdf(extra=DEEP_XML), ["nested more than 256", "line"]),
+    "axis-without-xyz": (  # urdf_parser_py failed on it: "'NoneType' object has no attribute"
+        tiny_urdf().replace('<axis xyz="0 0 1"/>', "<axis/>", 1), ["joint 'j1' <axis>", "xyz"]
+    ),
     "limit-without-effort": (
         tiny_urdf().replace(' effort="10"', "", 1), ["joint 'j1' <limit>", "effort"]
     ),
 }
+
+
+@pytest.mark.parametrize("vector", list(REFUSED_GRAPH_OR_NUMBERS))
+def test_a_urdf_not_one_tree_or_with_bad_numbers_is_refused_naming_them(tmp_path, vector):
+    text, expected = REFUSED_GRAPH_OR_NUMBERS[vector]
+    path = tmp_path / f"{vector}.urdf"
+    path.write_text(text)
+    out = tmp_path / "out"
+    with load_only():
+        status, err, seconds = run_cli(["derive", str(path), "-o", str(out), "--quiet"])
+    _assert_one_line(status, err, seconds, [path], out)
+    _contains(err, expected)
 
 
 def test_no_urdf_message_is_the_parsers_own(tmp_path):
@@ -670,9 +686,9 @@ def test_no_urdf_message_is_the_parsers_own(tmp_path):
     no element (`could not convert string to float`, `Invalid vector length`, the libxml2
     option `XML_PARSE_HUGE`)."""
     for vector in ("comma-decimal-rpy", "two-number-axis", "word-in-a-visual-origin",
-                   "xml-nested-300-deep"):  # fmt: skip
+                   "xml-nested-300-deep", "axis-without-xyz"):  # fmt: skip
         path = tmp_path / f"{vector}.urdf"
-        path.write_text(REFUSED_URDF[vector][0])
+        path.write_text(REFUSED_GRAPH_OR_NUMBERS[vector][0])
         with load_only():
             status, err, _ = run_cli(["derive", str(path), "-o", str(tmp_path / "o"), "--quiet"])
         assert status == 2, err

@@ -164,8 +164,8 @@ def _number(path: str, where: str, text) -> sp.Expr:
     write 2.7629E-18 for zero), recorded for the chain's note."""
     text = str(text).strip()
     if not _NUMBER.fullmatch(text) or len(text) > limits.MAX_NUMBER_CHARS:
-        ascii_hint = "" if text.isascii() else f" (ASCII digits 0-9), found {_escaped(text)}"
-        raise _fail(path, where, f"expected a decimal number{ascii_hint}, got {_quoted(text)}")
+        got = _quoted(text) if text.isascii() else f"{_escaped(text)} (write ASCII digits 0-9)"
+        raise _fail(path, where, f"expected a decimal number, got {got}")
     magnitude = Decimal(text.lstrip("+-"))  # exact and cheap at any exponent
     if magnitude and magnitude < limits.URDF_ZERO_BELOW:
         flushed = _FLUSHED.get(None)
@@ -429,11 +429,28 @@ _NUMBER_ATTRIBUTES = {
     "color": {"rgba": 4},
 }
 _WORDS = {1: "a number", 3: "3 numbers", 4: "4 numbers"}
+# the number attributes the format requires where their element is written (urdf_parser_py
+# refuses the others' absence with a message naming no element, or fails on `<axis/>`)
+_REQUIRED = {
+    "axis": ("xyz",),
+    "mass": ("value",),
+    "inertia": ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"),
+    "box": ("size",),
+    "cylinder": ("radius", "length"),
+    "sphere": ("radius",),
+}
 
 
 def _check_number_syntax(path: str, root) -> None:
     for tag, attributes in _NUMBER_ATTRIBUTES.items():
         for element in root.iter(tag):
+            absent = [key for key in _REQUIRED.get(tag, ()) if element.get(key) is None]
+            if absent:
+                raise _fail(
+                    path, _owner(element, f"<{tag}>"),
+                    f"expected the attribute{'s' if len(absent) > 1 else ''} "
+                    f"{', '.join(absent)} (the format requires it)",
+                )  # fmt: skip
             for key, count in attributes.items():
                 value = element.get(key)
                 if value is None:
@@ -442,13 +459,12 @@ def _check_number_syntax(path: str, root) -> None:
                 if len(parts) == count and all(_FLOAT.fullmatch(p) for p in parts):
                     continue
                 bad = next((p for p in parts if not _FLOAT.fullmatch(p)), None)
-                problem = f"expected {_WORDS[count]}"
-                if bad is not None and not bad.isascii():
-                    problem += f" (ASCII digits 0-9), found {_escaped(bad)}"
+                got = _quoted(value)
+                if bad is not None and not bad.isascii():  # a look-alike digit: show what it is
+                    got = f"{_escaped(value)} (write the ASCII digits 0-9)"
                 raise _fail(
-                    path, _owner(element, f"<{tag} {key}>"),
-                    f"{problem}, got {_quoted(value)}",
-                )  # fmt: skip
+                    path, _owner(element, f"<{tag} {key}>"), f"expected {_WORDS[count]}, got {got}"
+                )
     for joint in root.iter("joint"):  # the format requires both (urdfdom, urdf_parser_py)
         limit = joint.find("limit")
         if limit is not None and joint.getparent() is root:
