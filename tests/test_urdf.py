@@ -797,3 +797,24 @@ def test_a_yaml_spec_keeps_refusing_numbers_below_the_magnitude_limit(tmp_path):
     text = (ROOT / "derive" / "onelink.yaml").read_text()
     with pytest.raises(SpecError, match="at least 1e-30"):
         parse_spec(re.sub(r"(\n\s*m: )[^\n#]*", r"\g<1>1e-31", text, count=1), "x.yaml")
+
+
+def test_the_console_shows_the_notes_before_the_derivation(tmp_path, monkeypatch):
+    """`derive` prints how the input was read (also in proof.md) before the long stages."""
+    from pdcodegen import pipeline
+
+    path = tmp_path / "cad.urdf"
+    path.write_text(CAD_ROUND_OFF)
+
+    class Stop(Exception):
+        pass
+
+    def stop(*_):
+        raise Stop
+
+    monkeypatch.setattr(pipeline, "build_control_laws", stop)
+    lines: list[str] = []
+    with pytest.raises(Stop):
+        pipeline.derive_controller(str(path), tmp_path / "out", log=lines.append)
+    notes = [line for line in lines if line.startswith("derive: note: ")]
+    assert len(notes) == 1 and "6 numbers of magnitude below 1e-15 taken as 0" in notes[0], lines

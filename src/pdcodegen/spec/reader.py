@@ -834,12 +834,8 @@ def _urdf_links(
     r: _Reader, chain: urdf.UrdfChain, overlay: Any, where: str
 ) -> tuple[tuple[LinkSpec, ...], tuple[sp.Expr, ...] | None]:
     """One LinkSpec per moving joint of the chain; the spec's `joints:` may add each joint's
-    armature and friction (by the URDF's joint name) over the URDF's <dynamics>."""
-    if len(chain.segments) > limits.MAX_LINKS:
-        raise SpecError(
-            chain.file, "<robot>",
-            f"{len(chain.segments)} moving joints; at most {limits.MAX_LINKS} are supported",
-        )  # fmt: skip
+    armature and friction (by the URDF's joint name) over the URDF's <dynamics> (the number of
+    moving joints is bounded by `urdf.read_urdf`, before it reads them)."""
     by_joint = {segment.joint: segment for segment in chain.segments}
     overlay = {} if overlay is None else overlay
     if not isinstance(overlay, dict):
