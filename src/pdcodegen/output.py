@@ -276,7 +276,16 @@ def _recover(parent: Path, target: Path) -> None:
         shutil.rmtree(p, ignore_errors=True)
 
 
-def _write_tree(folder: Path, files: dict[str, bytes]) -> None:
+# what to do about the errors of the environment a write meets most
+_WRITE_HINTS = {
+    errno.EFBIG: ": the file size limit (ulimit -f) is below the file's size; raise it",
+    errno.ENOSPC: ": the disk is full; free space or write elsewhere (-o)",
+    errno.EDQUOT: ": the disk quota is exceeded; free space or write elsewhere (-o)",
+}
+
+
+def _write_tree(folder: Path, files: dict[str, bytes], target: Path) -> None:
+    """`files` into `folder` (the staging copy of `target`, named in errors)."""
     for rel, data in sorted(files.items()):
         path = folder / rel
         try:
@@ -329,7 +338,7 @@ def write_result(target: str | Path, files: dict[str, bytes | str], **about) -> 
             check_replaceable(target)
             staging = Path(tempfile.mkdtemp(prefix=f"{_STAGING}{_stem(target.name)}-", dir=parent))
             try:
-                _write_tree(staging, data)
+                _write_tree(staging, data, target)
                 old = _swap_in(staging, target)
             except BaseException:
                 shutil.rmtree(staging, ignore_errors=True)
@@ -342,7 +351,7 @@ def write_result(target: str | Path, files: dict[str, bytes | str], **about) -> 
             raise
         raise OutputError(
             f"{_shown(_user_path(exc.filename, staging, target, parent))}: cannot write the "
-            f"output ({exc.strerror or exc})"
+            f"output ({exc.strerror or exc}){_WRITE_HINTS.get(exc.errno, '')}"
         ) from None
     return target
 

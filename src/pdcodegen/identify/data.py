@@ -94,16 +94,17 @@ def _shown(text: str) -> str:
 def _read_text(path: Path) -> tuple[str, str]:
     import hashlib
 
+    from ..files import InputFileError, read_input
+
     try:
-        with path.open("rb") as handle:
-            data = handle.read(MAX_DATA_BYTES + 1)  # bounded: even /dev/zero ends
-    except OSError as exc:
-        raise DataError(path, "", f"cannot read the data file ({exc.strerror or exc})") from None
-    if len(data) > MAX_DATA_BYTES:
+        data = read_input(path, MAX_DATA_BYTES, "a data log")
+    except InputFileError as exc:
+        if not exc.too_large:
+            raise DataError(path, "", f"cannot read the data file ({exc})") from None
         raise DataError(
             path, "", f"larger than {MAX_DATA_BYTES:,} bytes; identify reads logs up to that size "
             "(decimate the log, or keep an excerpt that moves every joint)"
-        )  # fmt: skip
+        ) from None  # fmt: skip
     try:
         text = io.TextIOWrapper(io.BytesIO(data), encoding="utf-8", newline=None).read()
     except UnicodeDecodeError as exc:

@@ -37,7 +37,9 @@ sin^2 + cos^2 = 1 as the only relation used, so no angle ever turns into nested 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from fractions import Fraction
 
+import mpmath
 import sympy as sp
 
 from ..spec import RobotSpec
@@ -47,6 +49,12 @@ Vector3 = tuple[sp.Expr, sp.Expr, sp.Expr]
 
 # multiples of pi/d with d here have sin and cos in Q(sqrt(3)): exact and cheap
 _EXACT_DENOMINATORS = (1, 2, 3, 6)
+
+
+def _cheap_angle(angle: sp.Expr) -> bool:
+    """Whether sin and cos of a constant angle are exact and cheap (a multiple of pi/6)."""
+    ratio = angle / sp.pi
+    return bool(ratio.is_Rational and ratio.q in _EXACT_DENOMINATORS)
 
 
 @dataclass
@@ -68,8 +76,7 @@ class ConstantTable:
         angle = sp.sympify(angle)
         if angle.free_symbols:  # a symbolic parameter (symbolic derivation): leave it to SymPy
             return sp.cos(angle), sp.sin(angle)
-        ratio = angle / sp.pi
-        if ratio.is_Rational and ratio.q in _EXACT_DENOMINATORS:
+        if _cheap_angle(angle):
             return sp.cos(angle), sp.sin(angle)
         if angle in self._angles:
             s, c = self._angles[angle]
@@ -262,19 +269,22 @@ class _UrdfFrames:
 
     def __init__(self, table: ConstantTable):
         self.table = table
-        self.scratch = ConstantTable()  # opaque pairs of the URDF's own angles: settled away
         self.frame = sp.eye(3)  # A_{i-1} (the base frame: A_0 = I, gravity stays as given)
         self.parts: dict = {}  # link -> fixed path from the last joint's child frame
+        # products of origin sequences already composed: the links of one body share their
+        # path's prefixes, so a body of N fixed links costs N compositions, not N^2 / 2
+        self._composed: dict[tuple, tuple[sp.Matrix, sp.Matrix]] = {
+            (): (sp.eye(3), sp.zeros(3, 1))
+        }
 
     def settle(self, expr) -> sp.Expr:
         """`expr` itself when it is exact and cheap (in Q(sqrt(3)), which holds the sin and cos
         of multiples of 30 degrees), else a rational of its 40-digit value."""
         expr = _expand(expr)
         radicals = {p.base for p in expr.atoms(sp.Pow) if not p.exp.is_Integer}
-        if not expr.free_symbols and radicals <= {3}:  # in Q(sqrt(3)): exact and cheap
-            return expr
-        values = {**self.scratch.values, **self.table.values}
-        return sp.Rational(str(sp.N(expr.xreplace(values), _DIGITS)))
+        if not expr.free_symbols and radicals <= {3} and not _grown(expr):
+            return expr  # in Q(sqrt(3)) with short rationals: exact and cheap
+        return _rational_value(expr.xreplace(self.table.values))
 
     def matrix(self, m: sp.Matrix) -> sp.Matrix:
         return m.applyfunc(self.settle)
@@ -285,22 +295,36 @@ class _UrdfFrames:
             axis = sp.Matrix(origin.axis) / sp.sqrt(sum(a * a for a in origin.axis))
             if origin.kind == "prismatic":
                 return sp.eye(3), self.matrix(axis * origin.value)
-            c, s = self.scratch.cos_sin(origin.value)
+            (c, s), = _cos_sin(origin.value)
             skew = sp.Matrix([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]],
                               [-axis[1], axis[0], 0]])  # fmt: skip
             rotation = c * sp.eye(3) + s * skew + (1 - c) * axis * axis.T  # Rodrigues
             return self.matrix(rotation), sp.zeros(3, 1)
-        roll, pitch, yaw = (self.scratch.cos_sin(a) for a in origin.rpy)
-        rotation = self.matrix(_rot_z(*yaw) * _rot_y(*pitch) * _rot_x(*roll))
+        if all(_cheap_angle(a) for a in origin.rpy):
+            roll, pitch, yaw = _cos_sin(*origin.rpy)
+            rotation = self.matrix(_rot_z(*yaw) * _rot_y(*pitch) * _rot_x(*roll))
+        else:  # the URDF's own angles are settled away at once, in 50-digit arithmetic
+            with mpmath.workdps(_DIGITS + 10):
+                roll, pitch, yaw = ((mpmath.cos(v), mpmath.sin(v)) for v in map(_mpf, origin.rpy))
+                product = [mpmath.matrix(m.tolist()) for m in (_rot_z(*yaw), _rot_y(*pitch),
+                                                                _rot_x(*roll))]  # fmt: skip
+                product = product[0] * product[1] * product[2]
+                rotation = sp.Matrix(3, 3, [_rational_value(sp.Float(product[i, j], _DIGITS + 10))
+                                            for i in range(3) for j in range(3)])  # fmt: skip
         return rotation, sp.Matrix(origin.xyz)
 
     def origins(self, origins) -> tuple[sp.Matrix, sp.Matrix]:
         """The product of origins, each Tr(xyz) R(rpy): (rotation, translation)."""
-        rotation, translation = sp.eye(3), sp.zeros(3, 1)
-        for origin in origins:
-            r, t = self.origin(origin)
-            translation = self.matrix(translation + rotation * t)
-            rotation = self.matrix(rotation * r)
+        keys = tuple(map(id, origins))  # the origins are the spec's own objects, alive throughout
+        done = len(keys)
+        while keys[:done] not in self._composed:
+            done -= 1
+        rotation, translation = self._composed[keys[:done]]
+        for i in range(done, len(keys)):
+            r, t = self.origin(origins[i])
+            translation = self.matrix(translation + _product(rotation, t))
+            rotation = self.matrix(_product(rotation, r))
+            self._composed[keys[: i + 1]] = (rotation, translation)
         return rotation, translation
 
     def angle(self, y, x, label: str) -> tuple[sp.Expr, sp.Expr]:
@@ -359,6 +383,63 @@ def urdf_body_frames(spec: RobotSpec) -> tuple[sp.Matrix, ...]:
         frames.joint(index, link.segment)
         out.append(frames.frame)
     return tuple(out)
+
+
+# A rational constant of a URDF frame with more digits than this (in numerator or denominator)
+# is rounded to its 40-digit value: exact products of the file's decimals gain digits with every
+# fixed link composed, so a long fixed chain would carry numbers of thousands of digits
+_MAX_EXACT_DIGITS = 3 * _DIGITS
+_MAX_EXACT_BITS = int(_MAX_EXACT_DIGITS * 3.33)
+
+
+def _product(a: sp.Matrix, b: sp.Matrix) -> sp.Matrix:
+    """a * b; in integer arithmetic when every entry is rational (SymPy's own matrix product
+    costs milliseconds, and a body of hundreds of fixed links composes hundreds)."""
+    if not all(x.is_Rational for x in (*a, *b)):
+        return a * b
+    left = [[Fraction(int(x.p), int(x.q)) for x in a.row(i)] for i in range(a.rows)]
+    right = [[Fraction(int(x.p), int(x.q)) for x in b.row(k)] for k in range(b.rows)]
+    out = [
+        sum((left[i][k] * right[k][j] for k in range(a.cols)), Fraction(0))
+        for i in range(a.rows)
+        for j in range(b.cols)
+    ]
+    return sp.Matrix(a.rows, b.cols, [sp.Rational(f.numerator, f.denominator) for f in out])
+
+
+def _cos_sin(*angles: sp.Expr) -> list[tuple[sp.Expr, sp.Expr]]:
+    """(cos, sin) of each constant angle: exact for a multiple of pi/6, else the rationals of
+    their 40-digit values (computed at 50 digits)."""
+    out = []
+    for angle in angles:
+        if _cheap_angle(angle):
+            out.append((sp.cos(angle), sp.sin(angle)))
+            continue
+        with mpmath.workdps(_DIGITS + 10):
+            value = _mpf(angle)
+            pair = (mpmath.cos(value), mpmath.sin(value))
+            out.append(tuple(_rational_value(sp.Float(x, _DIGITS + 10)) for x in pair))
+    return out
+
+
+def _mpf(value: sp.Expr):
+    """A constant angle as an mpmath number at the working precision."""
+    if value.is_Rational:
+        return mpmath.mpf(int(value.p)) / int(value.q)
+    return mpmath.mpf(sp.Float(value, mpmath.mp.dps))
+
+
+def _rational_value(expr: sp.Expr) -> sp.Rational:
+    """The rational of a constant's 40-digit value."""
+    return sp.Rational(str(sp.N(expr, _DIGITS)))
+
+
+def _grown(expr: sp.Expr) -> bool:
+    """Whether an exact constant holds a rational beyond `_MAX_EXACT_DIGITS` digits."""
+    return any(
+        max(abs(int(r.p)).bit_length(), int(r.q).bit_length()) > _MAX_EXACT_BITS
+        for r in expr.atoms(sp.Rational)
+    )
 
 
 def _transform(rotation: sp.Matrix, translation) -> sp.Matrix:

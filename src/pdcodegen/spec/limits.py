@@ -46,6 +46,32 @@ MAX_GAIN_SHAPES = 16  # each one adds its own proof obligations
 MAX_CLAIMS = 100
 MAX_REFERENCES = 10
 
+# --- URDF files ------------------------------------------------------------------------------
+
+# Links (and joints) of one URDF. Real descriptions have tens (the UR5e 11, a PR2 about 90, a
+# humanoid with hands about 100); every link is read, checked and, on the chain, merged into a
+# body, in time linear in the count but at SymPy's speed (a body of 250 fixed links takes 10 to
+# 30 s on a loaded machine). Checked on the element counts, before anything else reads the file.
+MAX_URDF_LINKS = 250
+# Elements of any kind (visuals, collisions, materials, transmissions, gazebo tags), which the
+# format's own parser reads: a 5 MB file could otherwise hold a million empty elements.
+MAX_URDF_ELEMENTS = 50_000
+# A URDF number of smaller magnitude is 0: CAD exporters write zero as the round-off of their
+# own arithmetic (`rpy="3.1416 2.7629E-18 -4.9305E-36"`, products of inertia of 1e-20), which is
+# below any length, angle, mass or inertia of a robot (a 1 mg part 0.1 mm across has an inertia
+# of 1e-14 kg m^2) and, below 1e-30, beyond the magnitude limit. Each number taken as 0 is
+# listed in the proof report's notes and on the console. (A YAML spec keeps its own rule: a
+# number a person wrote below 1e-30 is refused, not guessed.)
+URDF_ZERO_BELOW = Decimal("1e-15")
+
+# The torque limit of a URDF joint without <limit effort> when other joints have one: none in
+# effect (finite, so the generated code carries no infinity), and a warning names the joint.
+UNLIMITED_TORQUE = 10**30
+# Warnings (not errors) for values that are possible but usually a mistake: a link heavier than
+# this (kg) is more likely grams or a typo than an arm's link (a 1,000 kg payload robot's
+# heaviest link is a few hundred kg).
+SUSPICIOUS_LINK_MASS = 1000
+
 # --- expressions ---------------------------------------------------------------------------------
 
 # Characters in one expression (or in any string where a number is expected). The longest in the

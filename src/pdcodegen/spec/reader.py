@@ -29,6 +29,7 @@ from sympy.parsing.sympy_parser import parse_expr, standard_transformations
 
 from ..control.gain_shapes import GAIN_SHAPES, GainShape
 from ..errors import SpecError
+from ..files import InputFileError, read_input
 from ..safe_text import check_free_text, visible
 from . import limits, urdf
 from . import names as reserved
@@ -51,6 +52,12 @@ _NAME_RE = re.compile(r"[a-z][a-z0-9_]*")
 _PARAM_RE = re.compile(r"[A-Za-z][A-Za-z0-9_]*")
 # a unit follows a space, a digit or ')': so a parameter named `grad` or `theta_deg` stays a name
 _UNIT_RE = re.compile(r"^(?P<value>.+?)(?:(?<=[0-9.)])\s*|\s+)(?P<unit>deg|rad)$")
+# a unit on a number literal inside an angle expression (`30 deg * sin(t)`)
+_INNER_UNIT_RE = re.compile(
+    r"(?<![\w.])(?P<number>(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?)\s*"
+    r"(?P<unit>deg|rad)\b",
+    re.ASCII,
+)
 _RESERVED = {"t", "pi", "E", "I", "S", "N", "O", "Q"}
 # what an expression may contain; anything else (attribute access, indexing, strings, lambdas)
 # never belongs in a spec and must not reach `parse_expr`, which evaluates its input
@@ -94,6 +101,21 @@ def _aliased(text: str, names: dict[str, Any]) -> tuple[str, dict[str, Any]]:
 _SHOW = reprlib.Repr()
 _SHOW.maxlevel, _SHOW.maxstring, _SHOW.maxother, _SHOW.maxlong = 2, 60, 60, 40
 _SHOW.maxlist = _SHOW.maxdict = _SHOW.maxtuple = _SHOW.maxset = 4
+
+
+def _non_ascii(token: str, text: str) -> str:
+    """What a non-ASCII character in an expression is, escaped, and what to write instead."""
+    import unicodedata
+
+    ch = next(c for c in token if not c.isascii())
+    name = unicodedata.name(ch, "")
+    digit = unicodedata.digit(ch, None)
+    hint = (
+        f"write the ASCII digit {digit}" if digit is not None
+        else "write numbers with the ASCII digits 0-9 and names in ASCII letters"
+    )  # fmt: skip
+    shown = ascii(text[:40])
+    return f"expected ASCII, found U+{ord(ch):04X}{f' {name}' if name else ''} in {shown}: {hint}"
 
 
 def _has_unit(node: Any) -> bool:
@@ -242,6 +264,9 @@ class RobotSpec:
     description_file: str | None = None
     # how the input was interpreted where a reader should know (URDF angles taken as exact ...)
     notes: tuple[str, ...] = ()
+    # values that are allowed but usually a mistake (gravity pointing up, a 3,000 kg link): the
+    # CLI prints them on stderr (not with --quiet)
+    warnings: tuple[str, ...] = ()
     # parameters the generated code takes at run time (`runtime:`), in the spec's order, and
     # those of them the admissible set keeps >= 0 (they set a mass, an inertia or a drive)
     runtime: tuple[sp.Symbol, ...] = ()
@@ -317,6 +342,35 @@ class RobotSpec:
     @property
     def free_parameters(self) -> tuple[sp.Symbol, ...]:
         return tuple(s for s, v in self.parameters.items() if v is None)
+
+    def require_simulation(self, controller: str) -> None:
+        """Raise one SpecError listing every field `simulate --controller CONTROLLER` needs
+        and the spec lacks (not one per run)."""
+        needed = {
+            "simulation": "t_final",
+            "trajectory": "q_d",
+            f"controller.{controller}": "its gains",
+        }
+        missing = [
+            f"{key} ({what})"
+            for key, what in needed.items()
+            if (key == "simulation" and self.simulation is None)
+            or (key == "trajectory" and self.trajectory is None)
+            or (key.startswith("controller.") and not self._has_controller(controller))
+        ]
+        if missing:
+            fields = ", ".join(k.split(" ")[0] for k in missing)
+            raise SpecError(
+                self.path,
+                fields,
+                f"missing: `simulate --controller {controller}` needs {', '.join(missing)} "
+                "(see docs/spec-format.md)",
+            )
+
+    def _has_controller(self, controller: str) -> bool:
+        if controller == "adaptive":
+            return self.adaptive is not None
+        return controller in self.controllers
 
     def require_values(self, purpose: str) -> None:
         """Raise a SpecError naming the first parameter left symbolic (null): `purpose` needs it."""
@@ -463,6 +517,12 @@ class _Reader:
                 raise self.fail(where, f"a unit ({unit['unit']}) is only allowed on angles")
             text = unit["value"]
             scale = sp.pi / 180 if unit["unit"] == "deg" else sp.Integer(1)
+        if angle and "deg" not in self.symbols and "rad" not in self.symbols:
+            # a unit inside an expression, on a number: `30 deg * sin(t)` is (30*pi/180)*sin(t)
+            text = _INNER_UNIT_RE.sub(
+                lambda m: f"({m['number']}*pi/180)" if m["unit"] == "deg" else f"({m['number']})",
+                text,
+            )
         key = (text, scale, allow_time, allow_q)
         if key in self._parsed:
             return self._parsed[key]
@@ -562,9 +622,12 @@ class _Reader:
                 if tok.string in ("deg", "rad") and tok.string not in names:
                     raise self.fail(
                         where,
-                        f"misplaced unit {tok.string!r} in {_show(text)} "
-                        f"(expected '<number or expression> {tok.string}')",
+                        f"misplaced unit {tok.string!r} in {_show(text)} (a unit follows a "
+                        f"number, '30 {tok.string} * sin(t)', or ends an angle: "
+                        f"'(90/3) {tok.string}'; units only in angle fields)",
                     )
+                if not tok.string.isascii():
+                    raise self.fail(where, _non_ascii(tok.string, text))
                 if tok.string not in names and tok.string in self.parameter_names:
                     raise self.fail(
                         where,
@@ -578,6 +641,8 @@ class _Reader:
                 continue
             if tok.type == tokenize.OP and tok.string in _OPERATORS:
                 continue
+            if not tok.string.isascii():
+                raise self.fail(where, _non_ascii(tok.string, text))
             raise self.fail(
                 where,
                 f"expected a number or expression of + - * / ** and parameters, "
@@ -659,8 +724,24 @@ class _UniqueKeyLoader(yaml.SafeLoader):
             )
         return super().construct_yaml_int(node)
 
+    def construct_object(self, node, deep=False):
+        # a constructor's own ValueError (a date like 2001-02-30) gets the node's position
+        try:
+            return super().construct_object(node, deep=deep)
+        except (ValueError, OverflowError) as exc:
+            raise yaml.constructor.ConstructorError(
+                None, None, f"a value cannot be read ({_clip(str(exc), 80)})", node.start_mark
+            ) from None
+
 
 _UniqueKeyLoader.add_constructor("tag:yaml.org,2002:int", _UniqueKeyLoader.construct_yaml_int)
+
+
+def _reader_position(text: str, position: int) -> str:
+    """`line L, column C` of a character offset (PyYAML's reader reports only the offset)."""
+    before = text[:position]
+    line = before.count("\n") + 1
+    return f"line {line}, column {position - (before.rfind(chr(10)) + 1) + 1}"
 
 
 def _check_expanded_size(root: yaml.Node) -> None:
@@ -763,12 +844,10 @@ def load_spec(
             "urdf: {file, base, tip}",
         )  # fmt: skip
     try:
-        with path.open("rb") as file:
-            data = file.read(limits.MAX_SPEC_BYTES + 1)  # bounded: even /dev/zero ends
-    except OSError as exc:
-        raise SpecError(str(path), "", f"cannot read file ({exc.strerror})") from None
-    if len(data) > limits.MAX_SPEC_BYTES:
-        raise SpecError(str(path), "", _too_large_file())
+        data = read_input(path, limits.MAX_SPEC_BYTES, "a spec")
+    except InputFileError as exc:
+        problem = _too_large_file() if exc.too_large else f"cannot read file ({exc})"
+        raise SpecError(str(path), "", problem) from None
     try:  # the same text as Path.read_text: UTF-8 and universal newlines (the sha256 is of it)
         text = io.TextIOWrapper(io.BytesIO(data), encoding="utf-8").read()
     except UnicodeDecodeError as exc:
@@ -784,12 +863,15 @@ ROS_GRAVITY = (0, 0, -9.81)  # m/s^2: ROS's z-up base frame (REP 103)
 
 
 def _read_urdf_file(path: str, where: str, file: Path) -> bytes:
+    """The URDF's bytes; the size limit is checked (and reported) by `urdf.read_urdf`."""
     try:
-        with file.open("rb") as handle:
-            data = handle.read(urdf.MAX_URDF_BYTES + 1)
-    except OSError as exc:
-        raise SpecError(path, where, f"cannot read {visible(str(file))} ({exc.strerror})") from None
-    return data
+        return read_input(file, urdf.MAX_URDF_BYTES, "a URDF")
+    except InputFileError as exc:
+        if exc.too_large:
+            problem = f"a URDF is at most {urdf.MAX_URDF_BYTES} bytes"
+            raise SpecError(str(file), "", problem) from None
+        shown = "it" if str(file) == path else visible(str(file))
+        raise SpecError(path, where, f"cannot read {shown} ({exc})") from None
 
 
 def _read_locks(r: _Reader, node: Any, command_line: dict[str, str] | None) -> dict:
@@ -837,26 +919,15 @@ def _read_urdf_section(
     )  # fmt: skip
     text = r.text(node["file"], "urdf.file")
     written = Path(text)
-    if (
-        not text
-        or ".." in written.parts
-        or written.suffix.lower() != ".urdf"
-        or check_free_text(text)
-    ):
+    # only a .urdf is ever read, and only as a URDF (a regular file: `files.read_input`)
+    if not text or written.suffix.lower() != ".urdf" or check_free_text(text):
         raise r.fail(
             "urdf.file",
-            "expected the absolute path of a .urdf file, or its relative path in the spec's "
-            f"folder, got {_show(text)}",
+            f"expected the path of a .urdf file (absolute, or relative to the spec's folder), "
+            f"got {_show(text)}",
         )
     folder = Path(r.path).parent if r.path != "<spec>" else Path.cwd()
-    file = folder / written  # an absolute `written` stays itself
-    if not written.is_absolute():
-        try:
-            inside = file.resolve().is_relative_to(folder.resolve())
-        except OSError:
-            inside = False
-        if not inside:
-            raise r.fail("urdf.file", f"{_show(text)} leads outside the spec's folder (a link?)")
+    file = written if written.is_absolute() else folder / written
     data = _read_urdf_file(r.path, "urdf.file", file)
     base = r.text(node["base"], "urdf.base") if "base" in node else None
     tip = r.text(node["tip"], "urdf.tip") if "tip" in node else None
@@ -871,12 +942,8 @@ def _urdf_links(
     r: _Reader, chain: urdf.UrdfChain, overlay: Any, where: str
 ) -> tuple[tuple[LinkSpec, ...], tuple[sp.Expr, ...] | None]:
     """One LinkSpec per moving joint of the chain; the spec's `joints:` may add each joint's
-    armature and friction (by the URDF's joint name) over the URDF's <dynamics>."""
-    if len(chain.segments) > limits.MAX_LINKS:
-        raise SpecError(
-            chain.file, "<robot>",
-            f"{len(chain.segments)} moving joints; at most {limits.MAX_LINKS} are supported",
-        )  # fmt: skip
+    armature and friction (by the URDF's joint name) over the URDF's <dynamics> (the number of
+    moving joints is bounded by `urdf.read_urdf`, before it reads them)."""
     by_joint = {segment.joint: segment for segment in chain.segments}
     overlay = {} if overlay is None else overlay
     if not isinstance(overlay, dict):
@@ -916,7 +983,10 @@ def _urdf_links(
             )
         )
     efforts = [segment.effort for segment in chain.segments]
-    limits_ = tuple(efforts) if all(e is not None for e in efforts) else None
+    limits_ = None
+    if any(e is not None for e in efforts):  # a joint without one is not limited, said so
+        unlimited = sp.Integer(limits.UNLIMITED_TORQUE)
+        limits_ = tuple(unlimited if e is None else e for e in efforts)
     return tuple(links), limits_
 
 
@@ -959,6 +1029,45 @@ def _body_override(r: _Reader, segment: Segment, entry: dict, where: str) -> Seg
         inertial=urdf.Inertial(mass=mass, origin=urdf.Origin(com, zero), inertia=inertia),
     )
     return dataclasses.replace(segment, parts=(body,))
+
+
+def _urdf_effort_warnings(chain: urdf.UrdfChain) -> list[str]:
+    missing = [s.joint for s in chain.segments if s.effort is None]
+    if not missing or len(missing) == len(chain.segments):
+        return []
+    shown = ", ".join(f"'{visible(j)[:40]}'" for j in missing[:4])
+    return [
+        f"{visible(chain.file)}: joint{'s' if len(missing) > 1 else ''} {shown} "
+        f"{'have' if len(missing) > 1 else 'has'} no <limit effort>: not torque-limited (limit "
+        f"{limits.UNLIMITED_TORQUE:.0e}); the other joints keep their limits (torque_limits: "
+        "in a spec sets them all)"
+    ]
+
+
+def _model_warnings(path: str, kinematics: str, gravity, links, values: dict) -> list[str]:
+    """Allowed values that are usually a mistake (printed as warnings, not errors)."""
+    out = []
+    g = [sp.sympify(x).xreplace(values) for x in gravity]
+    if kinematics != "planar" and all(x.is_number for x in g):
+        gx, gy, gz = (float(x) for x in g)
+        if gz > 0 and gz >= max(abs(gx), abs(gy)):
+            out.append(
+                f"{visible(path)}: gravity [{gx:g}, {gy:g}, {gz:g}] points up (+z): gravity is "
+                "the acceleration of free fall, [0, 0, -9.81] in a z-up base frame"
+            )
+    for i, link in enumerate(links):
+        mass = sp.sympify(link.mass).xreplace(values)
+        if mass.is_number and float(mass) > limits.SUSPICIOUS_LINK_MASS:
+            where = (
+                f"the body of joint '{visible(link.segment.joint)[:40]}'"
+                if link.segment is not None
+                else f"links[{i}].mass"
+            )
+            out.append(
+                f"{visible(path)}: {where}: {float(mass):g} kg is heavier than an arm's link "
+                f"(above {limits.SUSPICIOUS_LINK_MASS} kg): masses are in kg"
+            )
+    return out
 
 
 def urdf_spec(
@@ -1006,6 +1115,10 @@ def urdf_spec(
         notes=chain.notes,
         description_file=path,
         overrides=_overrides(lock, base, tip),
+        warnings=tuple(
+            _urdf_effort_warnings(chain)
+            + _model_warnings(path, "urdf", ROS_GRAVITY, links, {})
+        ),
     )
 
 
@@ -1044,6 +1157,7 @@ def mjcf_spec(
         notes=chain.notes,
         description_file=path,
         overrides=_overrides(None, base, tip),
+        warnings=tuple(_model_warnings(path, "urdf", gravity, links, {})),
     )
 
 
@@ -1080,6 +1194,14 @@ def _parse_spec(text: str, path: str, lock: dict[str, str] | None = None) -> Rob
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else ""
         problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        if isinstance(exc, yaml.reader.ReaderError):  # a character YAML does not allow
+            where = _reader_position(text, exc.position)
+            problem = (
+                f"the character U+{exc.character:04X} is not allowed in YAML (control "
+                "characters other than tab and newline); remove it"
+                if isinstance(exc.character, int)
+                else "invalid text"
+            )
         if isinstance(exc, _LimitError):
             kind, problem = "YAML too large", f"{problem} (see Limits in docs/spec-format.md)"
         elif isinstance(exc, yaml.constructor.ConstructorError):
@@ -1112,6 +1234,13 @@ def _parse_spec(text: str, path: str, lock: dict[str, str] | None = None) -> Rob
     bootstrap = _Reader(path, {})
     from_urdf = isinstance(tree, dict) and "urdf" in tree
     if from_urdf:  # the robot from a URDF file; the spec adds what a URDF lacks
+        for key in ("kinematics", "links"):
+            if key in tree:
+                raise bootstrap.fail(
+                    key,
+                    f"a spec with urdf: takes its kinematics and links from the URDF; remove "
+                    f"{key}: (or urdf:, to describe the robot in the spec)",
+                )
         bootstrap.mapping(tree, "", {"name", "urdf"}, common_optional | {"gravity", "joints"})
     else:
         bootstrap.mapping(tree, "", {"name", "kinematics", "gravity", "links"}, common_optional)
@@ -1168,11 +1297,11 @@ def _parse_spec(text: str, path: str, lock: dict[str, str] | None = None) -> Rob
         if "controller" in tree
         else ({}, True)
     )
+    revolute = tuple(link.joint == "revolute" for link in links)
     trajectory = None
     if "trajectory" in tree:
         traj = r.mapping(tree["trajectory"], "trajectory", {"q_d"}, set())
-        trajectory = r.vector(traj["q_d"], "trajectory.q_d", n, allow_time=True)
-    revolute = tuple(link.joint == "revolute" for link in links)
+        trajectory = _read_trajectory(r, traj["q_d"], revolute)
     simulation = (
         _read_simulation(r, tree["simulation"], revolute) if "simulation" in tree else None
     )
@@ -1187,6 +1316,9 @@ def _parse_spec(text: str, path: str, lock: dict[str, str] | None = None) -> Rob
         r, tree.get("runtime"), parameters, links, gravity, regressor, payload
     )
     believed = _read_believed(r, tree.get("simulation"), runtime, nonnegative)
+    warnings = _model_warnings(path, kinematics, gravity, links, r.values)
+    if from_urdf and "torque_limits" not in tree:
+        warnings = _urdf_effort_warnings(chain) + warnings
 
     return RobotSpec(
         path=path,
@@ -1213,6 +1345,7 @@ def _parse_spec(text: str, path: str, lock: dict[str, str] | None = None) -> Rob
         adaptive=adaptive,
         believed=believed,
         regressor=regressor,
+        warnings=tuple(warnings),
         payload=payload,
         overrides=_overrides(lock),
     )
@@ -1668,6 +1801,19 @@ def _read_simulation(r: _Reader, node: Any, revolute: tuple[bool, ...]) -> Simul
         dq0=r.vector(node.get("dq0", zeros), "simulation.dq0", n),
         rate_hz=rate_hz,
         claims=tuple(claims),
+    )
+
+
+def _read_trajectory(r: _Reader, node: Any, revolute: tuple[bool, ...]) -> tuple:
+    """q_d(t), one expression of t per joint; angles (units allowed) for revolute joints."""
+    where = "trajectory.q_d"
+    if not isinstance(node, list):
+        raise r.fail(where, f"expected a list, got {_kind(node)}")
+    if len(node) != len(revolute):
+        raise r.fail(where, f"expected {len(revolute)} entries, got {len(node)}")
+    return tuple(
+        r.scalar(v, f"{where}[{i}]", angle=rot, allow_time=True)
+        for i, (v, rot) in enumerate(zip(node, revolute, strict=True))
     )
 
 
