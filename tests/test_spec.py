@@ -423,7 +423,7 @@ def test_shipped_specs_load(path):
     assert spec.ndof == expected[spec.name]
 
 
-def test_urdf_file_may_be_absolute_but_a_relative_one_stays_in_the_specs_folder(tmp_path):
+def test_urdf_file_may_be_absolute_or_relative_to_the_specs_folder(tmp_path):
     from random_urdf import random_urdf
 
     vendor = tmp_path / "vendor"
@@ -434,17 +434,16 @@ def test_urdf_file_may_be_absolute_but_a_relative_one_stays_in_the_specs_folder(
     absolute = work / "absolute.yaml"
     absolute.write_text(f"name: arm\nurdf: {{file: {vendor / 'arm.urdf'}}}\n")
     assert load_spec(absolute).ndof == 2
-    for name, file in (
-        ("dotdot.yaml", "../vendor/arm.urdf"),
-        ("dir.yaml", f"{vendor}/../vendor/arm.urdf"),
-    ):
-        (work / name).write_text(f"name: arm\nurdf: {{file: {file}}}\n")
-        with pytest.raises(SpecError, match="urdf.file"):
-            load_spec(work / name)
-    (work / "link.urdf").symlink_to(vendor / "arm.urdf")  # relative, but a link out of the folder
+    # a relative path is the spec's folder's: `..` and links are followed (the file may be read
+    # by an absolute path anyway); what is read must be a regular .urdf file
+    (work / "dotdot.yaml").write_text("name: arm\nurdf: {file: ../vendor/arm.urdf}\n")
+    assert load_spec(work / "dotdot.yaml").ndof == 2
+    (work / "link.urdf").symlink_to(vendor / "arm.urdf")
     (work / "link.yaml").write_text("name: arm\nurdf: {file: link.urdf}\n")
-    with pytest.raises(SpecError, match="leads outside"):
-        load_spec(work / "link.yaml")
+    assert load_spec(work / "link.yaml").ndof == 2
+    (work / "other.yaml").write_text("name: arm\nurdf: {file: ../vendor/arm.txt}\n")
+    with pytest.raises(SpecError, match="urdf.file"):
+        load_spec(work / "other.yaml")
 
 
 def test_base_and_tip_apply_to_a_urdf_given_alone_only(tmp_path):

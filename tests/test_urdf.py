@@ -885,5 +885,5 @@ def test_the_console_shows_the_notes_before_the_derivation(tmp_path, monkeypatch
     lines: list[str] = []
     with pytest.raises(Stop):
         pipeline.derive_controller(str(path), tmp_path / "out", log=lines.append)
-    notes = [line for line in lines if line.startswith("derive: note: ")]
+    notes = [line for line in lines if line.startswith("derive: ") and "taken as 0" in line]
     assert len(notes) == 1 and "6 numbers of magnitude below 1e-15 taken as 0" in notes[0], lines

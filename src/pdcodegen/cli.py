@@ -57,11 +57,12 @@ def _xacro_pair(text: str) -> tuple[str, str]:
 def _spec_options(args) -> dict:
     """What the command line says about the robot read from a file: --base/--tip, --lock
     (the last of a joint wins) and --xacro-arg, as `load_spec`'s keyword arguments."""
-    return {
-        "base": args.base,
-        "tip": args.tip,
-        "lock": dict(args.lock) if args.lock else None,
-        "xacro_args": dict(args.xacro_arg) if args.xacro_arg else None,
+    lock, xacro = getattr(args, "lock", None), getattr(args, "xacro_arg", None)
+    return {  # a command without these options (identify) reads the file as it is
+        "base": getattr(args, "base", None),
+        "tip": getattr(args, "tip", None),
+        "lock": dict(lock) if lock else None,
+        "xacro_args": dict(xacro) if xacro else None,
     }
 
 

@@ -40,6 +40,7 @@ from .model import build_model
 from .model.recursive import FloatAlgebra, crba, passivity_rnea
 from .safe_text import check_free_text, visible
 from .spec import reader, urdf
+from .spec.limits import UNLIMITED_TORQUE
 
 RATE_HZ = 1000  # the firmware loop the gains are sized for (simulation.rate_hz)
 BANDWIDTH = 10.0  # rad/s: target natural frequency of each joint's error dynamics
@@ -339,6 +340,8 @@ def init_spec(
 
     # the feed-forward along the motion against the torque limits
     efforts = robot.torque_limits
+    if efforts is not None and any(float(e) >= UNLIMITED_TORQUE for e in efforts):
+        efforts = None  # a joint without <limit effort>: no torque_limits section (said below)
     feedforward = np.zeros(n)
     for q, dq, ddq in zip(q_d, dq_d, ddq_d, strict=True):
         alg = FloatAlgebra(chain, q)

@@ -284,8 +284,9 @@ _WRITE_HINTS = {
 }
 
 
-def _write_tree(folder: Path, files: dict[str, bytes], target: Path) -> None:
-    """`files` into `folder` (the staging copy of `target`, named in errors)."""
+def _write_tree(folder: Path, files: dict[str, bytes]) -> None:
+    """`files` into `folder` (the staging copy of the result; `write_result` names the result's
+    own path in errors)."""
     for rel, data in sorted(files.items()):
         path = folder / rel
         try:
@@ -338,7 +339,7 @@ def write_result(target: str | Path, files: dict[str, bytes | str], **about) -> 
             check_replaceable(target)
             staging = Path(tempfile.mkdtemp(prefix=f"{_STAGING}{_stem(target.name)}-", dir=parent))
             try:
-                _write_tree(staging, data, target)
+                _write_tree(staging, data)
                 old = _swap_in(staging, target)
             except BaseException:
                 shutil.rmtree(staging, ignore_errors=True)

@@ -44,9 +44,10 @@ class Stiffness:
 
     def cause(self, joint_names) -> str:
         m = self.fastest
+        # the cause first: a one-line error may be shortened in its middle (errors.error_line)
         return (
-            f"fastest closed-loop mode {m.rate:.3g} 1/s (at t = {m.t:.3g} s), from {m.term} of "
-            f"joint {joint_names[m.joint]} ({m.detail})"
+            f"{m.term} of joint {joint_names[m.joint]} ({m.detail}) makes a closed-loop mode of "
+            f"{m.rate:.3g} 1/s (at t = {m.t:.3g} s)"
         )
 
 
@@ -118,10 +119,7 @@ def estimate(module, torque, drives, x0: np.ndarray, t_final: float, inertia_uni
     return Stiffness(fastest, modes)
 
 
-REMEDIES = (
-    "add the motor's armature (joints: {J: {armature: ...}}), widen coulomb_velocity, leave "
-    "out a URDF's simulator-tuned <dynamics> (urdf.dynamics: ignore) or lower the gains"
-)
+REMEDIES = "add armature, widen coulomb_velocity, use urdf.dynamics: ignore or lower the gains"
 
 
 def sampled_problem(stiffness: Stiffness, rate_hz: float, joint_names) -> str | None:
@@ -130,9 +128,8 @@ def sampled_problem(stiffness: Stiffness, rate_hz: float, joint_names) -> str | 
         return None
     needed = stiffness.fastest.rate / RK4_LIMIT
     return (
-        f"the sampled closed loop would diverge at {rate_hz:g} Hz: "
-        f"{stiffness.cause(joint_names)}; RK4 needs rate_hz above {needed:.3g} Hz. "
-        f"Raise simulation.rate_hz (--rate), or {REMEDIES}"
+        f"the sampled loop would diverge at {rate_hz:g} Hz: {stiffness.cause(joint_names)}; "
+        f"RK4 needs rate_hz above {needed:.3g} Hz: raise it (--rate), or {REMEDIES}"
     )
 
 
