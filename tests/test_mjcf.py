@@ -372,3 +372,15 @@ def test_fingers_past_the_tip_are_held_and_merged(tmp_path):
         assert _relative(module.mass_matrix(q), mass[:7, :7]) < TOLERANCE
         bias = module.coriolis_matrix(q, dq) @ dq + module.gravity(q)
         assert _relative(bias, data.qfrc_bias[:7]) < TOLERANCE
+
+
+def test_a_model_named_like_a_standard_header_is_refused(tmp_path):
+    """<mujoco model="math"> would write math.h beside <math.h>: refused like a YAML name."""
+    path = tmp_path / "arm.xml"
+    path.write_text(
+        random_mjcf(3, 2, meshes=False).replace('model="random_mjcf_2_3"', 'model="math"')
+    )
+    with load_only():
+        status, err, _ = run_cli(["derive", str(path), "-o", str(tmp_path / "out")])
+    assert status == 2 and "<mujoco model>" in err and "'math'" in err, err
+    assert not (tmp_path / "out").exists()

@@ -1082,44 +1082,9 @@ def urdf_spec(
     trajectory or simulation. `lock`: `--lock` {joint: position as written}."""
     positions = _read_locks(_Reader(path, {}), None, lock)
     chain = urdf.read_urdf(path, data, base, tip, lock=positions, lock_where=(path, "--lock"))
-    name = urdf.c_identifier(chain.robot)
-    if not name or len(name) > MAX_NAME:
-        raise SpecError(
-            path, "<robot name>",
-            f"the robot's name {_show(chain.robot)} gives no C identifier; write a spec with "
-            "name: and urdf: {file: ...}",
-        )  # fmt: skip
-    clash = reserved.robot_clash(name)
-    if clash:
-        raise SpecError(
-            path, "<robot name>",
-            f"the robot's name {name!r} is {clash}; write a spec with another name: and "
-            "urdf: {file: ...}",
-        )  # fmt: skip
-    r = _Reader(path, {})
-    links, efforts = _urdf_links(r, chain, None, "joints")
-    text = data.decode("utf-8")
-    description = f"from the URDF {Path(path).name}, {chain.base} to {chain.tip}"
-    if check_free_text(description):
-        description = "from a URDF"
-    return RobotSpec(
-        path=path,
-        source_text=text,
-        name=name,
-        description=description,
-        kinematics="urdf",
-        gravity=tuple(sp.Rational(repr(g)) for g in ROS_GRAVITY),  # type: ignore[arg-type]
-        parameters={},
-        links=links,
-        torque_limits=efforts,
-        notes=chain.notes,
-        description_file=path,
-        overrides=_overrides(lock, base, tip),
-        warnings=tuple(
-            _urdf_effort_warnings(chain)
-            + _model_warnings(path, "urdf", ROS_GRAVITY, links, {})
-        ),
-    )
+    gravity = tuple(sp.Rational(repr(g)) for g in ROS_GRAVITY)
+    spec = _file_spec(path, data, chain, gravity, "URDF", _overrides(lock, base, tip))
+    return dataclasses.replace(spec, warnings=(*_urdf_effort_warnings(chain), *spec.warnings))
 
 
 def mjcf_spec(
@@ -1132,31 +1097,47 @@ def mjcf_spec(
     from . import mjcf
 
     chain, gravity = mjcf.read_mjcf(path, data, base, tip)
-    name = urdf.c_identifier(chain.robot or Path(path).stem)
+    exact = tuple(sp.Rational(repr(g)) if g else sp.Integer(0) for g in gravity)
+    return _file_spec(path, data, chain, exact, "MJCF", _overrides(None, base, tip))
+
+
+# how each robot description names its robot, and the section of a spec that reads the file
+_ROBOT_NAME = {"URDF": ("<robot name>", "urdf"), "MJCF": ("<mujoco model>", "mjcf")}
+
+
+def _file_spec(path: str, data: bytes, chain, gravity, kind: str, overrides) -> RobotSpec:
+    """The spec of a robot description file given alone (`urdf_spec`, `mjcf_spec`): the
+    chain's links, the file's torque limits, the robot's name made a C identifier and checked
+    like any robot name; no gains, trajectory or simulation."""
+    where, section = _ROBOT_NAME[kind]
+    # a URDF's <robot name> is required; an MJCF model's name is optional: then the file's
+    name = urdf.c_identifier(chain.robot or (Path(path).stem if kind == "MJCF" else ""))
+    problem = None
     if not name or len(name) > MAX_NAME:
+        problem = f"the robot's name {_show(chain.robot)} gives no C identifier"
+    elif reserved.robot_clash(name):
+        problem = f"the robot's name {name!r} is {reserved.robot_clash(name)}"
+    if problem:
         raise SpecError(
-            path, "<mujoco model>",
-            f"the model's name {_show(chain.robot)} gives no C identifier; write a spec with "
-            "name: and mjcf: {file: ...}",
-        )  # fmt: skip
-    r = _Reader(path, {})
-    links, efforts = _urdf_links(r, chain, None, "joints")
-    description = f"from the MJCF {Path(path).name}, {chain.base} to {chain.tip}"
+            path, where, f"{problem}; write a spec with another name: and {section}: {{file: ...}}"
+        )
+    links, efforts = _urdf_links(_Reader(path, {}), chain, None, "joints")
+    description = f"from the {kind} {Path(path).name}, {chain.base} to {chain.tip}"
     if check_free_text(description):
-        description = "from an MJCF file"
+        description = f"from a {kind} file"
     return RobotSpec(
         path=path,
         source_text=data.decode("utf-8"),
         name=name,
         description=description,
         kinematics="urdf",
-        gravity=tuple(sp.Rational(repr(g)) if g else sp.Integer(0) for g in gravity),
+        gravity=gravity,  # type: ignore[arg-type]
         parameters={},
         links=links,
         torque_limits=efforts,
         notes=chain.notes,
         description_file=path,
-        overrides=_overrides(None, base, tip),
+        overrides=overrides,
         warnings=tuple(_model_warnings(path, "urdf", gravity, links, {})),
     )
 
