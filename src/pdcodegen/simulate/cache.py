@@ -62,22 +62,21 @@ MAX_FILE_BYTES = 256 * 1024 * 1024
 _OPEN_FLAGS = os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0)
 
 
-def default_root() -> Path:
-    explicit = os.environ.get(ENV_VAR)
+def _user_path(variable: str, xdg: str, home: str, *leaf: str) -> Path:
+    """`$variable`, else `$xdg/<leaf>` (an absolute XDG base only), else `~/<home>/<leaf>`."""
+    explicit = os.environ.get(variable)
     if explicit:
         return Path(explicit)
-    xdg = os.environ.get("XDG_CACHE_HOME")
-    base = Path(xdg) if xdg and os.path.isabs(xdg) else Path.home() / ".cache"
-    return base / "pdcodegen"
+    base = os.environ.get(xdg)
+    return (Path(base) if base and os.path.isabs(base) else Path.home() / home).joinpath(*leaf)
+
+
+def default_root() -> Path:
+    return _user_path(ENV_VAR, "XDG_CACHE_HOME", ".cache", "pdcodegen")
 
 
 def default_key_path() -> Path:
-    explicit = os.environ.get(KEY_ENV_VAR)
-    if explicit:
-        return Path(explicit)
-    xdg = os.environ.get("XDG_CONFIG_HOME")
-    base = Path(xdg) if xdg and os.path.isabs(xdg) else Path.home() / ".config"
-    return base / "pdcodegen" / "cache.key"
+    return _user_path(KEY_ENV_VAR, "XDG_CONFIG_HOME", ".config", "pdcodegen", "cache.key")
 
 
 def _sha256(data: bytes) -> str:

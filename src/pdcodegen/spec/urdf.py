@@ -526,23 +526,20 @@ def _elements(path: str, root) -> tuple[dict, dict]:
                 f"{count} {what}; a URDF may have at most {most} (see Limits in "
                 "docs/spec-format.md)",
             )  # fmt: skip
-    links: dict = {}
-    for link in root.findall("link"):
-        name = link.get("name")
+    return _named(path, root, "link"), _named(path, root, "joint")
+
+
+def _named(path: str, root, tag: str) -> dict:
+    """The <tag> elements by name: each named, each name once."""
+    out: dict = {}
+    for element in root.findall(tag):
+        name = element.get("name")
         if not name:
-            raise _fail(path, _line(link, "<link>"), "a link without a name")
-        if name in links:
-            raise _fail(path, _line(link, f"link '{_name(link)}'"), "appears twice")
-        links[name] = link
-    joints: dict = {}
-    for joint in root.findall("joint"):
-        name = joint.get("name")
-        if not name:
-            raise _fail(path, _line(joint, "<joint>"), "a joint without a name")
-        if name in joints:
-            raise _fail(path, _line(joint, f"joint '{_name(joint)}'"), "appears twice")
-        joints[name] = joint
-    return links, joints
+            raise _fail(path, _line(element, f"<{tag}>"), f"a {tag} without a name")
+        if name in out:
+            raise _fail(path, _line(element, f"{tag} '{_name(element)}'"), "appears twice")
+        out[name] = element
+    return out
 
 
 def _line(element, where: str) -> str:
