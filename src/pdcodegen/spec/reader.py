@@ -1787,25 +1787,28 @@ def _read_simulation(r: _Reader, node: Any, revolute: tuple[bool, ...]) -> Simul
 
 def _read_trajectory(r: _Reader, node: Any, revolute: tuple[bool, ...]) -> tuple:
     """q_d(t), one expression of t per joint; angles (units allowed) for revolute joints."""
-    where = "trajectory.q_d"
-    if not isinstance(node, list):
-        raise r.fail(where, f"expected a list, got {_kind(node)}")
-    if len(node) != len(revolute):
-        raise r.fail(where, f"expected {len(revolute)} entries, got {len(node)}")
-    return tuple(
-        r.scalar(v, f"{where}[{i}]", angle=rot, allow_time=True)
-        for i, (v, rot) in enumerate(zip(node, revolute, strict=True))
-    )
+    return _per_joint(r, node, "trajectory.q_d", revolute, allow_time=True)
 
 
 def _read_positions(r: _Reader, node: Any, where: str, revolute: tuple[bool, ...]) -> tuple:
     """Joint positions: angles (units allowed, a full turn at most without one) or lengths."""
+    return _per_joint(r, node, where, revolute, turn_check=True)
+
+
+def _per_joint(
+    r: _Reader, node: Any, where: str, revolute: tuple[bool, ...], *, allow_time: bool = False,
+    turn_check: bool = False,
+) -> tuple:
+    """One scalar per joint, an angle where the joint is revolute (`turn_check`: at most a full
+    turn without a unit, for revolute joints)."""
     if not isinstance(node, list):
         raise r.fail(where, f"expected a list, got {_kind(node)}")
     if len(node) != len(revolute):
         raise r.fail(where, f"expected {len(revolute)} entries, got {len(node)}")
     return tuple(
-        r.scalar(v, f"{where}[{i}]", angle=rot, turn_check=rot)
+        r.scalar(
+            v, f"{where}[{i}]", angle=rot, allow_time=allow_time, turn_check=turn_check and rot
+        )
         for i, (v, rot) in enumerate(zip(node, revolute, strict=True))
     )
 
