@@ -39,6 +39,26 @@ def private_cache_key(tmp_path_factory):
         os.environ["PDCODEGEN_CACHE_KEY"] = before
 
 
+@pytest.fixture
+def crawling_clock(monkeypatch):
+    """`crawling_clock()` from then on makes every reading of time.monotonic / perf_counter
+    1000 s later than the one before: a machine under any load, for tests that budgets are
+    counts and never seconds."""
+    import time
+
+    def start() -> None:
+        clock = {"now": 0.0}
+
+        def crawling() -> float:
+            clock["now"] += 1000.0
+            return clock["now"]
+
+        monkeypatch.setattr(time, "monotonic", crawling)
+        monkeypatch.setattr(time, "perf_counter", crawling)
+
+    return start
+
+
 # MuJoCo fixes its OpenGL backend when it is first imported: import it the way pdcodegen does
 # (an offscreen backend) before any test module imports it on its own
 from pdcodegen.mujoco_import import import_mujoco  # noqa: E402

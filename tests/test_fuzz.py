@@ -71,21 +71,36 @@ def _problems(
     return problems
 
 
-def test_mutated_specs_get_a_clean_answer(tmp_path):
+def _derive_mutants(folder: Path, seeds, make, label: str) -> list[int]:
+    """`pdcodegen derive` (loading and validation only) of each mutant `make(seed, folder)`
+    writes (its input file and a description of the mutant); asserts every answer is clean,
+    returns the exit statuses."""
     failures, statuses = [], []
     with load_only():
-        for seed in SEEDS:
-            m = mutant(seed)
-            spec = write(m, tmp_path)
-            out = tmp_path / f"out{seed}"
-            status, err, seconds = run_cli(["derive", str(spec), "-o", str(out), "--quiet"])
+        for seed in seeds:
+            path, what = make(seed, folder)
+            out = folder / f"out{seed}"
+            status, err, seconds = run_cli(["derive", str(path), "-o", str(out), "--quiet"])
             statuses.append(status)
-            for problem in _problems(status, err, seconds, out, SECONDS_TO_LOAD, (spec,)):
-                failures.append(
-                    f"seed {seed} ({m.base}: {', '.join(m.mutations)}): {problem}: {err[:300]}"
-                )
-            spec.unlink()
+            for problem in _problems(status, err, seconds, out, SECONDS_TO_LOAD, (path,)):
+                failures.append(f"{label} seed {seed} ({what}): {problem}: {err[:300]}")
+            path.unlink(missing_ok=True)
     assert not failures, "\n".join(failures[:20])
+    return statuses
+
+
+def _spec_mutant(seed: int, folder: Path):
+    m = mutant(seed)
+    return write(m, folder), f"{m.base}: {', '.join(m.mutations)}"
+
+
+def _urdf_mutant(seed: int, folder: Path):
+    m = urdf_mutant(seed)
+    return write_urdf_mutant(m, folder), ", ".join(m.mutations)
+
+
+def test_mutated_specs_get_a_clean_answer(tmp_path):
+    statuses = _derive_mutants(tmp_path, SEEDS, _spec_mutant, "spec")
     # the mutator must reach past the YAML: some mutants stay valid, most are rejected
     assert statuses.count(0) >= 10 and statuses.count(2) >= len(SEEDS) // 2
 
@@ -93,17 +108,7 @@ def test_mutated_specs_get_a_clean_answer(tmp_path):
 def test_mutated_urdfs_get_a_clean_answer(tmp_path):
     """URDF mutants (`spec_mutator.urdf_mutant`: cycles, long fixed and moving chains, hostile
     and CAD numbers, names, attributes, huge element counts), alone or through a spec."""
-    failures, statuses = [], []
-    with load_only():
-        for seed in URDF_SEEDS:
-            m = urdf_mutant(seed)
-            path = write_urdf_mutant(m, tmp_path)
-            out = tmp_path / f"out{seed}"
-            status, err, seconds = run_cli(["derive", str(path), "-o", str(out), "--quiet"])
-            statuses.append(status)
-            for problem in _problems(status, err, seconds, out, SECONDS_TO_LOAD, (path,)):
-                failures.append(f"urdf seed {seed} ({', '.join(m.mutations)}): {problem}: {err}")
-    assert not failures, "\n".join(failures[:20])
+    statuses = _derive_mutants(tmp_path, URDF_SEEDS, _urdf_mutant, "urdf")
     assert statuses.count(0) >= 5 and statuses.count(2) >= len(URDF_SEEDS) // 2
 
 

@@ -464,21 +464,12 @@ def _statuses(report) -> dict[str, str]:
     return {o.id: o.status for o in report.obligations}
 
 
-def test_the_wall_clock_never_changes_a_status_or_a_byte(derived, monkeypatch):
+def test_the_wall_clock_never_changes_a_status_or_a_byte(derived, crawling_clock):
     """A machine 1e6 times slower (every clock reading jumps by 1000 s) gets the same
     statuses and the same files: budgets are counts, never seconds (issue 21, item 2)."""
-    import time
-
     laws = build_control_laws(derived("twolink"))
     idle = prove(laws, log=_quiet)
-    clock = {"now": 0.0}
-
-    def jumping():
-        clock["now"] += 1000.0
-        return clock["now"]
-
-    monkeypatch.setattr(time, "monotonic", jumping)
-    monkeypatch.setattr(time, "perf_counter", jumping)
+    crawling_clock()
     loaded = prove(build_control_laws(derived("twolink")), log=_quiet)
     assert _statuses(loaded) == _statuses(idle)
     assert loaded.files() == idle.files()
@@ -663,8 +654,7 @@ XARM_LIKE = [
 ]  # fmt: skip
 
 
-def test_a_six_joint_arm_gets_the_same_statuses_on_a_loaded_machine(tmp_path, monkeypatch):
-    import time
+def test_a_six_joint_arm_gets_the_same_statuses_on_a_loaded_machine(tmp_path, crawling_clock):
 
     from pdcodegen.model import CLOSED_FORM_TOTAL_TERMS, SizeBudgetExceeded
 
@@ -676,14 +666,7 @@ def test_a_six_joint_arm_gets_the_same_statuses_on_a_loaded_machine(tmp_path, mo
     c = _by_id(idle.obligations)["C-christoffel"]
     assert (c.status, c.method) == ("not proven", "sampled numerically (1000 seeded states)")
     assert "terms in all" in c.detail
-    clock = {"now": 0.0}
-
-    def crawling():  # every reading 1000 s later: a machine under any load
-        clock["now"] += 1000.0
-        return clock["now"]
-
-    monkeypatch.setattr(time, "monotonic", crawling)
-    monkeypatch.setattr(time, "perf_counter", crawling)
+    crawling_clock()
     loaded = prove(_arm_laws(tmp_path, "xarm_like", XARM_LIKE, tip="l6"), log=_quiet)
     assert _statuses(loaded) == _statuses(idle)
     assert loaded.files() == idle.files()

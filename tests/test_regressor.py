@@ -526,23 +526,14 @@ def test_base_parameters_with_drives(cases):
     _check_base(case, base, seed=4002)
 
 
-def test_the_exact_route_is_bounded_by_a_count_not_by_seconds(cases, monkeypatch):
+def test_the_exact_route_is_bounded_by_a_count_not_by_seconds(cases, crawling_clock):
     """Over its term-operation budget the exact route gives way to the sampled one, at the same
     count on any machine: a clock 1000 s later at every reading changes nothing."""
-    import time
-
     from pdcodegen.model.trigpoly import WorkBudgetExceeded
 
     case = cases("twolink")
     assert rg.exact_regressor(case.chain) is not None
-    clock = {"now": 0.0}
-
-    def crawling():
-        clock["now"] += 1000.0
-        return clock["now"]
-
-    monkeypatch.setattr(time, "monotonic", crawling)
-    monkeypatch.setattr(time, "perf_counter", crawling)
+    crawling_clock()
     assert rg.exact_regressor(case.chain) is not None  # the clock is no budget
     assert rg.exact_regressor(case.chain, operations=50) is None
     notes = {rg.base_parameters(case.chain, operations=50).note for _ in range(2)}
