@@ -1,1 +1,1 @@
-"""The PD+ control laws and their gain shapes (section 2.3)."""
+"""The control stage: the laws (PD+, computed torque, PD + gravity, adaptive) and gain shapes."""

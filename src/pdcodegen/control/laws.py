@@ -1,15 +1,12 @@
-"""The PD+ control laws of section 2.3: linear, eq. (5)/(27), and nonlinear, eq. (6), (28)-(29).
+"""The control stage: every law of `LAW_BUILDERS` over one set of symbols, and the adaptive law.
 
-Both laws are built once, symbolically, with the gains, alpha and beta as per-joint symbols
-(`kp1`, `kv1`, `alpha1`, ...), so the generated code takes them as run-time arguments and the
-proof stage reasons about every positive value at once. The spec's numbers travel alongside.
-
-A law is its feedback -Kp(e) e - Kv(.) de plus the model feed-forward M(q) ddq_d + C(q, dq) dq_d
-+ G(q), and, for joints with friction, F(dq_d) unless the spec turns it off
-(`controller.friction_feedforward: false`). The feedback is symbolic here; the feed-forward is
-the robot's: the generated kernels compute it by a Newton-Euler pass (`model.recursive`), and
-`ControlLaws.torque` gives it in closed form for the proofs and tests that want it (only where
-the closed form is affordable).
+The built-in laws: linear and nonlinear PD+ (`pdplus`, the paper's section 2.3), computed torque
+(`computed_torque`) and PD with gravity compensation (`pd_gravity`). A law is a `law.ControlLaw`;
+every later stage iterates `ControlLaws.laws`, so adding one is a builder appended here (or by a
+caller: `LAW_BUILDERS` is an open list) plus its obligations in `prove.laws`. The feed-forward is
+the robot's: the kernels compute each law's inverse-dynamics term by a Newton-Euler pass
+(`model.recursive`), and `ControlLaws.torque` gives the torque in closed form for the proofs and
+tests that want it (only where the closed form is affordable).
 """
 
 from __future__ import annotations
@@ -20,56 +17,21 @@ from functools import cached_property
 import sympy as sp
 
 from ..model import Dynamics, RobotModel, model_of
-from ..spec import TIME, GainSpec
-from ..spec import names as reserved
-from .gain_shapes import GAIN_SHAPES, GainShape
+from ..spec import TIME
+from . import computed_torque, pd_gravity, pdplus
+from .law import (
+    ControlLaw,
+    ControlSymbols,
+    InverseDynamicsTerm,
+    LawContext,
+    gain_matrix,
+    symbol_vector,
+)
 
+__all__ = ["ControlLaw", "ControlLaws", "ControlSymbols", "build_control_laws", "gain_matrix"]
 
-def _vector(prefix: str, n: int, **assumptions) -> tuple[sp.Symbol, ...]:
-    # a spec's parameter may not take these names: the reader refuses the ones listed there
-    assert prefix in reserved.JOINT_SYMBOL_PREFIXES, prefix
-    return tuple(sp.Symbol(f"{prefix}{i + 1}", real=True, **assumptions) for i in range(n))
-
-
-@dataclass(frozen=True)
-class ControlSymbols:
-    """Run-time inputs of the laws besides q, dq: desired motion and per-joint gains."""
-
-    q_d: tuple[sp.Symbol, ...]
-    dq_d: tuple[sp.Symbol, ...]
-    ddq_d: tuple[sp.Symbol, ...]
-    kp: tuple[sp.Symbol, ...]
-    kv: tuple[sp.Symbol, ...]
-    alpha: tuple[sp.Symbol, ...]
-    beta: tuple[sp.Symbol, ...]
-
-    @classmethod
-    def for_ndof(cls, n: int) -> ControlSymbols:
-        return cls(
-            q_d=_vector("q_d", n),
-            dq_d=_vector("dq_d", n),
-            ddq_d=_vector("ddq_d", n),
-            kp=_vector("kp", n, positive=True),
-            kv=_vector("kv", n, positive=True),
-            alpha=_vector("alpha", n, positive=True),
-            beta=_vector("beta", n, positive=True),
-        )
-
-
-@dataclass(frozen=True)
-class ControlLaw:
-    """tau = -Kp(e) e - Kv(.) de + M(q) ddq_d + C(q, dq) dq_d + G(q); the feedback part."""
-
-    name: str  # "linear" | "nonlinear"
-    equation: str  # where the paper states it
-    kp_shape: GainShape
-    kv_shape: GainShape
-    kv_argument: str  # "de" (eq. 29) or "e" (eq. 28)
-    kp_matrix: sp.Matrix  # diagonal, function of e
-    kv_matrix: sp.Matrix  # diagonal, function of de or e
-    feedback: sp.Matrix  # -Kp(e) e - Kv(.) de
-    gains: GainSpec | None  # the spec's values, if it gives them
-    arguments: tuple[str, ...]  # run-time inputs, in the order of the generated functions
+# every law the tool builds, in the order it emits, proves and simulates them
+LAW_BUILDERS: list = [pdplus.linear, pdplus.nonlinear, computed_torque.build, pd_gravity.build]
 
 
 @dataclass(frozen=True)
@@ -99,8 +61,8 @@ def build_adaptive_law(model: RobotModel, sym: ControlSymbols) -> AdaptiveLaw | 
     if spec.adaptive is None:
         return None
     n = model.ndof
-    lam = _vector("lambda", n, positive=True)
-    kd = _vector("kd", n, positive=True)
+    lam = symbol_vector("lambda", n, positive=True)
+    kd = symbol_vector("kd", n, positive=True)
     e = sp.Matrix(model.q) - sp.Matrix(sym.q_d)
     de = sp.Matrix(model.dq) - sp.Matrix(sym.dq_d)
     big_lambda = sp.diag(*lam)
@@ -126,20 +88,34 @@ class DesiredTrajectory:
 
 @dataclass(frozen=True)
 class ControlLaws:
-    """The control stage's result: both laws over one set of symbols."""
+    """The control stage's result: every law over one set of symbols."""
 
     model: RobotModel
     symbols: ControlSymbols
     error: sp.Matrix  # e = q - q_d
     error_rate: sp.Matrix  # de = dq - dq_d
-    linear: ControlLaw
-    nonlinear: ControlLaw
+    laws: tuple[ControlLaw, ...]
     trajectory: DesiredTrajectory | None
     adaptive: AdaptiveLaw | None = None
 
+    def law(self, name: str) -> ControlLaw:
+        """The law of that `--controller` name (KeyError when there is none)."""
+        for law in self.laws:
+            if law.name == name:
+                return law
+        raise KeyError(name)
+
     @property
-    def laws(self) -> tuple[ControlLaw, ...]:
-        return (self.linear, self.nonlinear)
+    def names(self) -> tuple[str, ...]:
+        return tuple(law.name for law in self.laws)
+
+    @property
+    def linear(self) -> ControlLaw:
+        return self.law(pdplus.LINEAR)
+
+    @property
+    def nonlinear(self) -> ControlLaw:
+        return self.law(pdplus.NONLINEAR)
 
     @property
     def spec(self):
@@ -152,75 +128,54 @@ class ControlLaws:
 
     @property
     def friction_feedforward(self) -> bool:
-        """The laws add F(dq_d), the joints' friction at the desired velocity."""
+        """The laws add F at a reference velocity (PD+: F(dq_d)), the joints' friction."""
         return self.model.chain.has_friction and self.spec.friction_feedforward
+
+    def friction_at(self, velocity) -> sp.Matrix:
+        """F(v) of the robot's joints (SymPy, with tanh); zeros for v None."""
+        chain = self.model.chain
+        if velocity is None:
+            return sp.zeros(chain.ndof, 1)
+        return sp.Matrix([j.friction(v) for j, v in zip(chain.joints, velocity, strict=True)])
 
     def reference_friction(self) -> sp.Matrix:
         """F(dq_d) when the laws feed friction forward, else zeros (SymPy, with tanh)."""
-        chain = self.model.chain
-        if not self.friction_feedforward:
-            return sp.zeros(chain.ndof, 1)
-        return sp.Matrix(
-            [j.friction(v) for j, v in zip(chain.joints, self.symbols.dq_d, strict=True)]
+        return self.friction_at(
+            sp.Matrix(self.symbols.dq_d) if self.friction_feedforward else None
         )
 
     def feedforward(self) -> sp.Matrix:
-        """M(q) ddq_d + C(q, dq) dq_d + G(q) in closed form, expanded (both laws share it);
+        """M(q) ddq_d + C(q, dq) dq_d + G(q) in closed form, expanded (the PD+ laws share it);
         without friction (`reference_friction`)."""
         return self._feedforward
 
     @cached_property
     def _feedforward(self) -> sp.Matrix:
-        dyn = self.dynamics
         sym = self.symbols
-        return (
-            dyn.mass_matrix * sp.Matrix(sym.ddq_d)
-            + dyn.coriolis_matrix * sp.Matrix(sym.dq_d)
-            + dyn.gravity_vector
-        ).applyfunc(sp.expand)
+        return self.inverse_dynamics(sp.Matrix(sym.ddq_d), sp.Matrix(sym.dq_d))
+
+    def inverse_dynamics(self, acceleration, rate) -> sp.Matrix:
+        """M(q) a + C(q, dq) w + G(q) in closed form, expanded (None: a zero vector)."""
+        dyn = self.dynamics
+        out = dyn.gravity_vector
+        if acceleration is not None:
+            out = out + dyn.mass_matrix * acceleration
+        if rate is not None:
+            out = out + dyn.coriolis_matrix * rate
+        return out.applyfunc(sp.expand)
+
+    def model_term(self, term: InverseDynamicsTerm) -> sp.Matrix:
+        """A law's inverse-dynamics term in closed form, friction included."""
+        sym = self.symbols
+        if term.acceleration == sp.Matrix(sym.ddq_d) and term.rate == sp.Matrix(sym.dq_d):
+            base = self.feedforward()
+        else:
+            base = self.inverse_dynamics(term.acceleration, term.rate)
+        return base + self.friction_at(term.friction_at)
 
     def torque(self, law: ControlLaw) -> sp.Matrix:
-        """The law's torque in closed form: feedback + feed-forward (+ F(dq_d))."""
-        return law.feedback + self.feedforward() + self.reference_friction()
-
-
-def gain_matrix(shape: GainShape, argument: sp.Matrix, gains, parameters) -> sp.Matrix:
-    """diag(k_i(x_i)) with k_i = gain_i * shape(x_i, parameter_i), as eq. (7) and (29)."""
-    n = len(gains)
-    return sp.diag(*[shape.gain(argument[i], gains[i], parameters[i]) for i in range(n)])
-
-
-def build_control_law(
-    model: RobotModel,
-    sym: ControlSymbols,
-    name: str,
-    kp_shape: GainShape,
-    kv_shape: GainShape,
-    kv_argument: str,
-    gains: GainSpec | None,
-) -> ControlLaw:
-    q, dq = sp.Matrix(model.q), sp.Matrix(model.dq)
-    e = q - sp.Matrix(sym.q_d)
-    de = dq - sp.Matrix(sym.dq_d)
-    kp = gain_matrix(kp_shape, e, sym.kp, sym.alpha)
-    kv = gain_matrix(kv_shape, de if kv_argument == "de" else e, sym.kv, sym.beta)
-    feedback = -kp * e - kv * de
-    arguments = ["q", "dq", "q_d", "dq_d", "ddq_d", "kp", "kv"]
-    if name == "nonlinear":
-        arguments += ["alpha", "beta"]
-    equation = "eq. (5), (27)" if name == "linear" else "eq. (6), (28)-(29)"
-    return ControlLaw(
-        name=name,
-        equation=equation,
-        kp_shape=kp_shape,
-        kv_shape=kv_shape,
-        kv_argument=kv_argument,
-        kp_matrix=kp,
-        kv_matrix=kv,
-        feedback=feedback,
-        gains=gains,
-        arguments=tuple(arguments),
-    )
+        """The law's torque in closed form: feedback + its inverse-dynamics term."""
+        return law.feedback + self.model_term(law.model_term)
 
 
 def desired_trajectory(model: RobotModel) -> DesiredTrajectory | None:
@@ -233,46 +188,30 @@ def desired_trajectory(model: RobotModel) -> DesiredTrajectory | None:
     return DesiredTrajectory(q_d=q_d, dq_d=dq_d, ddq_d=dq_d.diff(TIME))
 
 
-def build_control_laws(model: RobotModel | Dynamics) -> ControlLaws:
-    """Both PD+ laws for the derived robot; the nonlinear law's shapes come from the spec.
+def build_control_laws(model: RobotModel | Dynamics, builders=None) -> ControlLaws:
+    """Every law of `builders` (default `LAW_BUILDERS`) for the derived robot.
 
     Takes the model stage's `RobotModel` (or a closed form already derived).
     """
     dyn = model_of(model) if isinstance(model, Dynamics) else model
-    n = dyn.ndof
-    sym = ControlSymbols.for_ndof(n)
-    nonlinear_gains = dyn.spec.controllers.get("nonlinear")
-    shapes = (
-        (nonlinear_gains.kp_shape, nonlinear_gains.kv_shape, nonlinear_gains.kv_argument)
-        if nonlinear_gains
-        else ("inverse_abs", "inverse_abs", "de")
-    )
-    linear = build_control_law(
-        dyn,
-        sym,
-        "linear",
-        GAIN_SHAPES["constant"],
-        GAIN_SHAPES["constant"],
-        "de",
-        dyn.spec.controllers.get("linear"),
-    )
-    nonlinear = build_control_law(
-        dyn,
-        sym,
-        "nonlinear",
-        dyn.spec.gain_shape(shapes[0]),
-        dyn.spec.gain_shape(shapes[1]),
-        shapes[2],
-        nonlinear_gains,
-    )
+    sym = ControlSymbols.for_ndof(dyn.ndof)
     q, dq = sp.Matrix(dyn.q), sp.Matrix(dyn.dq)
-    return ControlLaws(
+    ctx = LawContext(
         model=dyn,
         symbols=sym,
         error=q - sp.Matrix(sym.q_d),
         error_rate=dq - sp.Matrix(sym.dq_d),
-        linear=linear,
-        nonlinear=nonlinear,
+        friction_feedforward=dyn.chain.has_friction and dyn.spec.friction_feedforward,
+    )
+    laws = tuple(build(ctx) for build in (LAW_BUILDERS if builders is None else builders))
+    names = [law.name for law in laws]
+    assert len(set(names)) == len(names), f"two laws of one name: {names}"
+    return ControlLaws(
+        model=dyn,
+        symbols=sym,
+        error=ctx.error,
+        error_rate=ctx.error_rate,
+        laws=laws,
         trajectory=desired_trajectory(dyn),
         adaptive=build_adaptive_law(dyn, sym),
     )

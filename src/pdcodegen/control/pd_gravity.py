@@ -1,0 +1,60 @@
+"""PD with gravity compensation (Takegaki and Arimoto 1981): tau = -Kp e - Kv dq + G(q).
+
+A regulator: for a constant q_d, V = 1/2 dq^T M dq + 1/2 e^T Kp e has V' = -dq^T Kv dq along
+the closed loop, and LaSalle's invariance principle gives q -> q_d (obligations
+lyapunov-pd_gravity, lasalle-pd_gravity). Nothing is claimed for a moving q_d: the law has no
+feed-forward of the desired motion, and the simulation of the spec's trajectory shows the lag.
+Gains in the units of PD+'s (N m / rad, N m s / rad): `controller.pd_gravity: {kp, kv}`;
+without them the simulation uses the linear PD+ gains.
+"""
+
+from __future__ import annotations
+
+import sympy as sp
+
+from .gain_shapes import GAIN_SHAPES
+from .law import ControlLaw, InverseDynamicsTerm, LawContext, LawTexts
+
+NAME = "pd_gravity"
+
+
+def build(ctx: LawContext) -> ControlLaw:
+    sym = ctx.symbols
+    e, dq = ctx.error, ctx.dq
+    kp, kv = sp.diag(*sym.kp), sp.diag(*sym.kv)
+    constant = GAIN_SHAPES["constant"]
+    texts = LawTexts(
+        title="PD + gravity",
+        equation="Takegaki and Arimoto (1981)",
+        doc="PD with gravity compensation (Takegaki-Arimoto), a regulator for a constant q_d: "
+        "tau = -Kp e - Kv dq + G(q), e = q - q_d; kp, kv > 0.",
+        claim="the generated pd_gravity computes -Kp e - Kv dq + G(q)",
+        claim_latex=r"$\tau = -K_p e - K_v\dot q + G(q)$",
+        model_term="G(q)",
+    )
+    return ControlLaw(
+        name=NAME,
+        function=NAME,
+        family=NAME,
+        texts=texts,
+        arguments=("q", "dq", "q_d", "kp", "kv"),
+        gain_arguments=("kp", "kv"),
+        feedback=-kp * e - kv * dq,
+        feedback_terms=(kp * e, kv * dq),
+        model_term=InverseDynamicsTerm(acceleration=None, rate=None, friction_at=None),
+        kp_shape=constant,
+        kv_shape=constant,
+        kv_argument="dq",
+        kp_matrix=kp,
+        kv_matrix=kv,
+        gains=ctx.spec.controllers.get(NAME),
+        tracking=False,
+        default_gains=default_gains,
+        default_gains_text="the linear PD+ gains (the same units and meaning)",
+    )
+
+
+def default_gains(linear: dict, mass_diagonal) -> dict:
+    """The linear PD+ law's kp, kv: PD + gravity is its feedback without the feed-forward."""
+    del mass_diagonal  # the gains need no scaling: same units as PD+'s
+    return {"kp": tuple(linear["kp"]), "kv": tuple(linear["kv"])}

@@ -1,0 +1,96 @@
+"""The PD+ laws of section 2.3: linear, eq. (5)/(27), and nonlinear, eq. (6), (28)-(29).
+
+tau = -Kp(e) e - Kv(.) de + M(q) ddq_d + C(q, dq) dq_d + G(q) (+ F(dq_d) for joints with
+friction unless `controller.friction_feedforward: false`). The gains, alpha and beta are
+per-joint symbols (`kp1`, `kv1`, `alpha1`, ...), so the generated code takes them at run time
+and the proofs hold for every positive value; the nonlinear law's shapes come from the spec.
+"""
+
+from __future__ import annotations
+
+import sympy as sp
+
+from ..spec import GainSpec
+from .gain_shapes import GAIN_SHAPES, GainShape
+from .law import ControlLaw, InverseDynamicsTerm, LawContext, LawTexts, gain_matrix
+
+LINEAR, NONLINEAR = "linear", "nonlinear"  # the laws' names (and spec sections)
+FAMILY = "pdplus"
+_EQUATION = {LINEAR: "eq. (5), (27)", NONLINEAR: "eq. (6), (28)-(29)"}
+DEFAULT_SHAPES = ("inverse_abs", "inverse_abs", "de")  # the paper's B_p, B_v of eq. (29)
+
+
+def _law(
+    ctx: LawContext, name: str, kp_shape: GainShape, kv_shape: GainShape, kv_argument: str,
+    gains: GainSpec | None,
+) -> ControlLaw:  # fmt: skip
+    sym = ctx.symbols
+    e, de = ctx.error, ctx.error_rate
+    kp = gain_matrix(kp_shape, e, sym.kp, sym.alpha)
+    kv = gain_matrix(kv_shape, de if kv_argument == "de" else e, sym.kv, sym.beta)
+    gain_arguments = ("kp", "kv") + (("alpha", "beta") if name == NONLINEAR else ())
+    friction = ctx.friction_feedforward
+    ff = "M ddq_d + C dq_d + G" + (" + F(dq_d)" if friction else "")
+    if name == LINEAR:
+        doc = (
+            f"Linear PD+ law, eq. (5), (27): tau = -Kp e - Kv de + {ff}, "
+            "e = q - q_d, de = dq - dq_d."
+        )
+    else:
+        shapes = {kp_shape.description, kv_shape.description}
+        doc = (
+            f"Nonlinear PD+ law, eq. (6), (28)-(29): tau = -Kp(e) e - Kv({kv_argument}) de "
+            f"+ {ff}, gains {'; '.join(sorted(shapes))}."
+        )
+    texts = LawTexts(
+        title=f"{name} PD+",
+        equation=_EQUATION[name],
+        doc=doc,
+        claim=f"the generated pdplus_{name} computes the {name} law: its feedback plus "
+        "M(q) ddq_d + C(q, dq) dq_d + G(q)" + (" + F(dq_d)" if friction else ""),
+        claim_latex=r"$\tau = -K_p(e)e - K_v\dot e + M\ddot q_d + C(q,\dot q)\dot q_d + G"
+        + (r" + F(\dot q_d)" if friction else "")
+        + "$",
+        model_term="M(q) ddq_d + C(q, dq) dq_d + G(q)" + (" + F(dq_d)" if friction else ""),
+    )
+    return ControlLaw(
+        name=name,
+        function=f"pdplus_{name}",
+        family=FAMILY,
+        texts=texts,
+        arguments=("q", "dq", "q_d", "dq_d", "ddq_d", *gain_arguments),
+        gain_arguments=gain_arguments,
+        feedback=-kp * e - kv * de,
+        feedback_terms=(kp * e, kv * de),
+        model_term=InverseDynamicsTerm(
+            acceleration=sp.Matrix(sym.ddq_d),
+            rate=sp.Matrix(sym.dq_d),
+            friction_at=ctx.friction_ff(sp.Matrix(sym.dq_d)),
+        ),
+        kp_shape=kp_shape,
+        kv_shape=kv_shape,
+        kv_argument=kv_argument,
+        kp_matrix=kp,
+        kv_matrix=kv,
+        gains=gains,
+    )
+
+
+def linear(ctx: LawContext) -> ControlLaw:
+    constant = GAIN_SHAPES["constant"]
+    return _law(ctx, LINEAR, constant, constant, "de", ctx.spec.controllers.get(LINEAR))
+
+
+def nonlinear(ctx: LawContext) -> ControlLaw:
+    gains = ctx.spec.controllers.get(NONLINEAR)
+    kp_shape, kv_shape, kv_argument = (
+        (gains.kp_shape, gains.kv_shape, gains.kv_argument) if gains else DEFAULT_SHAPES
+    )
+    return _law(
+        ctx,
+        NONLINEAR,
+        ctx.spec.gain_shape(kp_shape),
+        ctx.spec.gain_shape(kv_shape),
+        kv_argument,
+        gains,
+    )
