@@ -24,7 +24,7 @@ import numpy as np
 
 from pdcodegen.control.laws import build_control_laws
 from pdcodegen.emit import emit_code
-from pdcodegen.emit.casadi_kernels import build_kernels
+from pdcodegen.kernels import build_kernels
 from pdcodegen.model.closed_form import derive
 from pdcodegen.spec import load_spec
 

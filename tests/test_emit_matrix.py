@@ -36,7 +36,7 @@ import yaml
 
 from pdcodegen.control.laws import build_control_laws
 from pdcodegen.emit import emit_code
-from pdcodegen.emit.casadi_kernels import build_kernels
+from pdcodegen.kernels import build_kernels
 from pdcodegen.model import build_model
 from pdcodegen.spec import load_spec
 

@@ -29,8 +29,8 @@ from scipy.integrate import solve_ivp
 
 from pdcodegen.control.laws import build_control_laws
 from pdcodegen.emit import emit_code
-from pdcodegen.emit.casadi_kernels import Kernel, Port
 from pdcodegen.emit.python_backend import python_function_body
+from pdcodegen.kernels import Kernel, Port
 from pdcodegen.model.closed_form import derive
 from pdcodegen.spec import load_spec
 

@@ -168,8 +168,8 @@ def test_feedback_bounds_and_dissipation(report):
 def _non_christoffel_coriolis(monkeypatch):
     """Make the Coriolis kernel C + S with S dq = 0, S = [[dq2, -dq1], [0, 0]]: the same
     C(q, dq) dq, but not the Christoffel form. Every algebra (CasADi, exact ring) sees it."""
-    from pdcodegen.emit.factored import FactoredKernels
     from pdcodegen.model import recursive
+    from pdcodegen.model.factored import FactoredKernels
 
     def tampering(real):
         def tampered(first, dq):  # the algebra (recursions) or the factored kernels

@@ -37,7 +37,7 @@ def derive_controller(
     spec.require_values("code generation")
 
     from .emit import emit_code  # imported here: the emit stage pulls in CasADi
-    from .emit.casadi_kernels import build_kernels
+    from .kernels import build_kernels
     from .prove.obligations import prove
 
     stage = _Stages(log)

@@ -79,6 +79,7 @@ class LawTexts:
     claim: str  # kernel obligation: "the generated <function> computes ..."
     claim_latex: str
     model_term: str  # the inverse-dynamics term in words, e.g. "M(q) ddq_d + C(q, dq) dq_d + G(q)"
+    kernel_how: str = ""  # how the exact check proves the kernel, if the law says it itself
 
 
 @dataclass(frozen=True)

@@ -52,6 +52,10 @@ def _law(
         + (r" + F(\dot q_d)" if friction else "")
         + "$",
         model_term="M(q) ddq_d + C(q, dq) dq_d + G(q)" + (" + F(dq_d)" if friction else ""),
+        kernel_how="The feedback is the law's SymPy expression itself; the feed-forward "
+        "Newton-Euler pass with dq_d as reference velocity, run on exact trig polynomials, equals "
+        "the closed form M ddq_d + C(q, dq) dq_d + G, in normal form."
+        + (" F(dq_d) is added as the friction kernel computes it." if friction else ""),
     )
     return ControlLaw(
         name=name,

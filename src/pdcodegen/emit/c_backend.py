@@ -13,10 +13,10 @@ from __future__ import annotations
 import casadi as ca
 
 from ..control.laws import ControlLaws
+from ..kernels import Kernel, Port, Step
 from ..safe_text import Code
 from ..templating import preamble, render
 from .c_printer import c_literal, kernel_function
-from .casadi_kernels import Kernel, Port, Step
 
 PRECISIONS = ("double", "float")
 

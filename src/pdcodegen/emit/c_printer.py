@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from .casadi_kernels import Kernel
+from ..kernels import Kernel
 from .printing import BINARY, MATH_CALLS, nonfinite, strip_parentheses
 
 _MAX_DEPTH = 6  # nesting of a folded expression; deeper ones get a name (readable lines)

@@ -37,9 +37,9 @@ from dataclasses import dataclass, field
 import casadi as ca
 
 from ..control.laws import ControlLaws
+from ..kernels import Kernel, Port
 from ..safe_text import Code
 from ..templating import preamble, render
-from .casadi_kernels import Kernel, Port
 from .printing import BINARY, MATH_CALLS, nonfinite, strip_parentheses
 
 _MAX_DEPTH = 24  # nesting of folded expressions; CPython's parser refuses about 200

@@ -32,7 +32,8 @@ import sympy as sp
 from sympy.polys.rings import PolyElement
 
 from ..control.laws import ControlLaws
-from ..model import SizeBudgetExceeded, recursive
+from ..kernels import PARTS, Algorithm
+from ..model import SizeBudgetExceeded
 from ..model.algebras import RingAlgebra
 from ..model.chain import Chain
 from ..model.trigpoly import TrigRing, work_budget
@@ -63,10 +64,10 @@ class ExactCheck:
 
 
 def exact_checks(laws: ControlLaws, algorithms: dict | None = None) -> ExactCheck:
-    """Run each part the way its kernel computes it (`algorithms`: part -> "body", "world" or
-    "closed", as `casadi_kernels` chose) on exact polynomials and compare it with the closed
-    form. "closed" parts are the factored closed form (`emit.factored`), evaluated the same way
-    as in the kernel: this checks the factoring."""
+    """Run each catalogue part (`kernels.PARTS`) the way its kernel computes it (`algorithms`:
+    part -> `Algorithm`, as the kernel stage chose) on exact polynomials and compare it with
+    the part's closed-form reference. `Algorithm.CLOSED` parts are the factored closed form
+    (`model.factored`), evaluated the same way as in the kernel: this checks the factoring."""
     algorithms = algorithms or {}
     model = laws.model
     try:
@@ -85,10 +86,11 @@ def exact_checks(laws: ControlLaws, algorithms: dict | None = None) -> ExactChec
 
     tr = TrigRing(tv, [*chain_inputs(model.chain), *extra, *closed])
     alg = RingAlgebra(model.chain, tr)
-    dq = [tr.gen(v) for v in tv.dq]
-    dq_d = [tr.element(v) for v in sym.dq_d]
-    ddq_d = [tr.element(v) for v in sym.ddq_d]
-    n = model.ndof
+    rates = {
+        "dq": [tr.gen(v) for v in tv.dq],
+        "dq_d": [tr.element(v) for v in sym.dq_d],
+        "ddq_d": [tr.element(v) for v in sym.ddq_d],
+    }
 
     def ring(expr):
         return tr.reduce(tr.element(expr))
@@ -112,50 +114,21 @@ def exact_checks(laws: ControlLaws, algorithms: dict | None = None) -> ExactChec
         k, residual = off[0]
         return f"entry {k + 1} differs by {sp.sstr(dyn.in_q(residual))[:400]}"
 
-    from ..emit.factored import FactoredKernels, factored_model
+    from ..model.factored import FactoredKernels, factored_model
 
     factored = FactoredKernels(factored_model(dyn), ring)
-
-    def part(name: str, recursion, closed):
-        return (
-            closed()
-            if algorithms.get(name) == "closed"
-            else recursion(algorithms.get(name, "body"))
-        )
-
     results: dict[str, bool | str] = {}
     try:
         with work_budget(EXACT_OPERATIONS):
-            mass = part("mass_matrix", lambda f: recursive.crba(alg, f), factored.mass_matrix)
-            results["mass_matrix"] = compare(
-                [mass[i][j] for i in range(n) for j in range(n)], [ring(e) for e in dyn.mass_matrix]
-            )
-            coriolis = part(
-                "coriolis_matrix",
-                lambda f: recursive.coriolis_matrix(alg, dq),
-                lambda: factored.coriolis_matrix(dq),
-            )
-            results["coriolis_matrix"] = compare(
-                [coriolis[i][j] for i in range(n) for j in range(n)],
-                [ring(e) for e in dyn.coriolis_matrix],
-            )
-            gravity = part("gravity", lambda f: recursive.gravity(alg, f), factored.gravity)
-            results["gravity"] = compare(gravity, [ring(e) for e in dyn.gravity_vector])
-            bias = part(
-                "bias",
-                lambda f: recursive.passivity_rnea(alg, dq, dq, None, frames=f),
-                lambda: factored.feedforward(dq, dq, None),
-            )
-            closed_bias = [
-                ring(e) for e in (dyn.coriolis_matrix * sp.Matrix(tv.dq) + dyn.gravity_vector)
-            ]
-            results["bias"] = compare(bias, closed_bias)
-            feedforward = part(
-                "feedforward",
-                lambda f: recursive.passivity_rnea(alg, dq, dq_d, ddq_d, frames=f),
-                lambda: factored.feedforward(dq, dq_d, ddq_d),
-            )
-            results["feedforward"] = compare(feedforward, [ring(e) for e in laws.feedforward()])
+            for part in PARTS:
+                how = algorithms.get(part.name, Algorithm.BODY)
+                if how is Algorithm.CLOSED:
+                    ours = part.closed(factored, rates)
+                else:
+                    ours = part.recursion(alg, how.value, rates)
+                if part.matrix:
+                    ours = [e for row in ours for e in row]
+                results[part.name] = compare(ours, [ring(e) for e in part.reference(laws)])
     except SizeBudgetExceeded as exc:  # or WorkBudgetExceeded
         return ExactCheck(results, skipped=f"the exact recursion outgrew its term budget ({exc})")
     return ExactCheck(results)
@@ -393,7 +366,9 @@ class NumericCheck:
 
 
 def numeric_checks(laws: ControlLaws, kernels) -> NumericCheck:
-    """Each kernel's CasADi Function vs the energy model at `STATES` seeded states."""
+    """Each kernel with a claim, its CasADi Function vs the energy model at `STATES` seeded
+    states: the model's kernels by what they compute, every law's by its feedback plus its
+    inverse-dynamics term."""
     chain = laws.model.chain
     energy = EnergyModel(chain)
     x = seeded_states(chain)
@@ -422,36 +397,47 @@ def numeric_checks(laws: ControlLaws, kernels) -> NumericCheck:
     )
     if chain.has_friction:
         out["friction"] = backward_error(kernel("friction", "dq"), friction, friction_size)
-    feedforward, size = at.inverse_dynamics(x["ddq_d"], x["dq_d"])
-    if laws.friction_feedforward:
-        feedforward = feedforward + energy.friction(x["dq_d"])
-        size = size + energy.friction_terms(x["dq_d"])
-    for law in laws.laws:
-        feedback, feedback_size = _feedback(laws, law, x)
-        ours = kernel(f"pdplus_{law.name}", *law.arguments)
-        out[f"pdplus_{law.name}"] = backward_error(
-            ours, feedback + feedforward, feedback_size + size
-        )
+    evaluate = _Evaluator(laws, x)
+    for k in kernels:
+        law = k.claim.law if k.claim is not None else None
+        if law is None:
+            continue
+        term = law.model_term
+        zeros = np.zeros_like(x["dq"])
+        acceleration = zeros if term.acceleration is None else evaluate(term.acceleration)
+        rate = zeros if term.rate is None else evaluate(term.rate)
+        reference, size = at.inverse_dynamics(acceleration, rate)
+        if term.acceleration_terms:  # a sum that cancels rounds like its terms
+            size = size - _times(at.mass_terms, np.abs(acceleration)) + _times(
+                at.mass_terms, sum(np.abs(evaluate(t)) for t in term.acceleration_terms)
+            )
+        if term.friction_at is not None and chain.has_friction:
+            velocity = evaluate(term.friction_at)
+            reference = reference + energy.friction(velocity)
+            size = size + energy.friction_terms(velocity)
+        feedback = evaluate(law.feedback)
+        for t in law.feedback_terms:
+            size = size + np.abs(evaluate(t))
+        ours = kernel(k.name, *law.arguments)
+        out[k.name] = backward_error(ours, feedback + reference, size)
     return NumericCheck(states=len(x["q"]), residuals=out)
 
 
-def _feedback(laws: ControlLaws, law, x: dict[str, np.ndarray]) -> tuple[np.ndarray, ...]:
-    """-Kp(e) e - Kv(.) de of the law, evaluated with numpy from its SymPy form, and the size
-    of its two terms per joint."""
-    sym = laws.symbols
-    n = laws.model.ndof
-    args = [*laws.model.q, *laws.model.dq]
-    values = [x["q"][:, i] for i in range(n)] + [x["dq"][:, i] for i in range(n)]
-    for name in ("q_d", "dq_d", "kp", "kv", "alpha", "beta"):
-        args += list(getattr(sym, name))
-        values += [x[name][:, i] for i in range(n)]
-    count = len(x["q"])
+class _Evaluator:
+    """SymPy vectors in q, dq and the laws' symbols, evaluated with numpy at the states x."""
 
-    def evaluated(exprs):
-        columns = sp.lambdify(args, list(exprs), modules="numpy")(*values)
-        return np.stack([np.broadcast_to(np.asarray(v, dtype=float), (count,)) for v in columns], 1)
+    def __init__(self, laws: ControlLaws, x: dict[str, np.ndarray]):
+        sym = laws.symbols
+        n = laws.model.ndof
+        self.args = [*laws.model.q, *laws.model.dq]
+        self.values = [x["q"][:, i] for i in range(n)] + [x["dq"][:, i] for i in range(n)]
+        for name in ("q_d", "dq_d", "ddq_d", "kp", "kv", "alpha", "beta"):
+            self.args += list(getattr(sym, name))
+            self.values += [x[name][:, i] for i in range(n)]
+        self.count = len(x["q"])
 
-    proportional = law.kp_matrix * sp.Matrix(laws.error)
-    derivative = law.kv_matrix * sp.Matrix(laws.error_rate)
-    size = np.abs(evaluated(proportional)) + np.abs(evaluated(derivative))
-    return evaluated(law.feedback), size
+    def __call__(self, exprs) -> np.ndarray:
+        columns = sp.lambdify(self.args, list(exprs), modules="numpy")(*self.values)
+        return np.stack(
+            [np.broadcast_to(np.asarray(v, dtype=float), (self.count,)) for v in columns], 1
+        )
