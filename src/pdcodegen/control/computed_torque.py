@@ -41,6 +41,11 @@ def build(ctx: LawContext) -> ControlLaw:
         + (r" + F(\dot q)" if friction else "")
         + "$",
         model_term="M(q) a + C(q, dq) dq + G(q)" + friction,
+        gains_text="constant diagonal gains $K_p$ (1/s^2) and $K_v$ (1/s)",
+        scope="Computed torque: the closed loop e'' + Kv e' + Kp e = 0 for every symmetric M, "
+        "every C and G" + (" and the plant's friction, fed forward" if friction else "")
+        + ", and each joint's exponential convergence for positive gains. Both need the model "
+        "the law cancels to be the plant's; with a wrong model nothing here bounds the error.",
     )
     return ControlLaw(
         name=NAME,

@@ -80,6 +80,10 @@ class LawTexts:
     claim_latex: str
     model_term: str  # the inverse-dynamics term in words, e.g. "M(q) ddq_d + C(q, dq) dq_d + G(q)"
     kernel_how: str = ""  # how the exact check proves the kernel, if the law says it itself
+    report_latex: str = ""  # the torque as the report's list of laws writes it (default: claim)
+    gains_text: str = ""  # the gains as that list describes them (default: the two shapes)
+    report_note: str = ""  # appended to the shapes there (the nonlinear law: B_v's argument)
+    scope: str = ""  # what the report's scope adds for this law (the PD+ laws: its own text)
 
 
 @dataclass(frozen=True)

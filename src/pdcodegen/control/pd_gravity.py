@@ -31,6 +31,11 @@ def build(ctx: LawContext) -> ControlLaw:
         claim="the generated pd_gravity computes -Kp e - Kv dq + G(q)",
         claim_latex=r"$\tau = -K_p e - K_v\dot q + G(q)$",
         model_term="G(q)",
+        gains_text="constant diagonal gains $K_p$, $K_v$ (the units of PD+'s)",
+        scope="PD + gravity, for a constant q_d only: V = 1/2 dq^T M dq + 1/2 e^T Kp e with "
+        "V' = -dq^T Kv dq exactly along the closed loop, and by LaSalle's invariance principle "
+        "(the loop is autonomous) q -> q_d, dq -> 0. Nothing is claimed for a moving q_d: the "
+        "law does not track one.",
     )
     return ControlLaw(
         name=NAME,

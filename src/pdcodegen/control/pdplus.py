@@ -42,6 +42,14 @@ def _law(
             f"Nonlinear PD+ law, eq. (6), (28)-(29): tau = -Kp(e) e - Kv({kv_argument}) de "
             f"+ {ff}, gains {'; '.join(sorted(shapes))}."
         )
+    note = ""
+    if name == NONLINEAR:  # the paper prints B_v(e) in (28) and B_v(de) in (29)
+        note = ",\n  argument of $B_v$: " + (
+            r"$\dot e$ (eq. 29, the default; eq. 29's last entry prints $\beta_1$, read as "
+            r"$\beta_n$)"
+            if kv_argument == "de"
+            else "$e$ (eq. 28, as the spec asks)"
+        )
     texts = LawTexts(
         title=f"{name} PD+",
         equation=_EQUATION[name],
@@ -56,6 +64,10 @@ def _law(
         "Newton-Euler pass with dq_d as reference velocity, run on exact trig polynomials, equals "
         "the closed form M ddq_d + C(q, dq) dq_d + G, in normal form."
         + (" F(dq_d) is added as the friction kernel computes it." if friction else ""),
+        report_latex=r"$\tau = -K_p(e)e - K_v\dot e + M(q)\ddot q_d + C(q,\dot q)\dot q_d + G(q)"
+        + (r" + F(\dot q_d)" if friction else "")
+        + "$",
+        report_note=note,
     )
     return ControlLaw(
         name=name,

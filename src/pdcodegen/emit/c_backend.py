@@ -83,9 +83,9 @@ def _constant_arrays(laws: ControlLaws, prefix: str, real: str) -> list[dict]:
     for law in laws.laws:
         if law.gains is None:
             continue
-        for field in ("kp", "kv", "alpha", "beta"):
+        for field in law.gain_arguments:
             values = getattr(law.gains, field)
-            if field in law.arguments and values is not None:
+            if values is not None:
                 arrays.append(
                     {
                         "name": f"{prefix}_{law.name}_{field}",
@@ -138,7 +138,9 @@ def emit_c(laws: ControlLaws, kernels: tuple[Kernel, ...], precision: str) -> di
         "single_precision": int(real == "float"),
         "has_trajectory": int(laws.trajectory is not None),
         "has_torque_limits": int(spec.torque_limits is not None),
-        "has_gains": {law.name: int(law.gains is not None) for law in laws.laws},
+        "has_gains": [
+            {"macro": law.name.upper(), "given": int(law.gains is not None)} for law in laws.laws
+        ],
         "arrays": _constant_arrays(laws, prefix, real),
         "functions": [_function_data(k, prefix, macro, real, runtime) for k in kernels],
         "ntheta": _ntheta(laws),

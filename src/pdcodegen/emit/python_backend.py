@@ -359,8 +359,7 @@ def _floats(values) -> str:
 def _gains(law) -> str | None:
     if law.gains is None:
         return None
-    fields = [f for f in ("kp", "kv", "alpha", "beta") if f in law.arguments]
-    items = (f'"{f}": {_floats(getattr(law.gains, f))}' for f in fields)
+    items = (f'"{f}": {_floats(getattr(law.gains, f))}' for f in law.gain_arguments)
     return Code("{" + ", ".join(items) + "}")
 
 
@@ -395,8 +394,18 @@ def emit_python(laws: ControlLaws, kernels: tuple[Kernel, ...]) -> dict[str, str
             if runtime
             else "()"
         ),  # fmt: skip
-        "linear_gains": _gains(laws.linear),
-        "nonlinear_gains": _gains(laws.nonlinear),
+        "laws": [
+            {
+                "name": Code(repr(law.name)),
+                "function": law.function,
+                "arguments": Code(repr(law.arguments)),
+                "constant": f"{law.name.upper()}_GAINS",
+                "gains": _gains(law),
+            }
+            for law in laws.laws
+        ],
+        "law_names": ", ".join(f'"{law.name}"' for law in laws.laws),
+        "gain_constants": " / ".join(f"{law.name.upper()}_GAINS" for law in laws.laws),
         "torque_limits": None if limits is None else Code(_floats(limits)),
     }
     filename = f"{spec.name}.py"

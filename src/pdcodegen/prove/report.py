@@ -11,7 +11,7 @@ from pathlib import Path
 
 import sympy as sp
 
-from ..safe_text import Code, name
+from ..safe_text import Code, escape, name
 from ..templating import preamble, render
 from ..versions import tool_versions
 from .records import latex_names
@@ -21,13 +21,13 @@ MODEL_MAX_DOF = 3  # larger models are not typeset: their entries run to pages
 SCOPE_CHECKED = [
     "General lemmas, for this number of joints and every symmetric M(q) with C from its "
     "Christoffel symbols: dM/dt - 2C skew-symmetric, dM/dt = C + C^T, the Euler-Lagrange form of "
-    "eq. (1), the closed-loop error equation (12) of both laws, and V' = -de^T Kv de exactly "
+    "eq. (1), the closed-loop error equation (12) of both PD+ laws, and V' = -de^T Kv de exactly "
     "along the closed loop for every q, dq, q_d(t), dq_d, ddq_d and every positive gain.",
     "This robot: M = M^T and M > 0 for all q (by the method each says), and that every "
     "generated kernel computes the model (exactly where the closed form fits its budget, "
     "otherwise sampled and labelled so): with M-symmetric and C-christoffel the lemmas apply to "
     "the generated controller.",
-    "Both laws: the gain structure (7)-(8); Lemma 1 for each proportional gain shape; the "
+    "Both PD+ laws: the gain structure (7)-(8); Lemma 1 for each proportional gain shape; the "
     "closed form of the integral term (14); whether Kv is bounded away from zero; the bound on "
     "the feedback torque.",
     "Together these give, for the tracking error (e, de): V is positive definite and radially "
@@ -186,12 +186,17 @@ def _law_view(law) -> dict:
             "alpha": ", ".join(map(sp.sstr, g.alpha)) if g.alpha else None,
             "beta": ", ".join(map(sp.sstr, g.beta)) if g.beta else None,
         }
+    texts = law.texts
     return {
         "name": law.name,
         "equation": law.equation,
-        "kp_shape": law.kp_shape.description,
-        "kv_shape": law.kv_shape.description,
-        "kv_argument": law.kv_argument,
+        "torque": Code(texts.report_latex or texts.claim_latex),
+        "gains_text": Code(
+            texts.gains_text
+            # the shapes' descriptions may come from the spec (its own shapes): escaped
+            or f"proportional shape {escape(law.kp_shape.description, 'markdown')}; derivative "
+            f"shape {escape(law.kv_shape.description, 'markdown')}{texts.report_note}"
+        ),
         "kp_latex": Code(sp.latex(law.kp_matrix, symbol_names=names))
         if law.kp_matrix.rows <= MODEL_MAX_DOF
         else None,
@@ -230,7 +235,7 @@ def _lyapunov_verdict(report) -> str:
 
 
 def _scope_checked(report) -> list[str]:
-    lines = list(SCOPE_CHECKED)
+    lines = list(SCOPE_CHECKED) + [law.texts.scope for law in report.laws.laws if law.texts.scope]
     pd = next((o for o in report.obligations if o.id == "M-positive-definite"), None)
     if pd is not None and pd.status != "proven":
         lines.append(

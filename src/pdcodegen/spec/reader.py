@@ -1087,9 +1087,7 @@ def urdf_spec(
     return dataclasses.replace(spec, warnings=(*_urdf_effort_warnings(chain), *spec.warnings))
 
 
-def mjcf_spec(
-    path: str, data: bytes, base: str | None = None, tip: str | None = None
-) -> RobotSpec:
+def mjcf_spec(path: str, data: bytes, base: str | None = None, tip: str | None = None) -> RobotSpec:
     """The spec an MJCF file alone gives: its chain from `base` (default the world) to `tip`
     (default the single arm's last moving body), the model's gravity, armature, damping and
     frictionloss, actuator force limits, the model's name made a C identifier; no gains,
@@ -1283,9 +1281,7 @@ def _parse_spec(text: str, path: str, lock: dict[str, str] | None = None) -> Rob
     if "trajectory" in tree:
         traj = r.mapping(tree["trajectory"], "trajectory", {"q_d"}, set())
         trajectory = _read_trajectory(r, traj["q_d"], revolute)
-    simulation = (
-        _read_simulation(r, tree["simulation"], revolute) if "simulation" in tree else None
-    )
+    simulation = _read_simulation(r, tree["simulation"], revolute) if "simulation" in tree else None
     torque_limits = urdf_limits  # a URDF's <limit effort>, unless the spec gives its own
     if "torque_limits" in tree:
         torque_limits = r.vector(tree["torque_limits"], "torque_limits", n, positive=True)
@@ -1348,8 +1344,9 @@ def _read_payload(r: _Reader, node: Any, chain: urdf.UrdfChain | None) -> Payloa
     return PayloadSpec(
         mass=r.scalar(node["mass"], "payload.mass", nonnegative=True),
         com=r.vector(node.get("com", [0, 0, 0]), "payload.com", 3),  # type: ignore[arg-type]
-        inertia=_read_inertia_tensor(r, node.get("inertia", {"xx": 0, "yy": 0, "zz": 0}),
-                                     "payload.inertia"),  # fmt: skip
+        inertia=_read_inertia_tensor(
+            r, node.get("inertia", {"xx": 0, "yy": 0, "zz": 0}), "payload.inertia"
+        ),  # fmt: skip
         link=link,
     )
 
@@ -1500,9 +1497,7 @@ def _check_denominators(r: _Reader, links, gravity, parameters: dict, runtime, n
                              "so that it cannot (m3 + mp with m3 > 0)")  # fmt: skip
 
 
-def _read_flag(
-    r: _Reader, tree: dict, key: str, default: bool = False, where: str = ""
-) -> bool:
+def _read_flag(r: _Reader, tree: dict, key: str, default: bool = False, where: str = "") -> bool:
     value = tree.get(key, default)
     if not isinstance(value, bool):
         raise r.fail(_join(where, key), f"expected true or false, got {_kind(value)}")
@@ -1711,23 +1706,24 @@ def _read_gains(
     )
 
 
+# the laws whose gains a spec may give: section -> whether it has shapes and alpha, beta
+GAIN_SECTIONS = {"linear": False, "nonlinear": True, "computed_torque": False, "pd_gravity": False}
+
+
 def _read_controller(
     r: _Reader, node: Any, n: int, shapes: tuple[str, ...]
 ) -> tuple[dict[str, GainSpec], bool]:
     """The gains of each law, and whether the laws feed friction forward (default: yes)."""
     node = r.mapping(
-        node, "controller", set(), {"linear", "nonlinear", "friction_feedforward", "adaptive"}
+        node, "controller", set(), {*GAIN_SECTIONS, "friction_feedforward", "adaptive"}
     )
     friction_feedforward = _read_flag(
         r, node, "friction_feedforward", default=True, where="controller"
     )
     out: dict[str, GainSpec] = {}
-    if "linear" in node:
-        out["linear"] = _read_gains(r, node["linear"], "controller.linear", n, False, shapes)
-    if "nonlinear" in node:
-        out["nonlinear"] = _read_gains(
-            r, node["nonlinear"], "controller.nonlinear", n, True, shapes
-        )
+    for section, shaped in GAIN_SECTIONS.items():
+        if section in node:
+            out[section] = _read_gains(r, node[section], f"controller.{section}", n, shaped, shapes)
     return out, friction_feedforward
 
 
@@ -1796,7 +1792,12 @@ def _read_positions(r: _Reader, node: Any, where: str, revolute: tuple[bool, ...
 
 
 def _per_joint(
-    r: _Reader, node: Any, where: str, revolute: tuple[bool, ...], *, allow_time: bool = False,
+    r: _Reader,
+    node: Any,
+    where: str,
+    revolute: tuple[bool, ...],
+    *,
+    allow_time: bool = False,
     turn_check: bool = False,
 ) -> tuple:
     """One scalar per joint, an angle where the joint is revolute (`turn_check`: at most a full
