@@ -1912,6 +1912,230 @@ static void kinova_gen3_pdplus_nonlinear_feedback_kernel(const double *q, const 
   tau[6] = ff[6] - w20;
 }
 
+static void kinova_gen3_computed_torque_kernel(const double *q, const double *dq, const double *q_d, const double *dq_d, const double *ddq_d, const double *kp, const double *kv, double *tau)
+{
+  const double w0 = (ddq_d[0] - (kp[0] * (q[0] - q_d[0]))) - (kv[0] * (dq[0] - dq_d[0]));
+  const double w1 = sin(q[1]);
+  const double w2 = w1 * dq[0];
+  const double w3 = cos(q[1]);
+  const double w4 = (w2 * dq[1]) - (w3 * w0);
+  const double w5 = w3 * dq[0];
+  const double w6 = (w1 * w0) + (w5 * dq[1]);
+  const double w7 = (ddq_d[1] - (kp[1] * (q[1] - q_d[1]))) - (kv[1] * (dq[1] - dq_d[1]));
+  const double w8 = ((((-9.8336672e-08) * w4) - (0.0230313193373524 * w6)) + ((-9.550037552e-07) * w7)) - (0.212922428148 * w3);
+  const double w9 = (0.0227934651117696 * dq[1]) - (((-9.550037552e-07) * w2) + ((-0.002852347135064) * w5));
+  const double w10 = ((-0.002852347135064) * dq[1]) - (((-9.8336672e-08) * w2) + (0.001476858731042 * w5));
+  const double w11 = cos(q[2]);
+  const double w12 = sin(q[2]);
+  const double w13 = (w11 * dq[1]) - (w12 * w2);
+  const double w14 = ((w11 * w6) + (w12 * w7)) + (w13 * dq[2]);
+  const double w15 = (w11 * w2) + (w12 * dq[1]);
+  const double w16 = ((w11 * w7) - (w12 * w6)) - (w15 * dq[2]);
+  const double w17 = w4 + ((ddq_d[2] - (kp[2] * (q[2] - q_d[2]))) - (kv[2] * (dq[2] - dq_d[2])));
+  const double w18 = ((-9.81) * w3) + ((-0.01175) * w6);
+  const double w19 = (-0.01175) * w5;
+  const double w20 = w11 * w19;
+  const double w21 = w12 * w19;
+  const double w22 = w18 - (0.5 * (((w20 * w13) + (w21 * w15)) - ((w15 * w21) + (w13 * w20))));
+  const double w23 = ((-9.81) * w1) + ((-0.01175) * w4);
+  const double w24 = (w12 * w23) - (w20 * dq[2]);
+  const double w25 = dq[2] - w5;
+  const double w26 = (-0.01175) * w2;
+  const double w27 = w24 - (0.5 * (((w25 * w20) - (w15 * w26)) + ((w26 * w15) - (w20 * w25))));
+  const double w28 = (((0.136375770075314 * w14) + ((-3.400085744e-07) * w16)) + (2.38070011648e-05 * w17)) + ((0.0077274676 * w22) - ((-0.3819772992) * w27));
+  const double w29 = (((2.38070011648e-05 * w15) + (0.0019307112439872 * w13)) + (0.0010943203650612 * w25)) - ((5.11984e-05 * w21) + (0.0077274676 * w20));
+  const double w30 = ((((-3.400085744e-07) * w15) + (0.136519454215712 * w13)) + (0.0019307112439872 * w25)) + (((-0.3819772992) * w20) - ((-6.015812e-07) * w2));
+  const double w31 = ((-0.0136723) * w2) + ((0.0077274676 * w15) - (5.11984e-05 * w13));
+  const double w32 = ((5.11984e-05 * w25) - ((-0.3819772992) * w15)) - (1.1636 * w21);
+  const double w33 = cos(q[3]);
+  const double w34 = sin(q[3]);
+  const double w35 = (w34 * w15) + (w33 * w25);
+  const double w36 = ((w34 * w17) - (w33 * w14)) + (w35 * dq[3]);
+  const double w37 = (w34 * w25) - (w33 * w15);
+  const double w38 = ((w34 * w14) + (w33 * w17)) - (w37 * dq[3]);
+  const double w39 = w16 + ((ddq_d[3] - (kp[3] * (q[3] - q_d[3]))) - (kv[3] * (dq[3] - dq_d[3])));
+  const double w40 = w24 - ((-0.42076) * w14);
+  const double w41 = w20 + ((-0.42076) * w13);
+  const double w42 = (w34 * w41) + (w33 * w26);
+  const double w43 = (w34 * w26) - (w33 * w41);
+  const double w44 = w40 - (0.5 * (((w37 * w42) - (w35 * w43)) + ((w43 * w35) - (w42 * w37))));
+  const double w45 = (w11 * w23) + (w21 * dq[2]);
+  const double w46 = ((-0.42076) * w16) - w45;
+  const double w47 = ((w34 * w46) + (w33 * w18)) - (w43 * dq[3]);
+  const double w48 = w13 + dq[3];
+  const double w49 = w21 + ((-0.42076) * w15);
+  const double w50 = w47 - (0.5 * (((w48 * w43) + (w37 * w49)) - ((w49 * w37) + (w43 * w48))));
+  const double w51 = (((0.013871521164979 * w36) + ((-2.2637734408e-06) * w38)) + ((-3.579949116e-07) * w39)) + (((-0.0702096356) * w44) - ((-0.0198886062) * w50));
+  const double w52 = (((-3.579949116e-07) * w37) + ((-0.0020011522187636) * w35)) + (0.0136152831772016 * w48);
+  const double w53 = w52 + (((-1.67436e-05) * w42) - ((-0.0702096356) * w43));
+  const double w54 = (((-2.2637734408e-06) * w37) + (0.001056238590547 * w35)) + ((-0.0020011522187636) * w48);
+  const double w55 = w54 + (((-0.0198886062) * w43) + ((-1.67436e-05) * w49));
+  const double w56 = (((-0.0702096356) * w37) - ((-1.67436e-05) * w35)) - (0.9302 * w49);
+  const double w57 = (0.9302 * w42) + (((-1.67436e-05) * w48) - ((-0.0198886062) * w37));
+  const double w58 = cos(q[4]);
+  const double w59 = sin(q[4]);
+  const double w60 = (w59 * w37) + (w58 * w48);
+  const double w61 = ((w59 * w39) - (w58 * w36)) + (w60 * dq[4]);
+  const double w62 = (w59 * w48) - (w58 * w37);
+  const double w63 = ((w59 * w36) + (w58 * w39)) - (w62 * dq[4]);
+  const double w64 = w38 + ((ddq_d[4] - (kp[4] * (q[4] - q_d[4]))) - (kv[4] * (dq[4] - dq_d[4])));
+  const double w65 = w47 - ((-0.01275) * w36);
+  const double w66 = w43 + ((-0.01275) * w35);
+  const double w67 = (w59 * w66) - (w58 * w49);
+  const double w68 = (w58 * w66) + (w59 * w49);
+  const double w69 = w65 - (0.5 * (((w62 * w67) + (w60 * w68)) - ((w68 * w60) + (w67 * w62))));
+  const double w70 = ((w34 * w18) - (w33 * w46)) + (w42 * dq[3]);
+  const double w71 = w70 + ((-0.01275) * w38);
+  const double w72 = ((w59 * w71) + (w58 * w40)) + (w68 * dq[4]);
+  const double w73 = w42 - ((-0.01275) * w37);
+  const double w74 = w35 + dq[4];
+  const double w75 = w72 - (0.5 * (((w73 * w62) + (w68 * w74)) - ((w74 * w68) + (w62 * w73))));
+  const double w76 = (((0.0519404038313133 * w61) + (6.3958392e-09 * w63)) + ((-1.846554453e-07) * w64)) + ((0.0063958392 * w69) - ((-0.1846554453) * w75));
+  const double w77 = ((((-1.846554453e-07) * w62) + (0.0014856701600696 * w60)) + (0.0004593255560125 * w74)) + (((-6.781e-07) * w67) + (0.0063958392 * w68));
+  const double w78 = (((6.3958392e-09 * w62) + (0.051891078276657 * w60)) + (0.0014856701600696 * w74)) - (((-0.1846554453) * w68) + ((-6.781e-07) * w73));
+  const double w79 = (0.6781 * w73) + ((0.0063958392 * w62) - ((-6.781e-07) * w60));
+  const double w80 = (0.6781 * w67) + (((-6.781e-07) * w74) - ((-0.1846554453) * w62));
+  const double w81 = cos(q[5]);
+  const double w82 = sin(q[5]);
+  const double w83 = (w82 * w62) + (w81 * w74);
+  const double w84 = ((w82 * w64) - (w81 * w61)) + (w83 * dq[5]);
+  const double w85 = (w82 * w74) - (w81 * w62);
+  const double w86 = ((w82 * w61) + (w81 * w64)) - (w85 * dq[5]);
+  const double w87 = w63 + ((ddq_d[5] - (kp[5] * (q[5] - q_d[5]))) - (kv[5] * (dq[5] - dq_d[5])));
+  const double w88 = w72 - ((-0.31436) * w61);
+  const double w89 = ((-0.31436) * w60) - w68;
+  const double w90 = (w82 * w89) + (w81 * w73);
+  const double w91 = (w82 * w73) - (w81 * w89);
+  const double w92 = w88 - (0.5 * (((w85 * w90) - (w83 * w91)) + ((w91 * w83) - (w90 * w85))));
+  const double w93 = ((w59 * w40) - (w58 * w71)) + (w67 * dq[4]);
+  const double w94 = w93 + ((-0.31436) * w63);
+  const double w95 = ((w82 * w94) + (w81 * w65)) - (w91 * dq[5]);
+  const double w96 = w60 + dq[5];
+  const double w97 = w67 - ((-0.31436) * w62);
+  const double w98 = w95 - (0.5 * (((w96 * w91) - (w85 * w97)) + ((w97 * w85) - (w91 * w96))));
+  const double w99 = (((0.003109245783318345 * w84) + (3.08420223e-08 * w86)) + (6.662366405e-09 * w87)) + (((-0.0308420223) * w92) - ((-0.006662366405) * w98));
+  const double w100 = (((6.662366405e-09 * w85) + ((-0.000581024411198615) * w83)) + (0.003043787700949 * w96)) + ((6.781e-07 * w90) - ((-0.0308420223) * w91));
+  const double w101 = ((3.08420223e-08 * w85) + (0.00047545808372554527 * w83)) + ((-0.000581024411198615) * w96);
+  const double w102 = w101 + (((-0.006662366405) * w91) - (6.781e-07 * w97));
+  const double w103 = (0.6781 * w97) + (((-0.0308420223) * w85) - (6.781e-07 * w83));
+  const double w104 = (0.6781 * w90) + ((6.781e-07 * w96) - ((-0.006662366405) * w85));
+  const double w105 = cos(q[6]);
+  const double w106 = sin(q[6]);
+  const double w107 = (w106 * w85) + (w105 * w96);
+  const double w108 = ((w106 * w87) - (w105 * w84)) + (w107 * dq[6]);
+  const double w109 = (w106 * w96) - (w105 * w85);
+  const double w110 = ((w106 * w84) + (w105 * w87)) - (w109 * dq[6]);
+  const double w111 = w86 + ((ddq_d[6] - (kp[6] * (q[6] - q_d[6]))) - (kv[6] * (dq[6] - dq_d[6])));
+  const double w112 = w91 + ((-0.0003501) * w83);
+  const double w113 = (w106 * w112) + (w105 * w97);
+  const double w114 = (w106 * w97) - (w105 * w112);
+  const double w115 = (w95 - ((-0.0003501) * w84)) - (0.5 * (((w109 * w113) - (w107 * w114)) + ((w114 * w107) - (w113 * w109))));
+  const double w116 = ((w82 * w65) - (w81 * w94)) + (w90 * dq[5]);
+  const double w117 = w116 + ((-0.0003501) * w86);
+  const double w118 = w83 + dq[6];
+  const double w119 = w90 - ((-0.0003501) * w85);
+  const double w120 = (((w106 * w117) + (w105 * w88)) - (w114 * dq[6])) - (0.5 * (((w118 * w114) - (w109 * w119)) + ((w119 * w109) - (w114 * w118))));
+  const double w121 = (((0.006255844772236 * w108) + (4.468464e-09 * w110)) + (3.36132242e-06 * w111)) + (((-4.8048e-05) * w115) - ((-0.04689594) * w120));
+  const double w122 = (((3.36132242e-06 * w109) + ((-4.19026408e-06) * w107)) + (0.000240009490572 * w118)) + ((3.3852e-05 * w113) - ((-4.8048e-05) * w114));
+  const double w123 = (((4.468464e-09 * w109) + (0.006264841578136 * w107)) + ((-4.19026408e-06) * w118)) + (((-0.04689594) * w114) - (3.3852e-05 * w119));
+  const double w124 = (0.364 * w119) + (((-4.8048e-05) * w109) - (3.3852e-05 * w107));
+  const double w125 = (0.364 * w113) + ((3.3852e-05 * w118) - ((-0.04689594) * w109));
+  const double w126 = w121 + (((w107 * w122) - (w118 * w123)) + ((w113 * w124) - (w119 * w125)));
+  const double w127 = (((w106 * w88) - (w105 * w117)) + (w113 * dq[6])) - (0.5 * (((w107 * w119) - (w118 * w113)) + ((w113 * w118) - (w119 * w107))));
+  const double w128 = (((4.468464e-09 * w108) + (0.006264841578136 * w110)) + ((-4.19026408e-06) * w111)) + (((-0.04689594) * w127) - (3.3852e-05 * w115));
+  const double w129 = (((0.006255844772236 * w109) + (4.468464e-09 * w107)) + (3.36132242e-06 * w118)) + (((-4.8048e-05) * w119) - ((-0.04689594) * w113));
+  const double w130 = (0.364 * w114) + (((-0.04689594) * w107) - ((-4.8048e-05) * w118));
+  const double w131 = w128 + (((w118 * w129) - (w109 * w122)) + ((w119 * w130) - (w114 * w124)));
+  const double w132 = ((0.364 * w115) + (((-4.8048e-05) * w108) - (3.3852e-05 * w110))) + ((w109 * w125) - (w107 * w130));
+  const double w133 = (w99 + (((w83 * w100) - (w96 * w102)) + ((w90 * w103) - (w97 * w104)))) - (((w105 * w126) - (w106 * w131)) + ((-0.0003501) * w132));
+  const double w134 = ((3.08420223e-08 * w84) + (0.00047545808372554527 * w86)) + ((-0.000581024411198615) * w87);
+  const double w135 = w116 - (0.5 * (((w83 * w97) - (w96 * w90)) + ((w90 * w96) - (w97 * w83))));
+  const double w136 = (((0.003109245783318345 * w85) + (3.08420223e-08 * w83)) + (6.662366405e-09 * w96)) + (((-0.0308420223) * w97) - ((-0.006662366405) * w90));
+  const double w137 = (0.6781 * w91) + (((-0.006662366405) * w83) - ((-0.0308420223) * w96));
+  const double w138 = (w134 + (((-0.006662366405) * w135) - (6.781e-07 * w92))) + (((w96 * w136) - (w85 * w100)) + ((w97 * w137) - (w91 * w103)));
+  const double w139 = (((3.36132242e-06 * w108) + ((-4.19026408e-06) * w110)) + (0.000240009490572 * w111)) + ((3.3852e-05 * w120) - ((-4.8048e-05) * w127));
+  const double w140 = w139 + (((w109 * w123) - (w107 * w129)) + ((w114 * w125) - (w113 * w130)));
+  const double w141 = ((0.364 * w127) + (((-0.04689594) * w110) - ((-4.8048e-05) * w111))) + ((w107 * w124) - (w118 * w125));
+  const double w142 = ((0.364 * w120) + ((3.3852e-05 * w111) - ((-0.04689594) * w108))) + ((w118 * w130) - (w109 * w124));
+  const double w143 = (w105 * w141) - (w106 * w142);
+  const double w144 = w138 + (w140 - ((-0.0003501) * w143));
+  const double w145 = ((0.6781 * w92) + (((-0.0308420223) * w84) - (6.781e-07 * w86))) + ((w85 * w104) - (w83 * w137));
+  const double w146 = w145 + ((w106 * w141) + (w105 * w142));
+  const double w147 = (w76 + (((w60 * w77) - (w74 * w78)) + ((w67 * w79) - (w73 * w80)))) - (((w81 * w133) - (w82 * w144)) + ((-0.31436) * w146));
+  const double w148 = w93 - (0.5 * (((w60 * w73) - (w74 * w67)) + ((w67 * w74) - (w73 * w60))));
+  const double w149 = (((6.3958392e-09 * w61) + (0.051891078276657 * w63)) + (0.0014856701600696 * w64)) + (((-0.1846554453) * w148) - ((-6.781e-07) * w69));
+  const double w150 = (((0.0519404038313133 * w62) + (6.3958392e-09 * w60)) + ((-1.846554453e-07) * w74)) + ((0.0063958392 * w73) - ((-0.1846554453) * w67));
+  const double w151 = (((-0.1846554453) * w60) - (0.0063958392 * w74)) - (0.6781 * w68);
+  const double w152 = (((6.662366405e-09 * w84) + ((-0.000581024411198615) * w86)) + (0.003043787700949 * w87)) + ((6.781e-07 * w98) - ((-0.0308420223) * w135));
+  const double w153 = (w152 + (((w85 * w102) - (w83 * w136)) + ((w91 * w104) - (w90 * w137)))) + ((w106 * w126) + (w105 * w131));
+  const double w154 = ((0.6781 * w135) + (((-0.006662366405) * w86) - ((-0.0308420223) * w87))) + ((w83 * w103) - (w96 * w104));
+  const double w155 = w154 - w143;
+  const double w156 = ((0.6781 * w98) + ((6.781e-07 * w87) - ((-0.006662366405) * w84))) + ((w96 * w137) - (w85 * w103));
+  const double w157 = w156 + w132;
+  const double w158 = (w81 * w155) - (w82 * w157);
+  const double w159 = (w149 + (((w74 * w150) - (w62 * w77)) + ((w73 * w151) + (w68 * w79)))) + (w153 - ((-0.31436) * w158));
+  const double w160 = ((0.6781 * w69) + ((0.0063958392 * w61) - ((-6.781e-07) * w63))) + ((w62 * w80) - (w60 * w151));
+  const double w161 = w160 + ((w82 * w155) + (w81 * w157));
+  const double w162 = (w51 + (((w35 * w53) - (w48 * w55)) + ((w42 * w56) + (w49 * w57)))) - (((w58 * w147) - (w59 * w159)) + ((-0.01275) * w161));
+  const double w163 = (((-2.2637734408e-06) * w36) + (0.001056238590547 * w38)) + ((-0.0020011522187636) * w39);
+  const double w164 = w70 - (0.5 * (((w42 * w48) + (w49 * w35)) - ((w35 * w49) + (w48 * w42))));
+  const double w165 = (((0.013871521164979 * w37) + ((-2.2637734408e-06) * w35)) + ((-3.579949116e-07) * w48)) - (((-0.0702096356) * w49) + ((-0.0198886062) * w42));
+  const double w166 = (0.9302 * w43) + (((-0.0198886062) * w35) - ((-0.0702096356) * w48));
+  const double w167 = (w163 + (((-0.0198886062) * w164) - ((-1.67436e-05) * w44))) + (((w48 * w165) - (w37 * w53)) - ((w49 * w166) + (w43 * w56)));
+  const double w168 = ((((-1.846554453e-07) * w61) + (0.0014856701600696 * w63)) + (0.0004593255560125 * w64)) + (((-6.781e-07) * w75) - (0.0063958392 * w148));
+  const double w169 = (w168 + (((w62 * w78) - (w60 * w150)) - ((w68 * w80) + (w67 * w151)))) + ((w82 * w133) + (w81 * w144));
+  const double w170 = ((0.6781 * w148) + (((-0.1846554453) * w63) - (0.0063958392 * w64))) + ((w60 * w79) - (w74 * w80));
+  const double w171 = w170 - w158;
+  const double w172 = ((0.6781 * w75) + (((-6.781e-07) * w64) - ((-0.1846554453) * w61))) + ((w74 * w151) - (w62 * w79));
+  const double w173 = w172 + w146;
+  const double w174 = (w58 * w171) - (w59 * w173);
+  const double w175 = w167 + (w169 - ((-0.01275) * w174));
+  const double w176 = ((0.9302 * w44) + (((-0.0702096356) * w36) - ((-1.67436e-05) * w38))) + ((w37 * w57) - (w35 * w166));
+  const double w177 = w176 + ((w59 * w171) + (w58 * w173));
+  const double w178 = (w28 + (((w13 * w29) - (w25 * w30)) - ((w21 * w31) + (w26 * w32)))) - (((w33 * w162) - (w34 * w175)) + ((-0.42076) * w177));
+  const double w179 = w45 + (0.5 * (((w13 * w26) + (w25 * w21)) - ((w21 * w25) + (w26 * w13))));
+  const double w180 = ((((-3.400085744e-07) * w14) + (0.136519454215712 * w16)) + (0.0019307112439872 * w17)) - (((-0.3819772992) * w179) + (5.11984e-05 * w22));
+  const double w181 = (((0.136375770075314 * w15) + ((-3.400085744e-07) * w13)) + (2.38070011648e-05 * w25)) + (((-9.07977443e-05) * w2) + ((-0.3819772992) * w21));
+  const double w182 = (1.1636 * w20) + (((-0.3819772992) * w13) - (0.0077274676 * w25));
+  const double w183 = (((-3.579949116e-07) * w36) + ((-0.0020011522187636) * w38)) + (0.0136152831772016 * w39);
+  const double w184 = (w183 + (((-1.67436e-05) * w50) - ((-0.0702096356) * w164))) + (((w37 * w55) - (w35 * w165)) + ((w43 * w57) - (w42 * w166)));
+  const double w185 = w184 + ((w59 * w147) + (w58 * w159));
+  const double w186 = ((0.9302 * w164) + (((-0.0198886062) * w38) - ((-0.0702096356) * w39))) + ((w35 * w56) - (w48 * w57));
+  const double w187 = w186 - w174;
+  const double w188 = ((0.9302 * w50) + (((-1.67436e-05) * w39) - ((-0.0198886062) * w36))) + ((w48 * w166) - (w37 * w56));
+  const double w189 = w188 + w161;
+  const double w190 = (w33 * w187) - (w34 * w189);
+  const double w191 = (w180 + (((w25 * w181) - (w15 * w29)) + ((w26 * w182) - (w20 * w31)))) + (w185 - ((-0.42076) * w190));
+  const double w192 = ((1.1636 * w22) + ((0.0077274676 * w14) - (5.11984e-05 * w16))) + ((w15 * w32) - (w13 * w182));
+  const double w193 = (w8 - ((w5 * w9) + (dq[1] * w10))) - (((w11 * w178) - (w12 * w191)) + ((-0.01175) * (w192 + ((w34 * w187) + (w33 * w189)))));
+  const double w194 = (((0.001476858731042 * w4) - ((-9.8336672e-08) * w6)) + ((-0.002852347135064) * w7)) + (0.212922428148 * w1);
+  const double w195 = ((-9.550037552e-07) * dq[1]) - ((0.0230313193373524 * w2) + ((-9.8336672e-08) * w5));
+  const double w196 = (((2.38070011648e-05 * w14) + (0.0019307112439872 * w16)) + (0.0010943203650612 * w17)) + ((5.11984e-05 * w27) + (0.0077274676 * w179));
+  const double w197 = (w196 + (((w15 * w30) - (w13 * w181)) + ((w20 * w32) + (w21 * w182)))) + ((w34 * w162) + (w33 * w175));
+  const double w198 = ((((-0.3819772992) * w16) - (0.0077274676 * w17)) - (1.1636 * w179)) + ((w13 * w31) - (w25 * w32));
+  const double w199 = ((1.1636 * w27) + ((5.11984e-05 * w17) - ((-0.3819772992) * w14))) + ((w25 * w182) - (w15 * w31));
+  const double w200 = (w194 + ((dq[1] * w195) + (w2 * w9))) + (w197 - ((-0.01175) * ((w11 * (w198 - w190)) - (w12 * (w199 + w177)))));
+  const double w201 = ((((-0.002852347135064) * w4) - ((-9.550037552e-07) * w6)) + (0.0227934651117696 * w7)) + ((0.0005022563040000001 * w3) - (1.13669733528 * w1));
+  tau[0] = (0.0015569399593325 * w0) - ((w1 * w193) + (w3 * w200));
+  tau[1] = (w201 + ((w5 * w195) - (w2 * w10))) + ((w12 * w178) + (w11 * w191));
+  tau[2] = w197;
+  tau[3] = w185;
+  tau[4] = w169;
+  tau[5] = w153;
+  tau[6] = w140;
+}
+
+static void kinova_gen3_pd_gravity_feedback_kernel(const double *q, const double *dq, const double *q_d, const double *kp, const double *kv, const double *ff, double *tau)
+{
+  tau[0] = ff[0] - ((dq[0] * kv[0]) + (kp[0] * (q[0] - q_d[0])));
+  tau[1] = ff[1] - ((dq[1] * kv[1]) + (kp[1] * (q[1] - q_d[1])));
+  tau[2] = ff[2] - ((dq[2] * kv[2]) + (kp[2] * (q[2] - q_d[2])));
+  tau[3] = ff[3] - ((dq[3] * kv[3]) + (kp[3] * (q[3] - q_d[3])));
+  tau[4] = ff[4] - ((dq[4] * kv[4]) + (kp[4] * (q[4] - q_d[4])));
+  tau[5] = ff[5] - ((dq[5] * kv[5]) + (kp[5] * (q[5] - q_d[5])));
+  tau[6] = ff[6] - ((dq[6] * kv[6]) + (kp[6] * (q[6] - q_d[6])));
+}
+
 static void kinova_gen3_desired_trajectory_kernel(double t, double *q_d, double *dq_d, double *ddq_d)
 {
   const double w0 = 1.5707963267948966 * t;
@@ -2013,6 +2237,32 @@ void kinova_gen3_pdplus_nonlinear(
     double ff[KINOVA_GEN3_NDOF];
     kinova_gen3_feedforward_kernel(q, dq, dq_d, ddq_d, ff);
     kinova_gen3_pdplus_nonlinear_feedback_kernel(q, dq, q_d, dq_d, kp, kv, alpha, beta, ff, tau);
+}
+
+void kinova_gen3_computed_torque(
+    const double q[KINOVA_GEN3_NDOF],
+    const double dq[KINOVA_GEN3_NDOF],
+    const double q_d[KINOVA_GEN3_NDOF],
+    const double dq_d[KINOVA_GEN3_NDOF],
+    const double ddq_d[KINOVA_GEN3_NDOF],
+    const double kp[KINOVA_GEN3_NDOF],
+    const double kv[KINOVA_GEN3_NDOF],
+    double tau[KINOVA_GEN3_NDOF])
+{
+    kinova_gen3_computed_torque_kernel(q, dq, q_d, dq_d, ddq_d, kp, kv, tau);
+}
+
+void kinova_gen3_pd_gravity(
+    const double q[KINOVA_GEN3_NDOF],
+    const double dq[KINOVA_GEN3_NDOF],
+    const double q_d[KINOVA_GEN3_NDOF],
+    const double kp[KINOVA_GEN3_NDOF],
+    const double kv[KINOVA_GEN3_NDOF],
+    double tau[KINOVA_GEN3_NDOF])
+{
+    double ff[KINOVA_GEN3_NDOF];
+    kinova_gen3_gravity_kernel(q, ff);
+    kinova_gen3_pd_gravity_feedback_kernel(q, dq, q_d, kp, kv, ff, tau);
 }
 
 void kinova_gen3_desired_trajectory(

@@ -63,6 +63,17 @@ static void onelink_pdplus_nonlinear_feedback_kernel(const double *q, const doub
   tau[0] = ff[0] - w2;
 }
 
+static void onelink_computed_torque_kernel(const double *q, const double *dq, const double *q_d, const double *dq_d, const double *ddq_d, const double *kp, const double *kv, double *tau)
+{
+  const double w0 = (0.125 * ((ddq_d[0] - (kp[0] * (q[0] - q_d[0]))) - (kv[0] * (dq[0] - dq_d[0])))) + (4.9 * cos(q[0]));
+  tau[0] = w0;
+}
+
+static void onelink_pd_gravity_feedback_kernel(const double *q, const double *dq, const double *q_d, const double *kp, const double *kv, const double *ff, double *tau)
+{
+  tau[0] = ff[0] - ((dq[0] * kv[0]) + (kp[0] * (q[0] - q_d[0])));
+}
+
 static void onelink_desired_trajectory_kernel(double t, double *q_d, double *dq_d, double *ddq_d)
 {
   const double w0 = 6.283185307179586 * t;
@@ -139,6 +150,32 @@ void onelink_pdplus_nonlinear(
     double ff[ONELINK_NDOF];
     onelink_feedforward_kernel(q, dq, dq_d, ddq_d, ff);
     onelink_pdplus_nonlinear_feedback_kernel(q, dq, q_d, dq_d, kp, kv, alpha, beta, ff, tau);
+}
+
+void onelink_computed_torque(
+    const double q[ONELINK_NDOF],
+    const double dq[ONELINK_NDOF],
+    const double q_d[ONELINK_NDOF],
+    const double dq_d[ONELINK_NDOF],
+    const double ddq_d[ONELINK_NDOF],
+    const double kp[ONELINK_NDOF],
+    const double kv[ONELINK_NDOF],
+    double tau[ONELINK_NDOF])
+{
+    onelink_computed_torque_kernel(q, dq, q_d, dq_d, ddq_d, kp, kv, tau);
+}
+
+void onelink_pd_gravity(
+    const double q[ONELINK_NDOF],
+    const double dq[ONELINK_NDOF],
+    const double q_d[ONELINK_NDOF],
+    const double kp[ONELINK_NDOF],
+    const double kv[ONELINK_NDOF],
+    double tau[ONELINK_NDOF])
+{
+    double ff[ONELINK_NDOF];
+    onelink_gravity_kernel(q, ff);
+    onelink_pd_gravity_feedback_kernel(q, dq, q_d, kp, kv, ff, tau);
 }
 
 void onelink_desired_trajectory(

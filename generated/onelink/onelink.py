@@ -4,7 +4,7 @@
 # Regenerate with: pdcodegen derive <spec> (see README.md).
 """onelink: Single-link robot of the paper (eq. 20), point mass at the tip.
 
-Dynamics and PD+ controllers as plain scalar arithmetic; needs only numpy. Same functions as
+Dynamics and control laws as plain scalar arithmetic; needs only numpy. Same functions as
 the generated C API (onelink.h); matrices are numpy arrays of shape (NDOF, NDOF).
 
 Every function also takes a batch of N states: any array argument may be an array (N, NDOF)
@@ -22,9 +22,11 @@ import numpy as _np
 
 NDOF = 1
 
-# Default gains of each PD+ law, from the spec (None when the spec gives none).
+# Default gains of each control law, from the spec (None when the spec gives none).
 LINEAR_GAINS = {"kp": (2.5,), "kv": (6.25,)}
 NONLINEAR_GAINS = None
+COMPUTED_TORQUE_GAINS = None
+PD_GRAVITY_GAINS = None
 
 # Symmetric torque limits |tau_i| <= TORQUE_LIMITS[i] from the spec (None when it gives none).
 TORQUE_LIMITS = None
@@ -281,6 +283,81 @@ def _pdplus_nonlinear(q1, dq1, q_d1, dq_d1, ddq_d1, kp1, kv1, alpha1, beta1):
     return (t0,)
 
 
+def computed_torque(q, dq, q_d, dq_d, ddq_d, kp, kv):
+    """Computed torque (inverse dynamics): tau = M(q) a + C(q, dq) dq + G(q), a = ddq_d - Kv de - Kp e, e = q - q_d, de = dq - dq_d; kp, kv > 0 (1/s^2, 1/s).
+
+    q: joint positions
+    dq: joint velocities
+    q_d: desired joint positions
+    dq_d: desired joint velocities
+    ddq_d: desired joint accelerations
+    kp: proportional gains (diagonal of K_p)
+    kv: derivative gains (diagonal of K_v)
+    Returns tau (1,); for N states, each with a leading axis N.
+    """
+    try:
+        q1, = _floats(q)
+        dq1, = _floats(dq)
+        q_d1, = _floats(q_d)
+        dq_d1, = _floats(dq_d)
+        ddq_d1, = _floats(ddq_d)
+        kp1, = _floats(kp)
+        kv1, = _floats(kv)
+    except (TypeError, ValueError):
+        # not one state: a batch, or a wrong shape, which _batch reports
+        return _batch(_computed_torque, ((q, "q", (1,)), (dq, "dq", (1,)), (q_d, "q_d", (1,)), (dq_d, "dq_d", (1,)), (ddq_d, "ddq_d", (1,)), (kp, "kp", (1,)), (kv, "kv", (1,))), ((1,),))
+    return _np.array([(0.125 * ((ddq_d1 - (kp1 * (q1 - q_d1))) - (kv1 * (dq1 - dq_d1)))) + (4.9 * _cos(q1))])
+
+
+def _computed_torque(q1, dq1, q_d1, dq_d1, ddq_d1, kp1, kv1):
+    """computed_torque's result entries for arrays of states: its operations, one per statement."""
+    t0 = q1 - q_d1
+    t0 *= kp1
+    t0 = ddq_d1 - t0
+    t1 = dq1 - dq_d1
+    t1 *= kv1
+    t0 -= t1
+    t0 *= 0.125
+    t1 = _np.cos(q1)
+    t1 *= 4.9
+    t0 += t1
+    return (t0,)
+
+
+def pd_gravity(q, dq, q_d, kp, kv):
+    """PD with gravity compensation (Takegaki-Arimoto), a regulator for a constant q_d: tau = -Kp e - Kv dq + G(q), e = q - q_d; kp, kv > 0.
+
+    q: joint positions
+    dq: joint velocities
+    q_d: desired joint positions
+    kp: proportional gains (diagonal of K_p)
+    kv: derivative gains (diagonal of K_v)
+    Returns tau (1,); for N states, each with a leading axis N.
+    """
+    try:
+        q1, = _floats(q)
+        dq1, = _floats(dq)
+        q_d1, = _floats(q_d)
+        kp1, = _floats(kp)
+        kv1, = _floats(kv)
+    except (TypeError, ValueError):
+        # not one state: a batch, or a wrong shape, which _batch reports
+        return _batch(_pd_gravity, ((q, "q", (1,)), (dq, "dq", (1,)), (q_d, "q_d", (1,)), (kp, "kp", (1,)), (kv, "kv", (1,))), ((1,),))
+    return _np.array([(4.9 * _cos(q1)) - ((dq1 * kv1) + (kp1 * (q1 - q_d1)))])
+
+
+def _pd_gravity(q1, dq1, q_d1, kp1, kv1):
+    """pd_gravity's result entries for arrays of states: its operations, one per statement."""
+    t0 = _np.cos(q1)
+    t0 *= 4.9
+    t1 = dq1 * kv1
+    t2 = q1 - q_d1
+    t2 *= kp1
+    t1 += t2
+    t0 -= t1
+    return (t0,)
+
+
 def desired_trajectory(t):
     """The spec's desired motion q_d(t) and its first two derivatives.
 
@@ -307,25 +384,33 @@ def _desired_trajectory(t):
     return (w1, t0, t1)
 
 
-def closed_loop_rhs(t, x, controller="linear", gains=None):
+# Each controller of closed_loop_rhs: its function, its arguments in order, its default gains.
+_CONTROLLERS = {
+    'linear': (pdplus_linear, ('q', 'dq', 'q_d', 'dq_d', 'ddq_d', 'kp', 'kv'), LINEAR_GAINS),
+    'nonlinear': (pdplus_nonlinear, ('q', 'dq', 'q_d', 'dq_d', 'ddq_d', 'kp', 'kv', 'alpha', 'beta'), NONLINEAR_GAINS),
+    'computed_torque': (computed_torque, ('q', 'dq', 'q_d', 'dq_d', 'ddq_d', 'kp', 'kv'), COMPUTED_TORQUE_GAINS),
+    'pd_gravity': (pd_gravity, ('q', 'dq', 'q_d', 'kp', 'kv'), PD_GRAVITY_GAINS),
+}
+
+
+def closed_loop_rhs(t, x, controller='linear', gains=None):
     """dx/dt of the closed loop for x = [q, dq], usable with scipy.integrate.solve_ivp.
 
-    controller: "linear" or "nonlinear"; gains: a dict like LINEAR_GAINS / NONLINEAR_GAINS,
+    controller: one of \"linear\", \"nonlinear\", \"computed_torque\", \"pd_gravity\"; gains: a dict like LINEAR_GAINS / NONLINEAR_GAINS / COMPUTED_TORQUE_GAINS / PD_GRAVITY_GAINS,
     the spec's gains when None. The desired motion is desired_trajectory(t).
     Torques are not saturated, as in the paper's stability analysis.
     """
     x = _np.asarray(x, dtype=float)
     q, dq = x[:NDOF], x[NDOF:]
     q_d, dq_d, ddq_d = desired_trajectory(t)
-    if controller not in ("linear", "nonlinear"):
-        raise ValueError(f"controller must be 'linear' or 'nonlinear', got {controller!r}")
+    if controller not in _CONTROLLERS:
+        raise ValueError(f"controller must be one of {', '.join(map(repr, _CONTROLLERS))}, "
+                         f"got {controller!r}")
+    function, arguments, defaults = _CONTROLLERS[controller]
     if gains is None:
-        gains = LINEAR_GAINS if controller == "linear" else NONLINEAR_GAINS
+        gains = defaults
         if gains is None:
             raise ValueError(f"the spec gives no {controller} gains: pass gains=...")
-    if controller == "linear":
-        tau = pdplus_linear(q, dq, q_d, dq_d, ddq_d, gains["kp"], gains["kv"])
-    else:
-        tau = pdplus_nonlinear(q, dq, q_d, dq_d, ddq_d, gains["kp"], gains["kv"], gains["alpha"],
-                               gains["beta"])
+    state = {"q": q, "dq": dq, "q_d": q_d, "dq_d": dq_d, "ddq_d": ddq_d}
+    tau = function(*[state[a] if a in state else gains[a] for a in arguments])
     return _np.concatenate((dq, forward_dynamics(q, dq, tau)))

@@ -6,7 +6,7 @@
  */
 /* panda: Franka Emika Panda 7-DoF arm without gripper (modified DH, Franka docs; identified inertial parameters of Gaz et al., RA-L 2019).
  *
- * Dynamics and PD+ controllers for firmware: C99, double precision, only <math.h>.
+ * Dynamics and control laws for firmware: C99, double precision, only <math.h>.
  * No heap, no mutable globals; every function is reentrant. Matrices are row-major.
  */
 #ifndef PANDA_H
@@ -22,6 +22,8 @@ extern "C" {
 #define PANDA_HAS_TORQUE_LIMITS 1
 #define PANDA_HAS_LINEAR_GAINS 1
 #define PANDA_HAS_NONLINEAR_GAINS 1
+#define PANDA_HAS_COMPUTED_TORQUE_GAINS 0
+#define PANDA_HAS_PD_GRAVITY_GAINS 0
 
 /* default kp of the linear law, from the spec */
 extern const double panda_linear_kp[PANDA_NDOF];
@@ -124,6 +126,42 @@ void panda_pdplus_nonlinear(
     const double kv[PANDA_NDOF],
     const double alpha[PANDA_NDOF],
     const double beta[PANDA_NDOF],
+    double tau[PANDA_NDOF]);
+
+/* Computed torque (inverse dynamics): tau = M(q) a + C(q, dq) dq + G(q), a = ddq_d - Kv de - Kp e, e = q - q_d, de = dq - dq_d; kp, kv > 0 (1/s^2, 1/s).
+ *   q: joint positions
+ *   dq: joint velocities
+ *   q_d: desired joint positions
+ *   dq_d: desired joint velocities
+ *   ddq_d: desired joint accelerations
+ *   kp: proportional gains (diagonal of K_p)
+ *   kv: derivative gains (diagonal of K_v)
+ *   tau: joint torques
+ */
+void panda_computed_torque(
+    const double q[PANDA_NDOF],
+    const double dq[PANDA_NDOF],
+    const double q_d[PANDA_NDOF],
+    const double dq_d[PANDA_NDOF],
+    const double ddq_d[PANDA_NDOF],
+    const double kp[PANDA_NDOF],
+    const double kv[PANDA_NDOF],
+    double tau[PANDA_NDOF]);
+
+/* PD with gravity compensation (Takegaki-Arimoto), a regulator for a constant q_d: tau = -Kp e - Kv dq + G(q), e = q - q_d; kp, kv > 0.
+ *   q: joint positions
+ *   dq: joint velocities
+ *   q_d: desired joint positions
+ *   kp: proportional gains (diagonal of K_p)
+ *   kv: derivative gains (diagonal of K_v)
+ *   tau: joint torques
+ */
+void panda_pd_gravity(
+    const double q[PANDA_NDOF],
+    const double dq[PANDA_NDOF],
+    const double q_d[PANDA_NDOF],
+    const double kp[PANDA_NDOF],
+    const double kv[PANDA_NDOF],
     double tau[PANDA_NDOF]);
 
 /* The spec's desired motion q_d(t) and its first two derivatives.

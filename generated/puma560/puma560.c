@@ -850,6 +850,268 @@ static void puma560_pdplus_nonlinear_feedback_kernel(const double *q, const doub
   tau[5] = ff[5] - w17;
 }
 
+static void puma560_computed_torque_kernel(const double *q, const double *dq, const double *q_d, const double *dq_d, const double *ddq_d, const double *kp, const double *kv, double *tau)
+{
+  const double w0 = dq[0] * dq[1];
+  const double w1 = dq[0] * dq[2];
+  const double w2 = cos(q[4]);
+  const double w3 = 5.8464e-05 * w2;
+  const double w4 = cos(q[2]);
+  const double w5 = (-0.384876294) + ((-0.001243584) * w2);
+  const double w6 = (-0.000116928) * w2;
+  const double w7 = (-0.022546398) + w6;
+  const double w8 = cos(q[3]);
+  const double w9 = sin(q[4]);
+  const double w10 = w8 * w9;
+  const double w11 = 0.00040432 * w2;
+  const double w12 = 0.002487168 + w11;
+  const double w13 = w10 * w12;
+  const double w14 = w7 + w13;
+  const double w15 = sin(q[2]);
+  const double w16 = 0.000116928 * w9;
+  const double w17 = w2 * w2;
+  const double w18 = 0.00020216 * w17;
+  const double w19 = w8 * ((-0.00030216) + w18);
+  const double w20 = w8 * (w16 + w19);
+  const double w21 = 0.00020216 * w2;
+  const double w22 = w2 * (0.002487168 + w21);
+  const double w23 = (0.3239198455 + w20) + w22;
+  const double w24 = 0.001243584 * w10;
+  const double w25 = cos(q[1]);
+  const double w26 = w25 * w25;
+  const double w27 = (-0.00080864) * w2;
+  const double w28 = w4 * ((0.045092796 + (0.000233856 * w2)) + (w10 * ((-0.004974336) + w27)));
+  const double w29 = w8 * (0.00060432 + ((-0.00040432) * w17));
+  const double w30 = (-0.00040432) * w2;
+  const double w31 = w4 * (((-0.647839691) + (w8 * (((-0.000233856) * w9) + w29))) + (w2 * ((-0.004974336) + w30)));
+  const double w32 = (-0.002487168) * w10;
+  const double w33 = (0.02191385 + w31) + w32;
+  const double w34 = (((-0.008347998) + w6) + (w4 * ((0.769752588 + (0.002487168 * w2)) + w28))) + (w15 * w33);
+  const double w35 = ((w3 + (w4 * (w5 + (w4 * w14)))) + (w15 * (((-0.010956925) + (w4 * w23)) + w24))) + (w26 * (w34 + w13));
+  const double w36 = sin(q[1]);
+  const double w37 = w25 * w36;
+  const double w38 = (-0.769752588) + ((-0.002487168) * w2);
+  const double w39 = w4 * (((-0.045092796) + ((-0.000233856) * w2)) + (w10 * (0.004974336 + (0.00080864 * w2))));
+  const double w40 = w38 + w39;
+  const double w41 = (((1.9257810475 + (w4 * w33)) + w20) + w22) + (w15 * w40);
+  const double w42 = (-0.001243584) + ((-0.00020216) * w2);
+  const double w43 = w10 * w42;
+  const double w44 = (w35 + (w37 * w41)) + w43;
+  const double w45 = 2.0 * w0;
+  const double w46 = 0.001243584 * w2;
+  const double w47 = 0.384876294 + w46;
+  const double w48 = (-0.001243584) * w10;
+  const double w49 = (0.010956925 + w31) + w48;
+  const double w50 = w26 * (((w7 + (w4 * (w47 + w28))) + (w15 * w49)) + w13);
+  const double w51 = w4 * w4;
+  const double w52 = w37 * ((((0.3239198455 + (w4 * w49)) + w20) + w22) + (w15 * (w5 + w39)));
+  const double w53 = w4 * w15;
+  const double w54 = ((((w3 + w50) + (w51 * w14)) + w52) + (w53 * w23)) + w43;
+  const double w55 = 2.0 * w1;
+  const double w56 = sin(q[3]);
+  const double w57 = w56 * w9;
+  const double w58 = (-0.001243584) * w57;
+  const double w59 = w4 * w56;
+  const double w60 = (-0.000116928) * w9;
+  const double w61 = 5.8464e-05 * w9;
+  const double w62 = w61 + w19;
+  const double w63 = w56 * w62;
+  const double w64 = (w53 * w56) * w9;
+  const double w65 = ((w4 * (w58 + (w59 * (w60 + w29)))) + w63) + (w64 * w12);
+  const double w66 = (-0.000432144) * w10;
+  const double w67 = (-5.8464e-05) * w57;
+  const double w68 = 0.001243584 * w57;
+  const double w69 = w8 * ((-0.00060432) + (0.00040432 * w17));
+  const double w70 = w57 * w42;
+  const double w71 = ((w15 * (w68 + (w59 * (w16 + w69)))) + w70) + ((w57 * w51) * w12);
+  const double w72 = (((((w26 * w65) + w66) + w67) + (w37 * w71)) + ((w56 * w51) * w62)) + (w64 * w42);
+  const double w73 = 2.0 * (dq[0] * dq[3]);
+  const double w74 = (((((-0.008347998) * w0) + ((-0.022546398) * w1)) - (w44 * w45)) - (w54 * w55)) - (w72 * w73);
+  const double w75 = 0.000116928 * w2;
+  const double w76 = w8 * w2;
+  const double w77 = w76 * w9;
+  const double w78 = (-0.002487168) + w30;
+  const double w79 = (w4 * ((w8 * (w75 + ((-0.00040432) * w77))) + (w9 * w78))) + (0.001243584 * w76);
+  const double w80 = (-5.8464e-05) * w2;
+  const double w81 = w8 * (w80 + (0.00020216 * w77));
+  const double w82 = w4 * (w60 + (w8 * (0.00040432 + (w2 * ((-0.002487168) + w27)))));
+  const double w83 = ((-0.001243584) * w9) + w82;
+  const double w84 = 0.001243584 + w21;
+  const double w85 = w9 * w84;
+  const double w86 = (w26 * ((((w4 * w79) + w81) + (w15 * w83)) + w85)) + (w51 * (w81 + w85));
+  const double w87 = w2 * w56;
+  const double w88 = (-0.000432144) * w87;
+  const double w89 = w2 * w9;
+  const double w90 = (-0.00020216) * w89;
+  const double w91 = 5.8464e-05 * w76;
+  const double w92 = w8 * ((-0.00020216) + (w2 * (0.001243584 + w11)));
+  const double w93 = (-0.001243584) * w76;
+  const double w94 = (w4 * ((w8 * (w6 + (0.00040432 * w77))) + (w9 * w12))) + w93;
+  const double w95 = (((w86 + w88) + w90) + w91) + (w37 * (((w61 + (w4 * w83)) + w92) + (w15 * w94)));
+  const double w96 = w95 + (w53 * (w61 + w92));
+  const double w97 = 2.0 * (dq[0] * dq[4]);
+  const double w98 = (-5.8464e-05) * w9;
+  const double w99 = (-0.00020216) * w17;
+  const double w100 = 0.00030216 + w99;
+  const double w101 = w8 * w100;
+  const double w102 = w56 * (w98 + w101);
+  const double w103 = 0.000432144 * w10;
+  const double w104 = ((-0.00380751875) + w102) + w103;
+  const double w105 = w4 * w104;
+  const double w106 = 0.000432144 * w2;
+  const double w107 = (0.1384816665 + w106) + (w57 * w84);
+  const double w108 = w15 * w107;
+  const double w109 = (((-0.6903913435) + w105) + w108) + w58;
+  const double w110 = w4 * w107;
+  const double w111 = w15 * ((0.00380751875 + w63) + w66);
+  const double w112 = dq[1] * dq[1];
+  const double w113 = (w74 - (w96 * w97)) + (((w25 * w109) + (w36 * ((0.023751 + w110) + w111))) * w112);
+  const double w114 = w105 + w108;
+  const double w115 = (2.0 * (dq[1] * dq[2])) + (dq[2] * dq[2]);
+  const double w116 = w25 * w15;
+  const double w117 = (-0.000432144) * w57;
+  const double w118 = (((-0.00107216) + w18) + ((w8 * w8) * w100)) + w117;
+  const double w119 = w4 * w36;
+  const double w120 = (((dq[1] * dq[3]) + (dq[2] * dq[3])) + (dq[3] * dq[1])) + (dq[3] * dq[2]);
+  const double w121 = (w113 + (((w25 * w114) + (w36 * (w110 + w111))) * w115)) + (((w116 * w118) + (w119 * w118)) * w120);
+  const double w122 = 0.000432144 * w9;
+  const double w123 = 0.00042216 + w99;
+  const double w124 = 0.000432144 * w76;
+  const double w125 = w124 + (0.00020216 * ((w76 * w56) * w9));
+  const double w126 = w56 * ((-0.00042216) + w18);
+  const double w127 = (w25 * ((w4 * (w122 + (w56 * w123))) + (w15 * w125))) + (w36 * ((w4 * w125) + (w15 * (((-0.000432144) * w9) + w126))));
+  const double w128 = (((dq[1] * dq[4]) + (dq[2] * dq[4])) + (dq[4] * dq[1])) + (dq[4] * dq[2]);
+  const double w129 = w2 * w15;
+  const double w130 = w4 * w8;
+  const double w131 = w130 * w9;
+  const double w132 = w4 * w2;
+  const double w133 = w8 * w15;
+  const double w134 = w133 * w9;
+  const double w135 = (w25 * (((-2e-05) * w129) + ((-2e-05) * w131))) + (w36 * (((-2e-05) * w132) + (2e-05 * w134)));
+  const double w136 = (((dq[1] * dq[5]) + (dq[2] * dq[5])) + (dq[5] * dq[1])) + (dq[5] * dq[2]);
+  const double w137 = w4 * ((5.8464e-05 * w57) + w103);
+  const double w138 = w15 * w56;
+  const double w139 = w138 * w9;
+  const double w140 = w15 * (w66 + w67);
+  const double w141 = w59 * w9;
+  const double w142 = dq[3] * dq[3];
+  const double w143 = ((w121 + (w127 * w128)) + (w135 * w136)) + (((w25 * ((w137 + w68) + (w139 * w42))) + (w36 * (w140 + (w141 * w42)))) * w142);
+  const double w144 = 0.00022 + (w2 * w84);
+  const double w145 = ((w4 * ((((-5.8464e-05) * w76) + (0.00020216 * w89)) + (0.000432144 * w87))) + w93) + (w133 * w144);
+  const double w146 = (w25 * w145) + (w36 * ((w15 * ((w88 + w90) + w91)) + (w130 * w144)));
+  const double w147 = 2.0 * (dq[3] * dq[4]);
+  const double w148 = (2e-05 * ((w116 * w56) * w9)) + (2e-05 * ((w119 * w56) * w9));
+  const double w149 = 2.0 * (dq[3] * dq[5]);
+  const double w150 = w106 + w58;
+  const double w151 = dq[4] * dq[4];
+  const double w152 = ((w25 * ((w137 + (w15 * w150)) + w68)) + (w36 * ((w4 * w150) + w140))) * w151;
+  const double w153 = w4 * w9;
+  const double w154 = w76 * w15;
+  const double w155 = w15 * w9;
+  const double w156 = w130 * w2;
+  const double w157 = (w25 * (((-2e-05) * w153) + ((-2e-05) * w154))) + (w36 * ((2e-05 * w155) + ((-2e-05) * w156)));
+  const double w158 = 2.0 * (dq[4] * dq[5]);
+  const double w159 = w4 * ((0.647839691 + (w8 * ((0.000233856 * w9) + w69))) + (w2 * (0.004974336 + w11)));
+  const double w160 = ((0.008347998 + w75) + (w4 * w40)) + (w15 * (((-0.02191385) + w159) + (0.002487168 * w10)));
+  const double w161 = w10 * w78;
+  const double w162 = ((((w99 + (w26 * w41)) + (w51 * w23)) + ((-0.000116928) * w10)) + (0.000864288 * w57)) + (w37 * (w160 + w161));
+  const double w163 = (ddq_d[0] - (kp[0] * (q[0] - q_d[0]))) - (kv[0] * (dq[0] - dq_d[0]));
+  const double w164 = (1.553523243625 + (w162 + (w53 * ((0.022546398 + w75) + w161)))) * w163;
+  const double w165 = ((((w143 + (w146 * w147)) + (w148 * w149)) + w152) + (w157 * w158)) + w164;
+  const double w166 = w4 * (((-0.1384816665) + ((-0.000432144) * w2)) + w70);
+  const double w167 = w15 * w104;
+  const double w168 = (w25 * (((-0.023751) + w166) + w167)) + (w36 * w109);
+  const double w169 = (ddq_d[1] - (kp[1] * (q[1] - q_d[1]))) - (kv[1] * (dq[1] - dq_d[1]));
+  const double w170 = (w25 * (w166 + w167)) + (w36 * w114);
+  const double w171 = (ddq_d[2] - (kp[2] * (q[2] - q_d[2]))) - (kv[2] * (dq[2] - dq_d[2]));
+  const double w172 = 0.00184216 + w99;
+  const double w173 = ((w4 * ((w172 + ((-5.8464e-05) * w10)) + (0.000432144 * w57))) + w48) + (w134 * w84);
+  const double w174 = w131 * w84;
+  const double w175 = w36 * ((w15 * ((((-0.00184216) + w18) + w117) + (5.8464e-05 * w10))) + w174);
+  const double w176 = (w25 * w173) + w175;
+  const double w177 = (ddq_d[3] - (kp[3] * (q[3] - q_d[3]))) - (kv[3] * (dq[3] - dq_d[3]));
+  const double w178 = 0.00064216 + w46;
+  const double w179 = w122 + (w56 * w178);
+  const double w180 = ((w4 * (((-0.000432144) * w76) + ((-5.8464e-05) * w87))) + (w15 * w179)) + ((-0.001243584) * w87);
+  const double w181 = (w25 * w180) + (w36 * ((w4 * w179) + (w15 * ((5.8464e-05 * w87) + w124))));
+  const double w182 = (ddq_d[4] - (kp[4] * (q[4] - q_d[4]))) - (kv[4] * (dq[4] - dq_d[4]));
+  const double w183 = (w25 * ((4e-05 * w132) + ((-4e-05) * w134))) + (w36 * (((-4e-05) * w129) + ((-4e-05) * w131)));
+  const double w184 = (ddq_d[5] - (kp[5] * (q[5] - q_d[5]))) - (kv[5] * (dq[5] - dq_d[5]));
+  const double w185 = ((((w165 + (w168 * w169)) + (w170 * w171)) + (w176 * w177)) + (w181 * w182)) + (w183 * w184);
+  const double w186 = (-8.7439473) + ((-0.0282528) * w2);
+  const double w187 = (w25 * ((w4 * (0.24892875 + ((-0.0282528) * w10))) + (w15 * w186))) + (w36 * ((w4 * w186) + (w15 * ((-0.24892875) + (0.0282528 * w10)))));
+  const double w188 = dq[0] * dq[0];
+  const double w189 = (-0.00077) + (w8 * w62);
+  const double w190 = w25 * ((w15 * w189) + w174);
+  const double w191 = w4 * w189;
+  const double w192 = w134 * w42;
+  const double w193 = w190 + (w36 * ((w191 + w24) + w192));
+  const double w194 = w3 + ((-0.00020216) * w77);
+  const double w195 = w25 * ((w59 * w144) + (w138 * w194));
+  const double w196 = w59 * w194;
+  const double w197 = (-0.00022) + (w2 * w42);
+  const double w198 = w138 * w197;
+  const double w199 = w195 + (w36 * (((0.001243584 * w87) + w196) + w198));
+  const double w200 = 2.0 * (dq[0] * dq[5]);
+  const double w201 = w135 * w200;
+  const double w202 = 0.010956925 + w48;
+  const double w203 = (w4 * w47) + (w15 * w202);
+  const double w204 = (((((0.004173999 * w188) + (w44 * w188)) - (w193 * w73)) - (w199 * w97)) - w201) - (w203 * w115);
+  const double w205 = w102 + ((-0.001243584) * w141);
+  const double w206 = (w8 * w194) + w85;
+  const double w207 = (w206 + ((-0.001243584) * w155)) + (0.001243584 * w156);
+  const double w208 = 0.001243584 * w134;
+  const double w209 = w56 * w197;
+  const double w210 = (((w204 - (w205 * w120)) - (w207 * w128)) + ((w43 + w208) * w142)) + ((w209 + (0.001243584 * (w129 * w56))) * w147);
+  const double w211 = 2e-05 * w10;
+  const double w212 = w211 * w149;
+  const double w213 = (w210 + w212) + ((((w80 + ((-0.001243584) * w132)) + w48) + w208) * w151);
+  const double w214 = 2e-05 * w87;
+  const double w215 = w214 * w158;
+  const double w216 = w8 * (w60 + w101);
+  const double w217 = 2.1071040725 + ((((w4 * (0.02191385 + w32)) + w216) + w22) + (w15 * w38));
+  const double w218 = (((w187 + (((-1.024164) * w36) + (37.2347379 * w25))) + (w213 + w215)) + (w168 * w163)) + (w217 * w169);
+  const double w219 = 0.3589900705 + ((((w4 * w202) + w216) + w22) + (w15 * w5));
+  const double w220 = w70 + (0.001243584 * w139);
+  const double w221 = w98 + (w8 * w178);
+  const double w222 = (w221 + ((-0.001243584) * w153)) + ((-0.001243584) * w154);
+  const double w223 = 4e-05 * w57;
+  const double w224 = w223 * w184;
+  const double w225 = w190 + (w36 * (w191 + w192));
+  const double w226 = w195 + (w36 * (w196 + w198));
+  const double w227 = (((((0.011273199 * w188) + (w54 * w188)) - (w225 * w73)) - (w226 * w97)) - w201) + (w203 * w112);
+  const double w228 = ((((w227 - (w102 * w120)) - (w206 * w128)) + (w43 * w142)) + (w209 * w147)) + w212;
+  const double w229 = (w187 + ((w228 + ((w80 + w48) * w151)) + w215)) + (w170 * w163);
+  const double w230 = (((w229 + (w219 * w169)) + ((0.3589900705 + (w216 + w22)) * w171)) + (w70 * w177)) + (w221 * w182);
+  const double w231 = (w25 * ((w133 * w123) + ((-0.00020216) * (w132 * w9)))) + (w36 * ((w130 * w123) + (0.00020216 * (w129 * w9))));
+  const double w232 = (((((w72 * w188) + (w193 * w45)) + (w225 * w55)) - (w231 * w97)) - (w148 * w200)) + (w205 * w112);
+  const double w233 = (-2e-05) * w9;
+  const double w234 = ((((w232 + (w102 * w115)) - (w126 * w128)) - (w211 * w136)) - (w90 * w147)) + (w233 * w158);
+  const double w235 = (((((1412.64 * w148) + w234) + (w176 * w163)) + (w220 * w169)) + (w70 * w171)) + (w172 * w177);
+  const double w236 = 4e-05 * w2;
+  const double w237 = (((((w96 * w188) + (w199 * w45)) + (w226 * w55)) + (w231 * w73)) - (w157 * w200)) + (w207 * w112);
+  const double w238 = ((((w237 + (w206 * w115)) + (w126 * w120)) - (w214 * w136)) + (w90 * w142)) - (w233 * w149);
+  const double w239 = (((((1412.64 * w157) + w238) + (w181 * w163)) + (w222 * w169)) + (w221 * w171)) + (0.00064216 * w182);
+  const double w240 = ((w135 * (((w0 + w1) + (dq[1] * dq[0])) + (dq[2] * dq[0]))) + (w148 * w73)) + (w157 * w97);
+  const double w241 = ((((w240 + (w211 * w120)) + (w214 * w128)) + (w233 * w147)) + (w183 * w163)) + (w223 * w169);
+  tau[0] = w185;
+  tau[1] = (((w218 + (w219 * w171)) + (w220 * w177)) + (w222 * w182)) + w224;
+  tau[2] = w230 + w224;
+  tau[3] = w235 + (w236 * w184);
+  tau[4] = w239;
+  tau[5] = ((w241 + (w223 * w171)) + (w236 * w177)) + (4e-05 * w184);
+}
+
+static void puma560_pd_gravity_feedback_kernel(const double *q, const double *dq, const double *q_d, const double *kp, const double *kv, const double *ff, double *tau)
+{
+  tau[0] = ff[0] - ((dq[0] * kv[0]) + (kp[0] * (q[0] - q_d[0])));
+  tau[1] = ff[1] - ((dq[1] * kv[1]) + (kp[1] * (q[1] - q_d[1])));
+  tau[2] = ff[2] - ((dq[2] * kv[2]) + (kp[2] * (q[2] - q_d[2])));
+  tau[3] = ff[3] - ((dq[3] * kv[3]) + (kp[3] * (q[3] - q_d[3])));
+  tau[4] = ff[4] - ((dq[4] * kv[4]) + (kp[4] * (q[4] - q_d[4])));
+  tau[5] = ff[5] - ((dq[5] * kv[5]) + (kp[5] * (q[5] - q_d[5])));
+}
+
 static void puma560_desired_trajectory_kernel(double t, double *q_d, double *dq_d, double *ddq_d)
 {
   const double w0 = 1.5707963267948966 * t;
@@ -948,6 +1210,32 @@ void puma560_pdplus_nonlinear(
     double ff[PUMA560_NDOF];
     puma560_feedforward_kernel(q, dq, dq_d, ddq_d, ff);
     puma560_pdplus_nonlinear_feedback_kernel(q, dq, q_d, dq_d, kp, kv, alpha, beta, ff, tau);
+}
+
+void puma560_computed_torque(
+    const double q[PUMA560_NDOF],
+    const double dq[PUMA560_NDOF],
+    const double q_d[PUMA560_NDOF],
+    const double dq_d[PUMA560_NDOF],
+    const double ddq_d[PUMA560_NDOF],
+    const double kp[PUMA560_NDOF],
+    const double kv[PUMA560_NDOF],
+    double tau[PUMA560_NDOF])
+{
+    puma560_computed_torque_kernel(q, dq, q_d, dq_d, ddq_d, kp, kv, tau);
+}
+
+void puma560_pd_gravity(
+    const double q[PUMA560_NDOF],
+    const double dq[PUMA560_NDOF],
+    const double q_d[PUMA560_NDOF],
+    const double kp[PUMA560_NDOF],
+    const double kv[PUMA560_NDOF],
+    double tau[PUMA560_NDOF])
+{
+    double ff[PUMA560_NDOF];
+    puma560_gravity_kernel(q, ff);
+    puma560_pd_gravity_feedback_kernel(q, dq, q_d, kp, kv, ff, tau);
 }
 
 void puma560_desired_trajectory(

@@ -103,6 +103,28 @@ static void twolink_pdplus_nonlinear_feedback_kernel(const double *q, const doub
   tau[1] = ff[1] - w5;
 }
 
+static void twolink_computed_torque_kernel(const double *q, const double *dq, const double *q_d, const double *dq_d, const double *ddq_d, const double *kp, const double *kv, double *tau)
+{
+  const double w0 = cos(q[0]);
+  const double w1 = sin(q[1]);
+  const double w2 = cos(q[1]);
+  const double w3 = (w0 * ((5.88 * w1) + (10.184458748504998 * w2))) + (sin(q[0]) * ((5.88 * w2) + ((-10.184458748504998) * w1)));
+  const double w4 = ((-0.6) * w2) + (1.0392304845413263 * w1);
+  const double w5 = (1.2 * w1) + (2.0784609690826525 * w2);
+  const double w6 = (ddq_d[0] - (kp[0] * (q[0] - q_d[0]))) - (kv[0] * (dq[0] - dq_d[0]));
+  const double w7 = ((w3 + (24.5 * w0)) - (w4 * ((2.0 * (dq[0] * dq[1])) + (dq[1] * dq[1])))) + ((3.34 + w5) * w6);
+  const double w8 = 0.97 + (0.5 * w5);
+  const double w9 = (ddq_d[1] - (kp[1] * (q[1] - q_d[1]))) - (kv[1] * (dq[1] - dq_d[1]));
+  tau[0] = w7 + (w8 * w9);
+  tau[1] = ((w3 + (w4 * (dq[0] * dq[0]))) + (w8 * w6)) + (0.97 * w9);
+}
+
+static void twolink_pd_gravity_feedback_kernel(const double *q, const double *dq, const double *q_d, const double *kp, const double *kv, const double *ff, double *tau)
+{
+  tau[0] = ff[0] - ((dq[0] * kv[0]) + (kp[0] * (q[0] - q_d[0])));
+  tau[1] = ff[1] - ((dq[1] * kv[1]) + (kp[1] * (q[1] - q_d[1])));
+}
+
 static void twolink_desired_trajectory_kernel(double t, double *q_d, double *dq_d, double *ddq_d)
 {
   const double w0 = 3.141592653589793 * t;
@@ -183,6 +205,32 @@ void twolink_pdplus_nonlinear(
     double ff[TWOLINK_NDOF];
     twolink_feedforward_kernel(q, dq, dq_d, ddq_d, ff);
     twolink_pdplus_nonlinear_feedback_kernel(q, dq, q_d, dq_d, kp, kv, alpha, beta, ff, tau);
+}
+
+void twolink_computed_torque(
+    const double q[TWOLINK_NDOF],
+    const double dq[TWOLINK_NDOF],
+    const double q_d[TWOLINK_NDOF],
+    const double dq_d[TWOLINK_NDOF],
+    const double ddq_d[TWOLINK_NDOF],
+    const double kp[TWOLINK_NDOF],
+    const double kv[TWOLINK_NDOF],
+    double tau[TWOLINK_NDOF])
+{
+    twolink_computed_torque_kernel(q, dq, q_d, dq_d, ddq_d, kp, kv, tau);
+}
+
+void twolink_pd_gravity(
+    const double q[TWOLINK_NDOF],
+    const double dq[TWOLINK_NDOF],
+    const double q_d[TWOLINK_NDOF],
+    const double kp[TWOLINK_NDOF],
+    const double kv[TWOLINK_NDOF],
+    double tau[TWOLINK_NDOF])
+{
+    double ff[TWOLINK_NDOF];
+    twolink_gravity_kernel(q, ff);
+    twolink_pd_gravity_feedback_kernel(q, dq, q_d, kp, kv, ff, tau);
 }
 
 void twolink_desired_trajectory(

@@ -6,7 +6,7 @@
  */
 /* twolink: Two-link planar manipulator with payload of the paper (section 4).
  *
- * Dynamics and PD+ controllers for firmware: C99, double precision, only <math.h>.
+ * Dynamics and control laws for firmware: C99, double precision, only <math.h>.
  * No heap, no mutable globals; every function is reentrant. Matrices are row-major.
  */
 #ifndef TWOLINK_H
@@ -22,6 +22,8 @@ extern "C" {
 #define TWOLINK_HAS_TORQUE_LIMITS 0
 #define TWOLINK_HAS_LINEAR_GAINS 1
 #define TWOLINK_HAS_NONLINEAR_GAINS 1
+#define TWOLINK_HAS_COMPUTED_TORQUE_GAINS 0
+#define TWOLINK_HAS_PD_GRAVITY_GAINS 0
 
 /* default kp of the linear law, from the spec */
 extern const double twolink_linear_kp[TWOLINK_NDOF];
@@ -121,6 +123,42 @@ void twolink_pdplus_nonlinear(
     const double kv[TWOLINK_NDOF],
     const double alpha[TWOLINK_NDOF],
     const double beta[TWOLINK_NDOF],
+    double tau[TWOLINK_NDOF]);
+
+/* Computed torque (inverse dynamics): tau = M(q) a + C(q, dq) dq + G(q), a = ddq_d - Kv de - Kp e, e = q - q_d, de = dq - dq_d; kp, kv > 0 (1/s^2, 1/s).
+ *   q: joint positions
+ *   dq: joint velocities
+ *   q_d: desired joint positions
+ *   dq_d: desired joint velocities
+ *   ddq_d: desired joint accelerations
+ *   kp: proportional gains (diagonal of K_p)
+ *   kv: derivative gains (diagonal of K_v)
+ *   tau: joint torques
+ */
+void twolink_computed_torque(
+    const double q[TWOLINK_NDOF],
+    const double dq[TWOLINK_NDOF],
+    const double q_d[TWOLINK_NDOF],
+    const double dq_d[TWOLINK_NDOF],
+    const double ddq_d[TWOLINK_NDOF],
+    const double kp[TWOLINK_NDOF],
+    const double kv[TWOLINK_NDOF],
+    double tau[TWOLINK_NDOF]);
+
+/* PD with gravity compensation (Takegaki-Arimoto), a regulator for a constant q_d: tau = -Kp e - Kv dq + G(q), e = q - q_d; kp, kv > 0.
+ *   q: joint positions
+ *   dq: joint velocities
+ *   q_d: desired joint positions
+ *   kp: proportional gains (diagonal of K_p)
+ *   kv: derivative gains (diagonal of K_v)
+ *   tau: joint torques
+ */
+void twolink_pd_gravity(
+    const double q[TWOLINK_NDOF],
+    const double dq[TWOLINK_NDOF],
+    const double q_d[TWOLINK_NDOF],
+    const double kp[TWOLINK_NDOF],
+    const double kv[TWOLINK_NDOF],
     double tau[TWOLINK_NDOF]);
 
 /* The spec's desired motion q_d(t) and its first two derivatives.

@@ -4,7 +4,7 @@
 # Regenerate with: pdcodegen derive <spec> (see README.md).
 """twolink: Two-link planar manipulator with payload of the paper (section 4).
 
-Dynamics and PD+ controllers as plain scalar arithmetic; needs only numpy. Same functions as
+Dynamics and control laws as plain scalar arithmetic; needs only numpy. Same functions as
 the generated C API (twolink.h); matrices are numpy arrays of shape (NDOF, NDOF).
 
 Every function also takes a batch of N states: any array argument may be an array (N, NDOF)
@@ -22,9 +22,11 @@ import numpy as _np
 
 NDOF = 2
 
-# Default gains of each PD+ law, from the spec (None when the spec gives none).
+# Default gains of each control law, from the spec (None when the spec gives none).
 LINEAR_GAINS = {"kp": (5.0, 15.0), "kv": (10.0, 25.0)}
 NONLINEAR_GAINS = {"kp": (30.0, 25.0), "kv": (20.0, 10.0), "alpha": (1.0, 1.0), "beta": (1.0, 1.0)}
+COMPUTED_TORQUE_GAINS = None
+PD_GRAVITY_GAINS = None
 
 # Symmetric torque limits |tau_i| <= TORQUE_LIMITS[i] from the spec (None when it gives none).
 TORQUE_LIMITS = None
@@ -501,6 +503,162 @@ def _pdplus_nonlinear(q1, q2, dq1, dq2, q_d1, q_d2, dq_d1, dq_d2, ddq_d1, ddq_d2
     return (t0, t1)
 
 
+def computed_torque(q, dq, q_d, dq_d, ddq_d, kp, kv):
+    """Computed torque (inverse dynamics): tau = M(q) a + C(q, dq) dq + G(q), a = ddq_d - Kv de - Kp e, e = q - q_d, de = dq - dq_d; kp, kv > 0 (1/s^2, 1/s).
+
+    q: joint positions
+    dq: joint velocities
+    q_d: desired joint positions
+    dq_d: desired joint velocities
+    ddq_d: desired joint accelerations
+    kp: proportional gains (diagonal of K_p)
+    kv: derivative gains (diagonal of K_v)
+    Returns tau (2,); for N states, each with a leading axis N.
+    """
+    try:
+        q1, q2 = _floats(q)
+        dq1, dq2 = _floats(dq)
+        q_d1, q_d2 = _floats(q_d)
+        dq_d1, dq_d2 = _floats(dq_d)
+        ddq_d1, ddq_d2 = _floats(ddq_d)
+        kp1, kp2 = _floats(kp)
+        kv1, kv2 = _floats(kv)
+    except (TypeError, ValueError):
+        # not one state: a batch, or a wrong shape, which _batch reports
+        return _batch(_computed_torque, ((q, "q", (2,)), (dq, "dq", (2,)), (q_d, "q_d", (2,)), (dq_d, "dq_d", (2,)), (ddq_d, "ddq_d", (2,)), (kp, "kp", (2,)), (kv, "kv", (2,))), ((2,),))
+    w0 = _cos(q1)
+    w1 = _sin(q2)
+    w2 = _cos(q2)
+    w3 = (w0 * ((5.88 * w1) + (10.184458748504998 * w2))) + (_sin(q1) * ((5.88 * w2) + ((-10.184458748504998) * w1)))
+    w4 = ((-0.6) * w2) + (1.0392304845413263 * w1)
+    w1 = (1.2 * w1) + (2.0784609690826525 * w2)
+    w2 = (ddq_d1 - (kp1 * (q1 - q_d1))) - (kv1 * (dq1 - dq_d1))
+    w5 = 0.97 + (0.5 * w1)
+    w6 = (ddq_d2 - (kp2 * (q2 - q_d2))) - (kv2 * (dq2 - dq_d2))
+    return _np.array([(((w3 + (24.5 * w0)) - (w4 * ((2.0 * (dq1 * dq2)) + (dq2 * dq2)))) + ((3.34 + w1) * w2)) + (w5 * w6), ((w3 + (w4 * (dq1 * dq1))) + (w5 * w2)) + (0.97 * w6)])
+
+
+def _computed_torque(q1, q2, dq1, dq2, q_d1, q_d2, dq_d1, dq_d2, ddq_d1, ddq_d2, kp1, kp2, kv1, kv2):
+    """computed_torque's result entries for arrays of states: its operations, one per statement."""
+    w0 = _np.cos(q1)
+    w1 = _np.sin(q2)
+    w2 = _np.cos(q2)
+    t0 = 5.88 * w1
+    t1 = 10.184458748504998 * w2
+    t0 += t1
+    t0 *= w0
+    t1 = _np.sin(q1)
+    t2 = 5.88 * w2
+    t3 = (-10.184458748504998) * w1
+    t2 += t3
+    t1 *= t2
+    t0 += t1
+    w3 = t0
+    t0 = (-0.6) * w2
+    t1 = 1.0392304845413263 * w1
+    t0 += t1
+    w4 = t0
+    t0 = 1.2 * w1
+    t1 = 2.0784609690826525 * w2
+    t0 += t1
+    w1 = t0
+    t0 = q1 - q_d1
+    t0 *= kp1
+    t0 = ddq_d1 - t0
+    t1 = dq1 - dq_d1
+    t1 *= kv1
+    t0 -= t1
+    w2 = t0
+    t0 = 0.5 * w1
+    t0 += 0.97
+    w5 = t0
+    t0 = q2 - q_d2
+    t0 *= kp2
+    t0 = ddq_d2 - t0
+    t1 = dq2 - dq_d2
+    t1 *= kv2
+    t0 -= t1
+    w6 = t0
+    t0 = 24.5 * w0
+    t0 += w3
+    t1 = dq1 * dq2
+    t1 *= 2.0
+    t2 = dq2 * dq2
+    t1 += t2
+    t1 *= w4
+    t0 -= t1
+    t1 = 3.34 + w1
+    t1 *= w2
+    t0 += t1
+    t1 = w5 * w6
+    t0 += t1
+    t1 = dq1 * dq1
+    t1 *= w4
+    t1 += w3
+    t2 = w5 * w2
+    t1 += t2
+    t2 = 0.97 * w6
+    t1 += t2
+    return (t0, t1)
+
+
+def pd_gravity(q, dq, q_d, kp, kv):
+    """PD with gravity compensation (Takegaki-Arimoto), a regulator for a constant q_d: tau = -Kp e - Kv dq + G(q), e = q - q_d; kp, kv > 0.
+
+    q: joint positions
+    dq: joint velocities
+    q_d: desired joint positions
+    kp: proportional gains (diagonal of K_p)
+    kv: derivative gains (diagonal of K_v)
+    Returns tau (2,); for N states, each with a leading axis N.
+    """
+    try:
+        q1, q2 = _floats(q)
+        dq1, dq2 = _floats(dq)
+        q_d1, q_d2 = _floats(q_d)
+        kp1, kp2 = _floats(kp)
+        kv1, kv2 = _floats(kv)
+    except (TypeError, ValueError):
+        # not one state: a batch, or a wrong shape, which _batch reports
+        return _batch(_pd_gravity, ((q, "q", (2,)), (dq, "dq", (2,)), (q_d, "q_d", (2,)), (kp, "kp", (2,)), (kv, "kv", (2,))), ((2,),))
+    w0 = _cos(q1)
+    w1 = _sin(q2)
+    w2 = _cos(q2)
+    w1 = (w0 * ((5.88 * w1) + (10.184458748504998 * w2))) + (_sin(q1) * ((5.88 * w2) + ((-10.184458748504998) * w1)))
+    return _np.array([(w1 + (24.5 * w0)) - ((dq1 * kv1) + (kp1 * (q1 - q_d1))), w1 - ((dq2 * kv2) + (kp2 * (q2 - q_d2)))])
+
+
+def _pd_gravity(q1, q2, dq1, dq2, q_d1, q_d2, kp1, kp2, kv1, kv2):
+    """pd_gravity's result entries for arrays of states: its operations, one per statement."""
+    w0 = _np.cos(q1)
+    w1 = _np.sin(q2)
+    w2 = _np.cos(q2)
+    t0 = 5.88 * w1
+    t1 = 10.184458748504998 * w2
+    t0 += t1
+    t0 *= w0
+    t1 = _np.sin(q1)
+    t2 = 5.88 * w2
+    t3 = (-10.184458748504998) * w1
+    t2 += t3
+    t1 *= t2
+    t0 += t1
+    w1 = t0
+    t0 = 24.5 * w0
+    t0 += w1
+    t1 = dq1 * kv1
+    t2 = q1 - q_d1
+    t2 *= kp1
+    t1 += t2
+    t0 -= t1
+    t1 = dq2 * kv2
+    t2 = q2 - q_d2
+    t2 *= kp2
+    t1 += t2
+    t1 = w1 - t1
+    return (t0, t1)
+
+
 def desired_trajectory(t):
     """The spec's desired motion q_d(t) and its first two derivatives.
 
@@ -530,25 +688,33 @@ def _desired_trajectory(t):
     return (w1, w0, t0, t1, t2, t3)
 
 
-def closed_loop_rhs(t, x, controller="linear", gains=None):
+# Each controller of closed_loop_rhs: its function, its arguments in order, its default gains.
+_CONTROLLERS = {
+    'linear': (pdplus_linear, ('q', 'dq', 'q_d', 'dq_d', 'ddq_d', 'kp', 'kv'), LINEAR_GAINS),
+    'nonlinear': (pdplus_nonlinear, ('q', 'dq', 'q_d', 'dq_d', 'ddq_d', 'kp', 'kv', 'alpha', 'beta'), NONLINEAR_GAINS),
+    'computed_torque': (computed_torque, ('q', 'dq', 'q_d', 'dq_d', 'ddq_d', 'kp', 'kv'), COMPUTED_TORQUE_GAINS),
+    'pd_gravity': (pd_gravity, ('q', 'dq', 'q_d', 'kp', 'kv'), PD_GRAVITY_GAINS),
+}
+
+
+def closed_loop_rhs(t, x, controller='linear', gains=None):
     """dx/dt of the closed loop for x = [q, dq], usable with scipy.integrate.solve_ivp.
 
-    controller: "linear" or "nonlinear"; gains: a dict like LINEAR_GAINS / NONLINEAR_GAINS,
+    controller: one of \"linear\", \"nonlinear\", \"computed_torque\", \"pd_gravity\"; gains: a dict like LINEAR_GAINS / NONLINEAR_GAINS / COMPUTED_TORQUE_GAINS / PD_GRAVITY_GAINS,
     the spec's gains when None. The desired motion is desired_trajectory(t).
     Torques are not saturated, as in the paper's stability analysis.
     """
     x = _np.asarray(x, dtype=float)
     q, dq = x[:NDOF], x[NDOF:]
     q_d, dq_d, ddq_d = desired_trajectory(t)
-    if controller not in ("linear", "nonlinear"):
-        raise ValueError(f"controller must be 'linear' or 'nonlinear', got {controller!r}")
+    if controller not in _CONTROLLERS:
+        raise ValueError(f"controller must be one of {', '.join(map(repr, _CONTROLLERS))}, "
+                         f"got {controller!r}")
+    function, arguments, defaults = _CONTROLLERS[controller]
     if gains is None:
-        gains = LINEAR_GAINS if controller == "linear" else NONLINEAR_GAINS
+        gains = defaults
         if gains is None:
             raise ValueError(f"the spec gives no {controller} gains: pass gains=...")
-    if controller == "linear":
-        tau = pdplus_linear(q, dq, q_d, dq_d, ddq_d, gains["kp"], gains["kv"])
-    else:
-        tau = pdplus_nonlinear(q, dq, q_d, dq_d, ddq_d, gains["kp"], gains["kv"], gains["alpha"],
-                               gains["beta"])
+    state = {"q": q, "dq": dq, "q_d": q_d, "dq_d": dq_d, "ddq_d": ddq_d}
+    tau = function(*[state[a] if a in state else gains[a] for a in arguments])
     return _np.concatenate((dq, forward_dynamics(q, dq, tau)))

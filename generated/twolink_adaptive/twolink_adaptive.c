@@ -166,6 +166,38 @@ static void twolink_adaptive_pdplus_nonlinear_feedback_kernel(const double *p, c
   tau[1] = ff[1] - w5;
 }
 
+static void twolink_adaptive_computed_torque_kernel(const double *p, const double *q, const double *dq, const double *q_d, const double *dq_d, const double *ddq_d, const double *kp, const double *kv, double *tau)
+{
+  const double w0 = (ddq_d[0] - (kp[0] * (q[0] - q_d[0]))) - (kv[0] * (dq[0] - dq_d[0]));
+  const double w1 = cos(q[0]);
+  const double w2 = w0 + ((ddq_d[1] - (kp[1] * (q[1] - q_d[1]))) - (kv[1] * (dq[1] - dq_d[1])));
+  const double w3 = p[1] * p[0];
+  const double w4 = 0.8660254037844386 * w3;
+  const double w5 = cos(q[1]);
+  const double w6 = (9.8 * w1) + w0;
+  const double w7 = sin(q[1]);
+  const double w8 = 9.8 * sin(q[0]);
+  const double w9 = w7 * dq[0];
+  const double w10 = ((w5 * w6) - (w7 * w8)) - (w9 * dq[1]);
+  const double w11 = (-0.5) * w3;
+  const double w12 = w5 * dq[0];
+  const double w13 = ((w5 * w8) + (w7 * w6)) + (w12 * dq[1]);
+  const double w14 = dq[0] + dq[1];
+  const double w15 = (p[0] * w12) + (w14 * w4);
+  const double w16 = (p[0] * w9) - (w14 * w11);
+  const double w17 = (((p[2] + (p[0] * (p[1] * p[1]))) * w2) + ((w4 * w10) - (w11 * w13))) + ((w9 * w15) - (w12 * w16));
+  const double w18 = (w7 * (((p[0] * w13) - (w2 * w11)) - (w14 * w15))) + (w5 * (((p[0] * w10) + (w2 * w4)) + (w14 * w16)));
+  tau[0] = ((0.37 * w0) + (4.9 * w1)) + (w17 + w18);
+  tau[1] = w17;
+}
+
+static void twolink_adaptive_pd_gravity_feedback_kernel(const double *p, const double *q, const double *dq, const double *q_d, const double *kp, const double *kv, const double *ff, double *tau)
+{
+  (void)p;
+  tau[0] = ff[0] - ((dq[0] * kv[0]) + (kp[0] * (q[0] - q_d[0])));
+  tau[1] = ff[1] - ((dq[1] * kv[1]) + (kp[1] * (q[1] - q_d[1])));
+}
+
 static void twolink_adaptive_regressor_kernel(const double *p, const double *q, const double *dq, const double *dq_r, const double *ddq_r, double *Y)
 {
   (void)p;
@@ -424,6 +456,36 @@ void twolink_adaptive_pdplus_nonlinear(
     double ff[TWOLINK_ADAPTIVE_NDOF];
     twolink_adaptive_feedforward_kernel(p_values, q, dq, dq_d, ddq_d, ff);
     twolink_adaptive_pdplus_nonlinear_feedback_kernel(p_values, q, dq, q_d, dq_d, kp, kv, alpha, beta, ff, tau);
+}
+
+void twolink_adaptive_computed_torque(
+    const twolink_adaptive_params *p,
+    const double q[TWOLINK_ADAPTIVE_NDOF],
+    const double dq[TWOLINK_ADAPTIVE_NDOF],
+    const double q_d[TWOLINK_ADAPTIVE_NDOF],
+    const double dq_d[TWOLINK_ADAPTIVE_NDOF],
+    const double ddq_d[TWOLINK_ADAPTIVE_NDOF],
+    const double kp[TWOLINK_ADAPTIVE_NDOF],
+    const double kv[TWOLINK_ADAPTIVE_NDOF],
+    double tau[TWOLINK_ADAPTIVE_NDOF])
+{
+    const double p_values[3] = {p->me, p->lce, p->Ie};
+    twolink_adaptive_computed_torque_kernel(p_values, q, dq, q_d, dq_d, ddq_d, kp, kv, tau);
+}
+
+void twolink_adaptive_pd_gravity(
+    const twolink_adaptive_params *p,
+    const double q[TWOLINK_ADAPTIVE_NDOF],
+    const double dq[TWOLINK_ADAPTIVE_NDOF],
+    const double q_d[TWOLINK_ADAPTIVE_NDOF],
+    const double kp[TWOLINK_ADAPTIVE_NDOF],
+    const double kv[TWOLINK_ADAPTIVE_NDOF],
+    double tau[TWOLINK_ADAPTIVE_NDOF])
+{
+    const double p_values[3] = {p->me, p->lce, p->Ie};
+    double ff[TWOLINK_ADAPTIVE_NDOF];
+    twolink_adaptive_gravity_kernel(p_values, q, ff);
+    twolink_adaptive_pd_gravity_feedback_kernel(p_values, q, dq, q_d, kp, kv, ff, tau);
 }
 
 void twolink_adaptive_regressor(

@@ -6,7 +6,7 @@
  */
 /* twolink_adaptive: Two-link planar arm of the paper, payload unknown to the controller, adaptive PD+.
  *
- * Dynamics and PD+ controllers for firmware: C99, double precision, only <math.h>.
+ * Dynamics and control laws for firmware: C99, double precision, only <math.h>.
  * No heap, no mutable globals; every function is reentrant. Matrices are row-major.
  */
 #ifndef TWOLINK_ADAPTIVE_H
@@ -22,6 +22,8 @@ extern "C" {
 #define TWOLINK_ADAPTIVE_HAS_TORQUE_LIMITS 0
 #define TWOLINK_ADAPTIVE_HAS_LINEAR_GAINS 1
 #define TWOLINK_ADAPTIVE_HAS_NONLINEAR_GAINS 1
+#define TWOLINK_ADAPTIVE_HAS_COMPUTED_TORQUE_GAINS 0
+#define TWOLINK_ADAPTIVE_HAS_PD_GRAVITY_GAINS 0
 #define TWOLINK_ADAPTIVE_HAS_RUNTIME_PARAMETERS 1
 #define TWOLINK_ADAPTIVE_NPARAMS 3
 
@@ -159,6 +161,46 @@ void twolink_adaptive_pdplus_nonlinear(
     const double kv[TWOLINK_ADAPTIVE_NDOF],
     const double alpha[TWOLINK_ADAPTIVE_NDOF],
     const double beta[TWOLINK_ADAPTIVE_NDOF],
+    double tau[TWOLINK_ADAPTIVE_NDOF]);
+
+/* Computed torque (inverse dynamics): tau = M(q) a + C(q, dq) dq + G(q), a = ddq_d - Kv de - Kp e, e = q - q_d, de = dq - dq_d; kp, kv > 0 (1/s^2, 1/s).
+ *   p: run-time parameters (me, lce, Ie)
+ *   q: joint positions
+ *   dq: joint velocities
+ *   q_d: desired joint positions
+ *   dq_d: desired joint velocities
+ *   ddq_d: desired joint accelerations
+ *   kp: proportional gains (diagonal of K_p)
+ *   kv: derivative gains (diagonal of K_v)
+ *   tau: joint torques
+ */
+void twolink_adaptive_computed_torque(
+    const twolink_adaptive_params *p,
+    const double q[TWOLINK_ADAPTIVE_NDOF],
+    const double dq[TWOLINK_ADAPTIVE_NDOF],
+    const double q_d[TWOLINK_ADAPTIVE_NDOF],
+    const double dq_d[TWOLINK_ADAPTIVE_NDOF],
+    const double ddq_d[TWOLINK_ADAPTIVE_NDOF],
+    const double kp[TWOLINK_ADAPTIVE_NDOF],
+    const double kv[TWOLINK_ADAPTIVE_NDOF],
+    double tau[TWOLINK_ADAPTIVE_NDOF]);
+
+/* PD with gravity compensation (Takegaki-Arimoto), a regulator for a constant q_d: tau = -Kp e - Kv dq + G(q), e = q - q_d; kp, kv > 0.
+ *   p: run-time parameters (me, lce, Ie)
+ *   q: joint positions
+ *   dq: joint velocities
+ *   q_d: desired joint positions
+ *   kp: proportional gains (diagonal of K_p)
+ *   kv: derivative gains (diagonal of K_v)
+ *   tau: joint torques
+ */
+void twolink_adaptive_pd_gravity(
+    const twolink_adaptive_params *p,
+    const double q[TWOLINK_ADAPTIVE_NDOF],
+    const double dq[TWOLINK_ADAPTIVE_NDOF],
+    const double q_d[TWOLINK_ADAPTIVE_NDOF],
+    const double kp[TWOLINK_ADAPTIVE_NDOF],
+    const double kv[TWOLINK_ADAPTIVE_NDOF],
     double tau[TWOLINK_ADAPTIVE_NDOF]);
 
 /* Regressor Y(q, dq, dq_r, ddq_r) with M(q) ddq_r + C(q, dq) dq_r + G(q) = Y theta (C Christoffel-consistent; dq_r = dq: the inverse dynamics).

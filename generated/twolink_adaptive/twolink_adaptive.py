@@ -4,7 +4,7 @@
 # Regenerate with: pdcodegen derive <spec> (see README.md).
 """twolink_adaptive: Two-link planar arm of the paper, payload unknown to the controller, adaptive PD+.
 
-Dynamics and PD+ controllers as plain scalar arithmetic; needs only numpy. Same functions as
+Dynamics and control laws as plain scalar arithmetic; needs only numpy. Same functions as
 the generated C API (twolink_adaptive.h); matrices are numpy arrays of shape (NDOF, NDOF).
 
 Every function also takes a batch of N states: any array argument may be an array (N, NDOF)
@@ -23,9 +23,11 @@ import numpy as _np
 
 NDOF = 2
 
-# Default gains of each PD+ law, from the spec (None when the spec gives none).
+# Default gains of each control law, from the spec (None when the spec gives none).
 LINEAR_GAINS = {"kp": (5.0, 15.0), "kv": (10.0, 25.0)}
 NONLINEAR_GAINS = {"kp": (30.0, 25.0), "kv": (20.0, 10.0), "alpha": (1.0, 1.0), "beta": (1.0, 1.0)}
+COMPUTED_TORQUE_GAINS = None
+PD_GRAVITY_GAINS = None
 
 # Symmetric torque limits |tau_i| <= TORQUE_LIMITS[i] from the spec (None when it gives none).
 TORQUE_LIMITS = None
@@ -863,6 +865,222 @@ def _pdplus_nonlinear(p1, p2, p3, q1, q2, dq1, dq2, q_d1, q_d2, dq_d1, dq_d2, dd
     return (t0, t1)
 
 
+def computed_torque(q, dq, q_d, dq_d, ddq_d, kp, kv, *, me=2.0, lce=0.6, Ie=0.25):
+    """Computed torque (inverse dynamics): tau = M(q) a + C(q, dq) dq + G(q), a = ddq_d - Kv de - Kp e, e = q - q_d, de = dq - dq_d; kp, kv > 0 (1/s^2, 1/s).
+
+    q: joint positions
+    dq: joint velocities
+    q_d: desired joint positions
+    dq_d: desired joint velocities
+    ddq_d: desired joint accelerations
+    kp: proportional gains (diagonal of K_p)
+    kv: derivative gains (diagonal of K_v)
+    me: run-time parameter (default 2.0, the spec's value)
+    lce: run-time parameter (default 0.6, the spec's value)
+    Ie: run-time parameter (default 0.25, the spec's value)
+    Returns tau (2,); for N states, each with a leading axis N.
+    """
+    p = _params(me, lce, Ie)
+    try:
+        p1, p2, p3 = _floats(p)
+        q1, q2 = _floats(q)
+        dq1, dq2 = _floats(dq)
+        q_d1, q_d2 = _floats(q_d)
+        dq_d1, dq_d2 = _floats(dq_d)
+        ddq_d1, ddq_d2 = _floats(ddq_d)
+        kp1, kp2 = _floats(kp)
+        kv1, kv2 = _floats(kv)
+    except (TypeError, ValueError):
+        # not one state: a batch, or a wrong shape, which _batch reports
+        return _batch(_computed_torque, ((p, "p", (3,)), (q, "q", (2,)), (dq, "dq", (2,)), (q_d, "q_d", (2,)), (dq_d, "dq_d", (2,)), (ddq_d, "ddq_d", (2,)), (kp, "kp", (2,)), (kv, "kv", (2,))), ((2,),))
+    w0 = (ddq_d1 - (kp1 * (q1 - q_d1))) - (kv1 * (dq1 - dq_d1))
+    w1 = _cos(q1)
+    w2 = w0 + ((ddq_d2 - (kp2 * (q2 - q_d2))) - (kv2 * (dq2 - dq_d2)))
+    w3 = p2 * p1
+    w4 = 0.8660254037844386 * w3
+    w5 = _cos(q2)
+    w6 = (9.8 * w1) + w0
+    w7 = _sin(q2)
+    w8 = 9.8 * _sin(q1)
+    w9 = w7 * dq1
+    w10 = ((w5 * w6) - (w7 * w8)) - (w9 * dq2)
+    w3 = (-0.5) * w3
+    w11 = w5 * dq1
+    w6 = ((w5 * w8) + (w7 * w6)) + (w11 * dq2)
+    w8 = dq1 + dq2
+    w12 = (p1 * w11) + (w8 * w4)
+    w13 = (p1 * w9) - (w8 * w3)
+    w9 = (((p3 + (p1 * (p2 * p2))) * w2) + ((w4 * w10) - (w3 * w6))) + ((w9 * w12) - (w11 * w13))
+    return _np.array([((0.37 * w0) + (4.9 * w1)) + (w9 + ((w7 * (((p1 * w6) - (w2 * w3)) - (w8 * w12))) + (w5 * (((p1 * w10) + (w2 * w4)) + (w8 * w13))))), w9])
+
+
+def _computed_torque(p1, p2, p3, q1, q2, dq1, dq2, q_d1, q_d2, dq_d1, dq_d2, ddq_d1, ddq_d2, kp1, kp2, kv1, kv2):
+    """computed_torque's result entries for arrays of states: its operations, one per statement."""
+    t0 = q1 - q_d1
+    t0 *= kp1
+    t0 = ddq_d1 - t0
+    t1 = dq1 - dq_d1
+    t1 *= kv1
+    t0 -= t1
+    w0 = t0
+    w1 = _np.cos(q1)
+    t0 = q2 - q_d2
+    t0 *= kp2
+    t0 = ddq_d2 - t0
+    t1 = dq2 - dq_d2
+    t1 *= kv2
+    t0 -= t1
+    t0 += w0
+    w2 = t0
+    w3 = p2 * p1
+    w4 = 0.8660254037844386 * w3
+    w5 = _np.cos(q2)
+    t0 = 9.8 * w1
+    t0 += w0
+    w6 = t0
+    w7 = _np.sin(q2)
+    t0 = _np.sin(q1)
+    t0 *= 9.8
+    w8 = t0
+    w9 = w7 * dq1
+    t0 = w5 * w6
+    t1 = w7 * w8
+    t0 -= t1
+    t1 = w9 * dq2
+    t0 -= t1
+    w10 = t0
+    w3 = (-0.5) * w3
+    w11 = w5 * dq1
+    t0 = w5 * w8
+    t1 = w7 * w6
+    t0 += t1
+    t1 = w11 * dq2
+    t0 += t1
+    w6 = t0
+    w8 = dq1 + dq2
+    t0 = p1 * w11
+    t1 = w8 * w4
+    t0 += t1
+    w12 = t0
+    t0 = p1 * w9
+    t1 = w8 * w3
+    t0 -= t1
+    w13 = t0
+    t0 = p2 * p2
+    t0 *= p1
+    t0 += p3
+    t0 *= w2
+    t1 = w4 * w10
+    t2 = w3 * w6
+    t1 -= t2
+    t0 += t1
+    t1 = w9 * w12
+    t2 = w11 * w13
+    t1 -= t2
+    t0 += t1
+    w9 = t0
+    t0 = 0.37 * w0
+    t1 = 4.9 * w1
+    t0 += t1
+    t1 = p1 * w6
+    t2 = w2 * w3
+    t1 -= t2
+    t2 = w8 * w12
+    t1 -= t2
+    t1 *= w7
+    t2 = p1 * w10
+    t3 = w2 * w4
+    t2 += t3
+    t3 = w8 * w13
+    t2 += t3
+    t2 *= w5
+    t1 += t2
+    t1 += w9
+    t0 += t1
+    return (t0, w9)
+
+
+def pd_gravity(q, dq, q_d, kp, kv, *, me=2.0, lce=0.6, Ie=0.25):
+    """PD with gravity compensation (Takegaki-Arimoto), a regulator for a constant q_d: tau = -Kp e - Kv dq + G(q), e = q - q_d; kp, kv > 0.
+
+    q: joint positions
+    dq: joint velocities
+    q_d: desired joint positions
+    kp: proportional gains (diagonal of K_p)
+    kv: derivative gains (diagonal of K_v)
+    me: run-time parameter (default 2.0, the spec's value)
+    lce: run-time parameter (default 0.6, the spec's value)
+    Ie: run-time parameter (default 0.25, the spec's value)
+    Returns tau (2,); for N states, each with a leading axis N.
+    """
+    p = _params(me, lce, Ie)
+    try:
+        p1, p2, p3 = _floats(p)
+        q1, q2 = _floats(q)
+        dq1, dq2 = _floats(dq)
+        q_d1, q_d2 = _floats(q_d)
+        kp1, kp2 = _floats(kp)
+        kv1, kv2 = _floats(kv)
+    except (TypeError, ValueError):
+        # not one state: a batch, or a wrong shape, which _batch reports
+        return _batch(_pd_gravity, ((p, "p", (3,)), (q, "q", (2,)), (dq, "dq", (2,)), (q_d, "q_d", (2,)), (kp, "kp", (2,)), (kv, "kv", (2,))), ((2,),))
+    w0 = _cos(q1)
+    w1 = p2 * p1
+    w2 = _cos(q2)
+    w3 = 9.8 * w0
+    w4 = _sin(q2)
+    w5 = 9.8 * _sin(q1)
+    w6 = (w2 * w3) - (w4 * w5)
+    w3 = (w2 * w5) + (w4 * w3)
+    w1 = ((0.8660254037844386 * w1) * w6) - (((-0.5) * w1) * w3)
+    return _np.array([((4.9 * w0) + (w1 + ((w4 * (p1 * w3)) + (w2 * (p1 * w6))))) - ((dq1 * kv1) + (kp1 * (q1 - q_d1))), w1 - ((dq2 * kv2) + (kp2 * (q2 - q_d2)))])
+
+
+def _pd_gravity(p1, p2, p3, q1, q2, dq1, dq2, q_d1, q_d2, kp1, kp2, kv1, kv2):
+    """pd_gravity's result entries for arrays of states: its operations, one per statement."""
+    w0 = _np.cos(q1)
+    w1 = p2 * p1
+    w2 = _np.cos(q2)
+    w3 = 9.8 * w0
+    w4 = _np.sin(q2)
+    t0 = _np.sin(q1)
+    t0 *= 9.8
+    w5 = t0
+    t0 = w2 * w3
+    t1 = w4 * w5
+    t0 -= t1
+    w6 = t0
+    t0 = w2 * w5
+    t1 = w4 * w3
+    t0 += t1
+    w3 = t0
+    t0 = 0.8660254037844386 * w1
+    t0 *= w6
+    t1 = (-0.5) * w1
+    t1 *= w3
+    t0 -= t1
+    w1 = t0
+    t0 = 4.9 * w0
+    t1 = p1 * w3
+    t1 *= w4
+    t2 = p1 * w6
+    t2 *= w2
+    t1 += t2
+    t1 += w1
+    t0 += t1
+    t1 = dq1 * kv1
+    t2 = q1 - q_d1
+    t2 *= kp1
+    t1 += t2
+    t0 -= t1
+    t1 = dq2 * kv2
+    t2 = q2 - q_d2
+    t2 *= kp2
+    t1 += t2
+    t1 = w1 - t1
+    return (t0, t1)
+
+
 def regressor(q, dq, dq_r, ddq_r, *, me=2.0, lce=0.6, Ie=0.25):
     """Regressor Y(q, dq, dq_r, ddq_r) with M(q) ddq_r + C(q, dq) dq_r + G(q) = Y theta (C Christoffel-consistent; dq_r = dq: the inverse dynamics).
 
@@ -1330,25 +1548,33 @@ def _desired_trajectory(p1, p2, p3, t):
     return (w1, w0, t0, t1, t2, t3)
 
 
-def closed_loop_rhs(t, x, controller="linear", gains=None):
+# Each controller of closed_loop_rhs: its function, its arguments in order, its default gains.
+_CONTROLLERS = {
+    'linear': (pdplus_linear, ('q', 'dq', 'q_d', 'dq_d', 'ddq_d', 'kp', 'kv'), LINEAR_GAINS),
+    'nonlinear': (pdplus_nonlinear, ('q', 'dq', 'q_d', 'dq_d', 'ddq_d', 'kp', 'kv', 'alpha', 'beta'), NONLINEAR_GAINS),
+    'computed_torque': (computed_torque, ('q', 'dq', 'q_d', 'dq_d', 'ddq_d', 'kp', 'kv'), COMPUTED_TORQUE_GAINS),
+    'pd_gravity': (pd_gravity, ('q', 'dq', 'q_d', 'kp', 'kv'), PD_GRAVITY_GAINS),
+}
+
+
+def closed_loop_rhs(t, x, controller='linear', gains=None):
     """dx/dt of the closed loop for x = [q, dq], usable with scipy.integrate.solve_ivp.
 
-    controller: "linear" or "nonlinear"; gains: a dict like LINEAR_GAINS / NONLINEAR_GAINS,
+    controller: one of \"linear\", \"nonlinear\", \"computed_torque\", \"pd_gravity\"; gains: a dict like LINEAR_GAINS / NONLINEAR_GAINS / COMPUTED_TORQUE_GAINS / PD_GRAVITY_GAINS,
     the spec's gains when None. The desired motion is desired_trajectory(t).
     Torques are not saturated, as in the paper's stability analysis.
     """
     x = _np.asarray(x, dtype=float)
     q, dq = x[:NDOF], x[NDOF:]
     q_d, dq_d, ddq_d = desired_trajectory(t)
-    if controller not in ("linear", "nonlinear"):
-        raise ValueError(f"controller must be 'linear' or 'nonlinear', got {controller!r}")
+    if controller not in _CONTROLLERS:
+        raise ValueError(f"controller must be one of {', '.join(map(repr, _CONTROLLERS))}, "
+                         f"got {controller!r}")
+    function, arguments, defaults = _CONTROLLERS[controller]
     if gains is None:
-        gains = LINEAR_GAINS if controller == "linear" else NONLINEAR_GAINS
+        gains = defaults
         if gains is None:
             raise ValueError(f"the spec gives no {controller} gains: pass gains=...")
-    if controller == "linear":
-        tau = pdplus_linear(q, dq, q_d, dq_d, ddq_d, gains["kp"], gains["kv"])
-    else:
-        tau = pdplus_nonlinear(q, dq, q_d, dq_d, ddq_d, gains["kp"], gains["kv"], gains["alpha"],
-                               gains["beta"])
+    state = {"q": q, "dq": dq, "q_d": q_d, "dq_d": dq_d, "ddq_d": ddq_d}
+    tau = function(*[state[a] if a in state else gains[a] for a in arguments])
     return _np.concatenate((dq, forward_dynamics(q, dq, tau)))

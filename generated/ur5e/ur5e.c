@@ -891,6 +891,284 @@ static void ur5e_pdplus_nonlinear_feedback_kernel(const double *q, const double 
   tau[5] = ff[5] - w17;
 }
 
+static void ur5e_computed_torque_kernel(const double *q, const double *dq, const double *q_d, const double *dq_d, const double *ddq_d, const double *kp, const double *kv, double *tau)
+{
+  const double w0 = cos(q[1]);
+  const double w1 = cos(q[4]);
+  const double w2 = cos(q[2]);
+  const double w3 = 0.022423236873 * w1;
+  const double w4 = sin(q[3]);
+  const double w5 = (-0.0056619090097659915) * w1;
+  const double w6 = (-0.024759677345659408) + w5;
+  const double w7 = w4 * w6;
+  const double w8 = cos(q[3]);
+  const double w9 = sin(q[4]);
+  const double w10 = w8 * w9;
+  const double w11 = 0.0038509613581483334 * w1;
+  const double w12 = 0.007621156233330881 + w11;
+  const double w13 = w10 * w12;
+  const double w14 = ((0.17596990568664667 + w3) + w7) + w13;
+  const double w15 = w2 * w14;
+  const double w16 = sin(q[2]);
+  const double w17 = w4 * w9;
+  const double w18 = (-0.007621156233330881) + ((-0.0038509613581483334) * w1);
+  const double w19 = (w8 * w6) + (w17 * w18);
+  const double w20 = w16 * w19;
+  const double w21 = ((0.3970545244855299 + (0.024298510125 * w1)) + w15) + w20;
+  const double w22 = sin(q[1]);
+  const double w23 = w2 * w19;
+  const double w24 = (-0.022423236873) * w1;
+  const double w25 = 0.0056619090097659915 * w1;
+  const double w26 = 0.024759677345659408 + w25;
+  const double w27 = w4 * w26;
+  const double w28 = w10 * w18;
+  const double w29 = w22 * (w23 + (w16 * ((((-0.17596990568664667) + w24) + w27) + w28)));
+  const double w30 = dq[1] * dq[1];
+  const double w31 = (-0.0056619090097659915) * w9;
+  const double w32 = (-0.07906967749683105) * w8;
+  const double w33 = 0.011323818019531983 * w9;
+  const double w34 = (-0.022647636039063966) * w10;
+  const double w35 = w8 * ((-0.14593471771415126) + w34);
+  const double w36 = (-0.044846473746) * w9;
+  const double w37 = w1 * w1;
+  const double w38 = 0.007701922716296667 * w37;
+  const double w39 = 0.02593677692472975 + w38;
+  const double w40 = w8 * w39;
+  const double w41 = w36 + w40;
+  const double w42 = w4 * w41;
+  const double w43 = (w33 + w35) + w42;
+  const double w44 = (-0.024298510125) * w17;
+  const double w45 = w8 * (0.07296735885707563 + (0.011323818019531983 * w10));
+  const double w46 = (w31 + (w2 * ((w32 + (w2 * w43)) + w44))) + w45;
+  const double w47 = (-0.0038509613581483334) * w37;
+  const double w48 = (-0.6738777560856982) + w47;
+  const double w49 = w8 * w41;
+  const double w50 = 0.022647636039063966 * w10;
+  const double w51 = 0.14593471771415126 + w50;
+  const double w52 = w4 * w51;
+  const double w53 = (w48 + w49) + w52;
+  const double w54 = w16 * ((((-0.798841985) + (0.07906967749683105 * w4)) + (w2 * w53)) + ((-0.024298510125) * w10));
+  const double w55 = 0.022423236873 * w9;
+  const double w56 = (-0.012968388462364875) + w47;
+  const double w57 = w8 * w56;
+  const double w58 = w4 * (w55 + w57);
+  const double w59 = w0 * w0;
+  const double w60 = (-0.022647636039063966) * w9;
+  const double w61 = 0.04529527207812793 * w10;
+  const double w62 = 0.2918694354283025 + w61;
+  const double w63 = w8 * ((-0.0518735538494595) + ((-0.015403845432593334) * w37));
+  const double w64 = (0.089692947492 * w9) + w63;
+  const double w65 = w2 * ((w60 + (w8 * w62)) + (w4 * w64));
+  const double w66 = (w33 + (w2 * (((0.1581393549936621 * w8) + w65) + (0.04859702025 * w17)))) + w35;
+  const double w67 = 1.59768397 + ((-0.1581393549936621) * w4);
+  const double w68 = (-0.04529527207812793) * w10;
+  const double w69 = (-0.2918694354283025) + w68;
+  const double w70 = w2 * (((1.3477555121713964 + w38) + (w8 * w64)) + (w4 * w69));
+  const double w71 = 0.04859702025 * w10;
+  const double w72 = (w67 + w70) + w71;
+  const double w73 = w0 * w22;
+  const double w74 = (-0.1581393549936621) * w8;
+  const double w75 = 0.022647636039063966 * w9;
+  const double w76 = w8 * (0.0518735538494595 + (0.015403845432593334 * w37));
+  const double w77 = ((-0.089692947492) * w9) + w76;
+  const double w78 = w2 * ((w75 + (w8 * w69)) + (w4 * w77));
+  const double w79 = (-0.04859702025) * w17;
+  const double w80 = (w74 + w78) + w79;
+  const double w81 = ((((0.8710253668309684 + w47) + (w2 * w72)) + w49) + (w16 * w80)) + w52;
+  const double w82 = (((w46 + w54) + w58) + (w59 * ((w66 + (w16 * w72)) + w42))) + (w73 * w81);
+  const double w83 = dq[0] * dq[1];
+  const double w84 = 2.0 * w83;
+  const double w85 = (w31 + w45) + w58;
+  const double w86 = 0.07906967749683105 * w8;
+  const double w87 = 0.024298510125 * w17;
+  const double w88 = (-0.07906967749683105) * w4;
+  const double w89 = 0.798841985 + w88;
+  const double w90 = 0.024298510125 * w10;
+  const double w91 = (w89 + w70) + w90;
+  const double w92 = ((w33 + (w2 * ((w86 + w65) + w87))) + w35) + (w16 * w91);
+  const double w93 = w2 * w2;
+  const double w94 = w73 * ((((w48 + (w2 * w91)) + w49) + (w16 * ((w32 + w78) + w44))) + w52);
+  const double w95 = w2 * w16;
+  const double w96 = (((w85 + (w59 * (w92 + w42))) + (w93 * w43)) + w94) + (w95 * w53);
+  const double w97 = dq[0] * dq[2];
+  const double w98 = 2.0 * w97;
+  const double w99 = 0.044846473746 * w9;
+  const double w100 = w99 + w63;
+  const double w101 = w86 + (w2 * ((w60 + (w8 * (0.14593471771415126 + w61))) + (w4 * w100)));
+  const double w102 = w8 * ((-0.07296735885707563) + w34);
+  const double w103 = (-0.14593471771415126) + w68;
+  const double w104 = (w88 + (w2 * ((w39 + (w8 * w100)) + (w4 * w103)))) + w90;
+  const double w105 = (-0.022423236873) * w9;
+  const double w106 = w105 + w40;
+  const double w107 = w4 * w106;
+  const double w108 = (((w33 + (w2 * (w101 + w87))) + w102) + (w16 * w104)) + w107;
+  const double w109 = w8 * w106;
+  const double w110 = (w32 + (w2 * ((w75 + (w8 * w103)) + (w4 * (w36 + w76))))) + w44;
+  const double w111 = w4 * (0.07296735885707563 + w50);
+  const double w112 = w73 * ((((w56 + (w2 * w104)) + w109) + (w16 * w110)) + w111);
+  const double w113 = (((w85 + (w59 * w108)) + (w93 * ((w33 + w102) + w107))) + w112) + (w95 * ((w56 + w109) + w111));
+  const double w114 = dq[0] * dq[3];
+  const double w115 = 2.0 * w114;
+  const double w116 = w8 * w1;
+  const double w117 = w116 * w9;
+  const double w118 = w1 * w9;
+  const double w119 = (w8 * (((-0.044846473746) * w1) + ((-0.015403845432593334) * w117))) + (0.007701922716296667 * w118);
+  const double w120 = w116 * w4;
+  const double w121 = w8 * (w3 + (0.007701922716296667 * w117));
+  const double w122 = (w2 * ((w2 * (w119 + (0.022647636039063966 * w120))) + ((-0.024298510125) * w116))) + w121;
+  const double w123 = (0.044846473746 * w1) + (0.015403845432593334 * w117);
+  const double w124 = w1 * (w8 * w8);
+  const double w125 = w1 * w4;
+  const double w126 = (w2 * ((((-0.011323818019531983) * w1) + (w4 * w123)) + (0.022647636039063966 * w124))) + (0.024298510125 * w125);
+  const double w127 = (-0.0038509613581483334) * w118;
+  const double w128 = (-0.011323818019531983) * w120;
+  const double w129 = ((w8 * (w24 + ((-0.0038509613581483334) * w117))) + (w9 * w12)) + (w59 * (((w122 + (w16 * w126)) + w127) + w128));
+  const double w130 = w2 * (((w8 * w123) + ((-0.007701922716296667) * w118)) + ((-0.022647636039063966) * w120));
+  const double w131 = w4 * (w24 + ((-0.007701922716296667) * w117));
+  const double w132 = (-0.011323818019531983) * w124;
+  const double w133 = (((w25 + (w2 * w126)) + (w16 * (w130 + (0.024298510125 * w116)))) + w131) + w132;
+  const double w134 = ((w129 + (w93 * ((w121 + w127) + w128))) + (w73 * w133)) + (w95 * ((w25 + w131) + w132));
+  const double w135 = w134 + (0.0056619090097659915 * w120);
+  const double w136 = 2.0 * (dq[0] * dq[4]);
+  const double w137 = (((w0 * w21) + w29) * w30) - ((((w82 * w84) + (w96 * w98)) + (w113 * w115)) + (w135 * w136));
+  const double w138 = w15 + w20;
+  const double w139 = (2.0 * (dq[1] * dq[2])) + (dq[2] * dq[2]);
+  const double w140 = w7 + w13;
+  const double w141 = (w2 * w140) + w20;
+  const double w142 = ((((dq[1] * dq[3]) + (dq[2] * dq[3])) + (dq[3] * dq[1])) + (dq[3] * dq[2])) + (dq[3] * dq[3]);
+  const double w143 = ((w0 * w141) + (w22 * (w23 + (w16 * (w27 + w28))))) * w142;
+  const double w144 = w2 * w4;
+  const double w145 = 0.00116315859375 + (w1 * w12);
+  const double w146 = w8 * w16;
+  const double w147 = w2 * w8;
+  const double w148 = w16 * w4;
+  const double w149 = (w0 * ((w144 * w145) + (w146 * w145))) + (w22 * ((w147 * w145) + (w148 * ((-0.00116315859375) + (w1 * w18)))));
+  const double w150 = ((((dq[1] * dq[4]) + (dq[2] * dq[4])) + (dq[3] * dq[4])) + (dq[4] * dq[1])) + (dq[4] * dq[2]);
+  const double w151 = w150 + (dq[4] * dq[3]);
+  const double w152 = ((w137 + (((w0 * w138) + w29) * w139)) + w143) + (w149 * w151);
+  const double w153 = w147 * w9;
+  const double w154 = w148 * w9;
+  const double w155 = w144 * w9;
+  const double w156 = w146 * w9;
+  const double w157 = (w0 * (((-6.605859375e-05) * w153) + (6.605859375e-05 * w154))) + (w22 * ((6.605859375e-05 * w155) + (6.605859375e-05 * w156)));
+  const double w158 = ((((dq[1] * dq[5]) + (dq[2] * dq[5])) + (dq[3] * dq[5])) + (dq[5] * dq[1])) + (dq[5] * dq[2]);
+  const double w159 = w158 + (dq[5] * dq[3]);
+  const double w160 = ((-0.024298510125) * w1) + (w2 * ((w24 + (0.007621156233330881 * w10)) + (0.0056619090097659915 * w125)));
+  const double w161 = ((-0.007621156233330881) * w17) + (0.0056619090097659915 * w116);
+  const double w162 = (w2 * w161) + (w16 * ((w3 + ((-0.0056619090097659915) * w125)) + ((-0.007621156233330881) * w10)));
+  const double w163 = dq[4] * dq[4];
+  const double w164 = (w152 + (w157 * w159)) + (((w0 * (w160 + (w16 * w161))) + (w22 * w162)) * w163);
+  const double w165 = (w2 * w1) * w4;
+  const double w166 = w116 * w16;
+  const double w167 = w147 * w1;
+  const double w168 = (w1 * w16) * w4;
+  const double w169 = (w0 * (((-6.605859375e-05) * w165) + ((-6.605859375e-05) * w166))) + (w22 * (((-6.605859375e-05) * w167) + (6.605859375e-05 * w168)));
+  const double w170 = 2.0 * (dq[4] * dq[5]);
+  const double w171 = ((w8 * (w99 + w57)) + (w1 * (0.015242312466661762 + w11))) + (w4 * ((-0.14593471771415126) + ((-0.011323818019531983) * w10)));
+  const double w172 = (-0.011323818019531983) * w9;
+  const double w173 = w8 * w51;
+  const double w174 = (-0.007701922716296667) * w37;
+  const double w175 = ((-1.59768397) + (0.1581393549936621 * w4)) + (w2 * ((((-1.3477555121713964) + w174) + (w8 * w77)) + (w4 * w62)));
+  const double w176 = w4 * (w99 + (w8 * ((-0.02593677692472975) + w174)));
+  const double w177 = w73 * ((((w172 + (w2 * w80)) + w173) + (w16 * (w175 + ((-0.04859702025) * w10)))) + w176);
+  const double w178 = 0.8673147770179696 + ((((w171 + (w59 * w81)) + (w93 * w53)) + w177) + (w95 * ((w172 + w173) + w176)));
+  const double w179 = (ddq_d[0] - (kp[0] * (q[0] - q_d[0]))) - (kv[0] * (dq[0] - dq_d[0]));
+  const double w180 = w2 * ((w8 * w26) + (w17 * w12));
+  const double w181 = w0 * (w180 + (w16 * w14));
+  const double w182 = w181 + (w22 * w21);
+  const double w183 = (ddq_d[1] - (kp[1] * (q[1] - q_d[1]))) - (kv[1] * (dq[1] - dq_d[1]));
+  const double w184 = w181 + (w22 * w138);
+  const double w185 = (ddq_d[2] - (kp[2] * (q[2] - q_d[2]))) - (kv[2] * (dq[2] - dq_d[2]));
+  const double w186 = (w0 * (w180 + (w16 * w140))) + (w22 * w141);
+  const double w187 = (ddq_d[3] - (kp[3] * (q[3] - q_d[3]))) - (kv[3] * (dq[3] - dq_d[3]));
+  const double w188 = ((((w164 + (w169 * w170)) + (w178 * w179)) + (w182 * w183)) + (w184 * w185)) + (w186 * w187);
+  const double w189 = (w105 + (w8 * ((-0.006177278545648333) + ((-0.007621156233330881) * w1)))) + (0.0056619090097659915 * w17);
+  const double w190 = 0.006177278545648333 + (0.007621156233330881 * w1);
+  const double w191 = 0.0056619090097659915 * w10;
+  const double w192 = (w4 * w190) + w191;
+  const double w193 = (-0.0056619090097659915) * w17;
+  const double w194 = w22 * ((w2 * w192) + (w16 * ((w55 + (w8 * w190)) + w193)));
+  const double w195 = (w0 * ((((-0.024298510125) * w9) + (w2 * w189)) + (w16 * w192))) + w194;
+  const double w196 = (ddq_d[4] - (kp[4] * (q[4] - q_d[4]))) - (kv[4] * (dq[4] - dq_d[4]));
+  const double w197 = (w0 * (((-0.0001321171875) * w155) + ((-0.0001321171875) * w156))) + (w22 * (((-0.0001321171875) * w153) + (0.0001321171875 * w154)));
+  const double w198 = (ddq_d[5] - (kp[5] * (q[5] - q_d[5]))) - (kv[5] * (dq[5] - dq_d[5]));
+  const double w199 = (1.8251142029268534 * w8) + (0.56086678665 * w17);
+  const double w200 = (w0 * ((w2 * ((1.8251142029268534 * w4) + ((-0.56086678665) * w10))) + (w16 * w199))) + (w22 * ((w2 * w199) + (w16 * (((-1.8251142029268534) * w4) + (0.56086678665 * w10)))));
+  const double w201 = w200 + (((-18.439152642) * (w0 * w2)) + (18.439152642 * (w22 * w16)));
+  const double w202 = dq[0] * dq[0];
+  const double w203 = 0.005014119951898334 + w47;
+  const double w204 = w2 * ((w4 * w203) + w191);
+  const double w205 = w8 * w203;
+  const double w206 = (w55 + w205) + w193;
+  const double w207 = w0 * (w204 + (w16 * w206));
+  const double w208 = w2 * w206;
+  const double w209 = (w4 * ((-0.005014119951898334) + (0.0038509613581483334 * w37))) + ((-0.0056619090097659915) * w10);
+  const double w210 = w16 * w209;
+  const double w211 = w207 + (w22 * (((0.024298510125 * w9) + w208) + w210));
+  const double w212 = 2.0 * (dq[0] * dq[5]);
+  const double w213 = w157 * w212;
+  const double w214 = w2 * (w86 + w87);
+  const double w215 = w89 + w90;
+  const double w216 = w214 + (w16 * w215);
+  const double w217 = 0.07296735885707563 * w8;
+  const double w218 = w88 + w90;
+  const double w219 = 0.022423236873 * w17;
+  const double w220 = ((w217 + w214) + (w16 * w218)) + w219;
+  const double w221 = w127 + ((-0.022423236873) * w116);
+  const double w222 = (w221 + ((-0.024298510125) * w167)) + (0.024298510125 * w168);
+  const double w223 = (((((w82 * w202) - (w211 * w136)) - w213) - (w216 * w139)) - (w220 * w142)) - (w222 * w151);
+  const double w224 = (0.0056619090097659915 * w9) + ((-0.022423236873) * w17);
+  const double w225 = (-6.605859375e-05) * w9;
+  const double w226 = w225 * w170;
+  const double w227 = (w223 + (((w224 + ((-0.024298510125) * w155)) + ((-0.024298510125) * w156)) * w163)) + w226;
+  const double w228 = ((-0.14593471771415126) * w4) + w47;
+  const double w229 = 0.044846473746 * w10;
+  const double w230 = 2.2502057189061615 + (((w228 + (w2 * (w67 + w71))) + (w16 * (w74 + w79))) + w229);
+  const double w231 = w16 * (w32 + w44);
+  const double w232 = 0.6901951959894949 + (((w228 + (w2 * w215)) + w231) + w229);
+  const double w233 = ((((w201 + ((-41.3172675) * w0)) + w227) + (w182 * w179)) + (w230 * w183)) + (w232 * w185);
+  const double w234 = ((-0.07296735885707563) * w4) + w47;
+  const double w235 = 0.022423236873 * w10;
+  const double w236 = 0.02519082836616154 + (((w234 + (w2 * w218)) + w231) + w235);
+  const double w237 = w5 + (0.022423236873 * w125);
+  const double w238 = (w237 + (0.024298510125 * w165)) + (0.024298510125 * w166);
+  const double w239 = 0.0001321171875 * w1;
+  const double w240 = w239 * w198;
+  const double w241 = w207 + (w22 * (w208 + w210));
+  const double w242 = w217 + w219;
+  const double w243 = (((((w96 * w202) - (w241 * w136)) - w213) + (w216 * w30)) - (w242 * w142)) - (w221 * w151);
+  const double w244 = ((w201 + ((w243 + (w224 * w163)) + w226)) + (w184 * w179)) + (w232 * w183);
+  const double w245 = 0.02519082836616154 + (w234 + w235);
+  const double w246 = ((w244 + ((0.6901951959894949 + (w228 + w229)) * w185)) + (w245 * w187)) + (w237 * w196);
+  const double w247 = w205 + w193;
+  const double w248 = (w0 * (w204 + (w16 * w247))) + (w22 * ((w2 * w247) + w210));
+  const double w249 = (((((w113 * w202) - (w248 * w136)) - w213) + (w220 * w30)) + (w242 * w139)) - (w127 * w151);
+  const double w250 = (w200 + (w249 + (w225 * (((-85.71040781148919) * w163) + w170)))) + (w186 * w179);
+  const double w251 = (-0.005661909009765991) * w1;
+  const double w252 = (((w250 + (w236 * w183)) + (w245 * w185)) + ((0.02519082836616154 + w47) * w187)) + (w251 * w196);
+  const double w253 = (((((w135 * w202) + (w211 * w84)) + (w241 * w98)) + (w248 * w115)) - (w169 * w212)) + (w222 * w30);
+  const double w254 = ((8490.443934858968 * w169) + (((w253 + (w221 * w139)) + (w127 * w142)) - (w225 * w159))) + (w195 * w179);
+  const double w255 = (((w254 + (w238 * w183)) + (w237 * w185)) + (w251 * w187)) + (0.006177278545648333 * w196);
+  const double w256 = w157 * (((((w83 + w97) + w114) + (dq[1] * dq[0])) + (dq[2] * dq[0])) + (dq[3] * dq[0]));
+  const double w257 = ((((w256 + (w169 * w136)) + (w225 * w151)) + (w197 * w179)) + (w239 * w183)) + (w239 * w185);
+  tau[0] = (w188 + (w195 * w196)) + (w197 * w198);
+  tau[1] = ((w233 + (w236 * w187)) + (w238 * w196)) + w240;
+  tau[2] = w246 + w240;
+  tau[3] = w252 + w240;
+  tau[4] = w255;
+  tau[5] = (w257 + (w239 * w187)) + (0.0001321171875 * w198);
+}
+
+static void ur5e_pd_gravity_feedback_kernel(const double *q, const double *dq, const double *q_d, const double *kp, const double *kv, const double *ff, double *tau)
+{
+  tau[0] = ff[0] - ((dq[0] * kv[0]) + (kp[0] * (q[0] - q_d[0])));
+  tau[1] = ff[1] - ((dq[1] * kv[1]) + (kp[1] * (q[1] - q_d[1])));
+  tau[2] = ff[2] - ((dq[2] * kv[2]) + (kp[2] * (q[2] - q_d[2])));
+  tau[3] = ff[3] - ((dq[3] * kv[3]) + (kp[3] * (q[3] - q_d[3])));
+  tau[4] = ff[4] - ((dq[4] * kv[4]) + (kp[4] * (q[4] - q_d[4])));
+  tau[5] = ff[5] - ((dq[5] * kv[5]) + (kp[5] * (q[5] - q_d[5])));
+}
+
 static void ur5e_desired_trajectory_kernel(double t, double *q_d, double *dq_d, double *ddq_d)
 {
   const double w0 = 1.5707963267948966 * t;
@@ -986,6 +1264,32 @@ void ur5e_pdplus_nonlinear(
     double ff[UR5E_NDOF];
     ur5e_feedforward_kernel(q, dq, dq_d, ddq_d, ff);
     ur5e_pdplus_nonlinear_feedback_kernel(q, dq, q_d, dq_d, kp, kv, alpha, beta, ff, tau);
+}
+
+void ur5e_computed_torque(
+    const double q[UR5E_NDOF],
+    const double dq[UR5E_NDOF],
+    const double q_d[UR5E_NDOF],
+    const double dq_d[UR5E_NDOF],
+    const double ddq_d[UR5E_NDOF],
+    const double kp[UR5E_NDOF],
+    const double kv[UR5E_NDOF],
+    double tau[UR5E_NDOF])
+{
+    ur5e_computed_torque_kernel(q, dq, q_d, dq_d, ddq_d, kp, kv, tau);
+}
+
+void ur5e_pd_gravity(
+    const double q[UR5E_NDOF],
+    const double dq[UR5E_NDOF],
+    const double q_d[UR5E_NDOF],
+    const double kp[UR5E_NDOF],
+    const double kv[UR5E_NDOF],
+    double tau[UR5E_NDOF])
+{
+    double ff[UR5E_NDOF];
+    ur5e_gravity_kernel(q, ff);
+    ur5e_pd_gravity_feedback_kernel(q, dq, q_d, kp, kv, ff, tau);
 }
 
 void ur5e_desired_trajectory(

@@ -7,7 +7,7 @@
  */
 /* ur5e: Universal Robots UR5e 6-DoF arm (URDF from Universal Robots' ROS 2 description, tag 2.4.5).
  *
- * Dynamics and PD+ controllers for firmware: C99, double precision, only <math.h>.
+ * Dynamics and control laws for firmware: C99, double precision, only <math.h>.
  * No heap, no mutable globals; every function is reentrant. Matrices are row-major.
  */
 #ifndef UR5E_H
@@ -23,6 +23,8 @@ extern "C" {
 #define UR5E_HAS_TORQUE_LIMITS 1
 #define UR5E_HAS_LINEAR_GAINS 1
 #define UR5E_HAS_NONLINEAR_GAINS 1
+#define UR5E_HAS_COMPUTED_TORQUE_GAINS 0
+#define UR5E_HAS_PD_GRAVITY_GAINS 0
 
 /* default kp of the linear law, from the spec */
 extern const double ur5e_linear_kp[UR5E_NDOF];
@@ -125,6 +127,42 @@ void ur5e_pdplus_nonlinear(
     const double kv[UR5E_NDOF],
     const double alpha[UR5E_NDOF],
     const double beta[UR5E_NDOF],
+    double tau[UR5E_NDOF]);
+
+/* Computed torque (inverse dynamics): tau = M(q) a + C(q, dq) dq + G(q), a = ddq_d - Kv de - Kp e, e = q - q_d, de = dq - dq_d; kp, kv > 0 (1/s^2, 1/s).
+ *   q: joint positions
+ *   dq: joint velocities
+ *   q_d: desired joint positions
+ *   dq_d: desired joint velocities
+ *   ddq_d: desired joint accelerations
+ *   kp: proportional gains (diagonal of K_p)
+ *   kv: derivative gains (diagonal of K_v)
+ *   tau: joint torques
+ */
+void ur5e_computed_torque(
+    const double q[UR5E_NDOF],
+    const double dq[UR5E_NDOF],
+    const double q_d[UR5E_NDOF],
+    const double dq_d[UR5E_NDOF],
+    const double ddq_d[UR5E_NDOF],
+    const double kp[UR5E_NDOF],
+    const double kv[UR5E_NDOF],
+    double tau[UR5E_NDOF]);
+
+/* PD with gravity compensation (Takegaki-Arimoto), a regulator for a constant q_d: tau = -Kp e - Kv dq + G(q), e = q - q_d; kp, kv > 0.
+ *   q: joint positions
+ *   dq: joint velocities
+ *   q_d: desired joint positions
+ *   kp: proportional gains (diagonal of K_p)
+ *   kv: derivative gains (diagonal of K_v)
+ *   tau: joint torques
+ */
+void ur5e_pd_gravity(
+    const double q[UR5E_NDOF],
+    const double dq[UR5E_NDOF],
+    const double q_d[UR5E_NDOF],
+    const double kp[UR5E_NDOF],
+    const double kv[UR5E_NDOF],
     double tau[UR5E_NDOF]);
 
 /* The spec's desired motion q_d(t) and its first two derivatives.
