@@ -37,6 +37,8 @@ SIGNATURES = {
     "forward_dynamics": (("q", "dq", "tau"), "v"),
     "pdplus_linear": (("q", "dq", "q_d", "dq_d", "ddq_d", "kp", "kv"), "v"),
     "pdplus_nonlinear": (("q", "dq", "q_d", "dq_d", "ddq_d", "kp", "kv", "alpha", "beta"), "v"),
+    "computed_torque": (("q", "dq", "q_d", "dq_d", "ddq_d", "kp", "kv"), "v"),
+    "pd_gravity": (("q", "dq", "q_d", "kp", "kv"), "v"),
     "desired_trajectory": (("t",), "vvv"),
 }
 
@@ -194,15 +196,15 @@ class SympyReference:
         sym = laws.symbols
         q, dq = list(dyn.q), list(dyn.dq)
         self.n = dyn.ndof
-        common = [q, dq, list(sym.q_d), list(sym.dq_d), list(sym.ddq_d), list(sym.kp), list(sym.kv)]
+        symbols = {"q": q, "dq": dq, **{k: list(getattr(sym, k)) for k in sym.names}}
         inputs = {
             "mass_matrix": ([q], ["q"], list(dyn.mass_matrix)),
             "coriolis_matrix": ([q, dq], ["q", "dq"], list(dyn.coriolis_matrix)),
             "gravity": ([q], ["q"], list(dyn.gravity_vector)),
-            "pdplus_linear": (common, list(laws.linear.arguments), list(laws.torque(laws.linear))),
-            "pdplus_nonlinear": (common + [list(sym.alpha), list(sym.beta)],
-                                 list(laws.nonlinear.arguments), list(laws.torque(laws.nonlinear))),
         }
+        for law in laws.laws:  # every law: its torque in closed form, over its own arguments
+            inputs[law.function] = ([symbols[a] for a in law.arguments], list(law.arguments),
+                                    list(laws.torque(law)))
         if laws.trajectory is not None:
             traj = laws.trajectory
             inputs["desired_trajectory"] = ([TIME], ["t"],

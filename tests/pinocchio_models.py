@@ -129,7 +129,8 @@ def pinocchio_reference(
     `configuration(q)`: Pinocchio's configuration vector of q (continuous joints), default q."""
     data = model.createData()
     nonlinear = "alpha" in x and "beta" in x
-    keys = ["mass_matrix", "coriolis_matrix", "gravity", "forward_dynamics", "pdplus_linear"]
+    keys = ["mass_matrix", "coriolis_matrix", "gravity", "forward_dynamics", "pdplus_linear",
+            "computed_torque", "pd_gravity"]
     out = {k: [] for k in keys + ["pdplus_nonlinear"] * nonlinear}
     b = np.zeros(x["q"].shape[1]) if viscous is None else np.asarray(viscous, dtype=float)
     for k in range(len(x["q"])):
@@ -150,6 +151,11 @@ def pinocchio_reference(
         e, de = q - x["q_d"][k], dq - x["dq_d"][k]
         kp, kv = x["kp"][k], x["kv"][k]
         out["pdplus_linear"].append(feedforward - kp * e - kv * de)
+        # computed torque is Pinocchio's inverse dynamics at a = ddq_d - Kv de - Kp e (plus the
+        # plant's friction, which the law feeds forward); PD + gravity its gravity plus PD
+        a = x["ddq_d"][k] - kv * de - kp * e
+        out["computed_torque"].append(pin.rnea(model, data, config, dq, a).copy() + b * dq)
+        out["pd_gravity"].append(g - kp * e - kv * dq)
         if nonlinear:
             alpha, beta = x["alpha"][k], x["beta"][k]
             shaped = -kp / (alpha + np.abs(e)) * e - kv / (beta + np.abs(de)) * de
@@ -165,6 +171,8 @@ KERNEL_ARGUMENTS = {
     "forward_dynamics": ("q", "dq", "tau"),
     "pdplus_linear": ("q", "dq", "q_d", "dq_d", "ddq_d", "kp", "kv"),
     "pdplus_nonlinear": ("q", "dq", "q_d", "dq_d", "ddq_d", "kp", "kv", "alpha", "beta"),
+    "computed_torque": ("q", "dq", "q_d", "dq_d", "ddq_d", "kp", "kv"),
+    "pd_gravity": ("q", "dq", "q_d", "kp", "kv"),
 }
 
 

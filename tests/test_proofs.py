@@ -13,8 +13,10 @@ import pytest
 import sympy as sp
 
 from pdcodegen.cli import main
+from pdcodegen.control import pdplus
 from pdcodegen.control.gain_shapes import GAIN_SHAPES, GainShape
-from pdcodegen.control.laws import build_control_law, build_control_laws
+from pdcodegen.control.law import LawContext
+from pdcodegen.control.laws import build_control_laws
 from pdcodegen.model import build_model, model_of
 from pdcodegen.model.closed_form import derive
 from pdcodegen.prove import lemmas, shapes
@@ -229,18 +231,18 @@ def test_skew_residual_of_a_non_skew_addition(derived):
     assert lemmas.euler_lagrange_residual(broken) == sp.zeros(2, 1)  # same C dq: EL cannot tell
 
 
+def _with_nonlinear(laws, kp_shape, kv_shape):
+    """`laws` with the nonlinear PD+ law built from other shapes (the spec gives no gains)."""
+    ctx = LawContext(laws.model, laws.symbols, laws.error, laws.error_rate,
+                     laws.friction_feedforward)  # fmt: skip
+    bad = pdplus.build(ctx, pdplus.NONLINEAR, kp_shape, kv_shape, "de", None)
+    swapped = tuple(bad if law.name == pdplus.NONLINEAR else law for law in laws.laws)
+    return dataclasses.replace(laws, laws=swapped)
+
+
 def test_a_gain_shape_violating_lemma1_is_refuted(derived):
     laws = build_control_laws(derived("onelink"))
-    bad = build_control_law(
-        laws.dynamics,
-        laws.symbols,
-        "nonlinear",
-        ONE_MINUS_ABS,
-        GAIN_SHAPES["inverse_abs"],
-        "de",
-        None,
-    )
-    r = prove(dataclasses.replace(laws, nonlinear=bad), log=_quiet)
+    r = prove(_with_nonlinear(laws, ONE_MINUS_ABS, GAIN_SHAPES["inverse_abs"]), log=_quiet)
     lemma = _by_id(r.obligations)["lemma1-one_minus_abs"]
     assert lemma.status == "refuted"
     assert "(10) fails" in lemma.residual and "(11) fails" in lemma.residual
@@ -249,16 +251,7 @@ def test_a_gain_shape_violating_lemma1_is_refuted(derived):
 
 def test_a_derivative_gain_that_changes_sign_is_refuted(derived):
     laws = build_control_laws(derived("onelink"))
-    bad = build_control_law(
-        laws.dynamics,
-        laws.symbols,
-        "nonlinear",
-        GAIN_SHAPES["inverse_abs"],
-        ONE_MINUS_ABS,
-        "de",
-        None,
-    )
-    r = prove(dataclasses.replace(laws, nonlinear=bad), log=_quiet)
+    r = prove(_with_nonlinear(laws, GAIN_SHAPES["inverse_abs"], ONE_MINUS_ABS), log=_quiet)
     assert _by_id(r.obligations)["Kv-positive-definite-nonlinear"].status == "refuted"
 
 
@@ -301,7 +294,7 @@ def test_cli_prove_writes_both_files(tmp_path, capsys):
     assert main(["prove", str(ROOT / "derive" / "twolink.yaml"), "-o", str(tmp_path)]) == 0
     out = tmp_path / "twolink" / "proof"  # OUTDIR/<name>/proof/, as every command writes
     assert sorted(p.name for p in out.iterdir()) == ["manifest.json", "proof.json", "proof.md"]
-    assert "27 proven" in capsys.readouterr().err
+    assert "33 proven" in capsys.readouterr().err
 
 
 def test_cli_prove_exits_1_when_an_obligation_is_refuted(tmp_path, monkeypatch):
@@ -720,7 +713,7 @@ def test_rounding_noise_where_c_dq_vanishes_is_not_a_refutation(tmp_path, monkey
 @pytest.mark.parametrize(
     "kernel",
     ["mass_matrix", "coriolis_matrix", "gravity", "forward_dynamics", "pdplus_linear",
-     "pdplus_nonlinear"],
+     "pdplus_nonlinear", "computed_torque", "pd_gravity"],
 )  # fmt: skip
 def test_a_relative_error_of_1e_6_is_still_refuted(tmp_path, monkeypatch, kernel):
     """A false refutation is as wrong as a false proof, and so is a missed one: a kernel 1e-6

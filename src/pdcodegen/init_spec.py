@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from .control.pdplus import LINEAR, NONLINEAR
 from .errors import PdcodegenError, SpecError
 from .model import build_model
 from .model.recursive import FloatAlgebra, crba, passivity_rnea
@@ -445,7 +446,7 @@ def init_spec(
     )
     gains = {"kp": list(sizing.kp), "kv": list(sizing.kv)}
     text += _dump(
-        {"controller": {"linear": gains, "nonlinear": {**gains, "alpha": [1] * n, "beta": [1] * n}}}
+        {"controller": {LINEAR: gains, NONLINEAR: {**gains, "alpha": [1] * n, "beta": [1] * n}}}
     )
     text += "\n" + _comment(
         f"Desired trajectory: per joint a sinusoid of period {PERIOD} s about the middle of its "

@@ -20,7 +20,7 @@ _EQUATION = {LINEAR: "eq. (5), (27)", NONLINEAR: "eq. (6), (28)-(29)"}
 DEFAULT_SHAPES = ("inverse_abs", "inverse_abs", "de")  # the paper's B_p, B_v of eq. (29)
 
 
-def _law(
+def build(
     ctx: LawContext, name: str, kp_shape: GainShape, kv_shape: GainShape, kv_argument: str,
     gains: GainSpec | None,
 ) -> ControlLaw:  # fmt: skip
@@ -94,7 +94,7 @@ def _law(
 
 def linear(ctx: LawContext) -> ControlLaw:
     constant = GAIN_SHAPES["constant"]
-    return _law(ctx, LINEAR, constant, constant, "de", ctx.spec.controllers.get(LINEAR))
+    return build(ctx, LINEAR, constant, constant, "de", ctx.spec.controllers.get(LINEAR))
 
 
 def nonlinear(ctx: LawContext) -> ControlLaw:
@@ -102,7 +102,7 @@ def nonlinear(ctx: LawContext) -> ControlLaw:
     kp_shape, kv_shape, kv_argument = (
         (gains.kp_shape, gains.kv_shape, gains.kv_argument) if gains else DEFAULT_SHAPES
     )
-    return _law(
+    return build(
         ctx,
         NONLINEAR,
         ctx.spec.gain_shape(kp_shape),

@@ -27,12 +27,12 @@ import sympy as sp
 import yaml
 from sympy.parsing.sympy_parser import parse_expr, standard_transformations
 
-from ..control.gain_shapes import GAIN_SHAPES, GainShape
 from ..errors import SpecError
 from ..files import InputFileError, read_input
 from ..safe_text import check_free_text, visible
 from . import limits, urdf
 from . import names as reserved
+from .gain_shapes import GAIN_SHAPES, GainShape
 from .urdf import Segment
 
 KINEMATICS = ("planar", "dh", "mdh")  # and "urdf", from a `urdf:` section or a .urdf file
