@@ -29,7 +29,7 @@ from __future__ import annotations
 import casadi as ca
 import sympy as sp
 
-from ..control.law import ControlLaw
+from ..control.law import ControlLaw, InverseDynamicsTerm
 from ..control.laws import ControlLaws
 from ..model import recursive
 from ..model.algebras import SXAlgebra
@@ -265,8 +265,6 @@ def build_kernels(laws: ControlLaws) -> KernelSet:
 
 def _pdplus_term(laws: ControlLaws):
     """The feed-forward kernel's term: M ddq_d + C(q, dq) dq_d + G (+ F(dq_d))."""
-    from ..control.law import InverseDynamicsTerm
-
     sym = laws.symbols
     dq_d = sp.Matrix(sym.dq_d)
     return InverseDynamicsTerm(
