@@ -248,7 +248,8 @@ def test_every_feature_combination_imports_and_compiles(combo, tmp_path_factory)
     module = _import(here / "double" / f"{name}.py", f"matrix_{here.name}")
     called = _call_every_function(module)
     expected = {"mass_matrix", "coriolis_matrix", "gravity", "forward_dynamics", "pdplus_linear",
-                "pdplus_nonlinear", "desired_trajectory", "closed_loop_rhs"}  # fmt: skip
+                "pdplus_nonlinear", "computed_torque", "pd_gravity", "desired_trajectory",
+                "closed_loop_rhs"}  # fmt: skip
     expected |= {"regressor", "parameters"} if estimation != "none" else set()
     expected |= {"pdplus_adaptive"} if estimation == "adaptive" else set()
     expected |= {"friction"} if drives in ("friction", "both") else set()

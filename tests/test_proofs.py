@@ -680,7 +680,8 @@ def test_correct_kernels_of_ill_conditioned_arms_are_not_refuted(tmp_path, links
     report = prove(laws, log=_quiet)
     assert not report.refuted, [(o.id, o.residual) for o in report.obligations if o.residual]
     kernels = [o for o in report.obligations if o.id.startswith(("kernel-", "C-"))]
-    assert len(kernels) == 6 and all(o.status != "refuted" for o in kernels)
+    # M, C, G, forward dynamics and one kernel per control law
+    assert len(kernels) == 4 + len(laws.laws) and all(o.status != "refuted" for o in kernels)
 
 
 def test_rounding_noise_where_c_dq_vanishes_is_not_a_refutation(tmp_path, monkeypatch):
