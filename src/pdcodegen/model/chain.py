@@ -117,8 +117,12 @@ class Joint:
         return self.viscous != 0 or self.coulomb != 0
 
     def friction(self, rate):
-        """F(rate) = viscous rate + coulomb tanh(rate / coulomb_velocity), for SymPy or
-        CasADi `rate` (constants as given: `Chain.value` rounds them for numeric code)."""
+        """F(rate) = viscous rate + coulomb tanh(rate / coulomb_velocity), for a SymPy `rate`
+        or a number (constants as given: `Chain.value` rounds them for numeric code; the kernels
+        translate this expression to CasADi)."""
+        if not isinstance(rate, sp.Basic | int | float):
+            # SymPy would take a CasADi symbol for NaN and return NaN, silently
+            raise TypeError(f"friction takes a SymPy rate or a number, not {type(rate).__name__}")
         out = self.viscous * rate if self.viscous != 0 else 0
         if self.coulomb != 0:
             out = out + self.coulomb * sp.tanh(rate / self.coulomb_velocity)
