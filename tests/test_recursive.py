@@ -275,6 +275,9 @@ def test_crba_is_rnea_on_unit_accelerations_in_floats(case):
     mass = np.array(recursive.crba(alg), dtype=float)
     zero = np.zeros(n)
     assert close(mass.ravel(), rec(q, zero, zero, zero)["M/body"])
+    # in base coordinates the frames of parallel axes come from `FloatAlgebra.turn`
+    world = np.array(recursive.crba(alg, "world"), dtype=float)
+    assert close(world.ravel(), rec(q, zero, zero, zero)["M/world"])
     for j in range(n):
         unit = [1 if k == j else 0 for k in range(n)]
         column = recursive.passivity_rnea(alg, None, None, unit, gravity=False)
