@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 import sympy as sp
 
-from pdcodegen.model.closed_form import christoffel_symbols, coriolis_matrix, derive, mass_matrix
+from pdcodegen.model.closed_form import derive
 from pdcodegen.spec import parse_spec
 
 # small on purpose: the reference formulas below run on plain SymPy expressions
@@ -49,7 +49,6 @@ def test_mass_matrix_is_the_kinetic_energy_formula(dyn):
         jv, jw = link.com_jacobian, link.angular_jacobian
         reference += mass * (jv.T * jv) + jw.T * link.inertia_world * jw
     assert dyn.mass_matrix == tv.normal_form(reference)
-    assert mass_matrix(dyn.links, masses, tv) == dyn.mass_matrix
     assert dyn.kinetic_energy == sp.expand(
         (sp.Matrix(dyn.dq).T * dyn.mass_matrix * sp.Matrix(dyn.dq))[0, 0] / 2
     )
@@ -62,14 +61,12 @@ def test_christoffel_and_coriolis_are_eq2_eq3(dyn):
             for k in range(n):
                 c = (tv.diff(m[k, j], i) + tv.diff(m[k, i], j) - tv.diff(m[i, j], k)) / 2
                 assert dyn.christoffel_symbols[i][j][k] == tv.normal_form(c)
-    assert christoffel_symbols(m, tv) == dyn.christoffel_symbols
     reference = sp.Matrix(
         n,
         n,
         lambda k, j: sp.expand(sum(dyn.christoffel_symbols[i][j][k] * dyn.dq[i] for i in range(n))),
     )
     assert dyn.coriolis_matrix == reference
-    assert coriolis_matrix(dyn.christoffel_symbols, tv) == reference
 
 
 def test_gravity_is_the_potential_gradient(dyn):
@@ -88,8 +85,9 @@ def test_gravity_is_the_potential_gradient(dyn):
 
 
 def test_float_inputs_stay_floats():
-    """Callers outside the pipeline may pass floats: they come back as `normal_form` gives them."""
-    from pdcodegen.model.trigpoly import TrigVariables
+    """Floats in the inputs (a URDF's decimals, callers outside the pipeline) come back out of
+    the ring as `normal_form` gives them, through products, reductions and derivatives."""
+    from pdcodegen.model.trigpoly import TrigRing, TrigVariables
 
     tv = TrigVariables.for_joints(("revolute", "prismatic"))
     s1, q2 = tv.s(0), tv.q[1]
@@ -99,21 +97,27 @@ def test_float_inputs_stay_floats():
             [sp.Float("0.3") * tv.c(0), 1],
         ]
     )
-    reference = tuple(
-        tuple(
-            tuple(
-                tv.normal_form(
-                    (tv.diff(m[k, j], i) + tv.diff(m[k, i], j) - tv.diff(m[i, j], k)) / 2
+    tr = TrigRing(tv, list(m))
+    half = tr.element(sp.Rational(1, 2))
+    got, reference = [], []
+    for i in range(2):
+        for j in range(2):
+            for k in range(2):
+                ring = half * (
+                    tr.diff(tr.element(m[k, j]), i)
+                    + tr.diff(tr.element(m[k, i]), j)
+                    - tr.diff(tr.element(m[i, j]), k)
                 )
-                for k in range(2)
-            )
-            for j in range(2)
-        )
-        for i in range(2)
-    )
-    got = christoffel_symbols(m, tv)
+                got.append(tr.expr(tr.reduce(ring)))
+                reference.append(
+                    tv.normal_form(
+                        (tv.diff(m[k, j], i) + tv.diff(m[k, i], j) - tv.diff(m[i, j], k)) / 2
+                    )
+                )
     assert got == reference
-    assert any(e.has(sp.Float) for plane in got for row in plane for e in row)
+    assert any(e.has(sp.Float) for e in got)
+    square = tr.product(tr.element(m[0, 0]), tr.element(m[0, 0]))
+    assert tr.expr(square) == tv.normal_form(sp.expand(m[0, 0] ** 2))
 
 
 def test_a_symbol_in_a_denominator_is_a_coefficient_with_one_normal_form():

@@ -23,7 +23,7 @@ from .kinematics import (
     part_masses,
     variables_of,
 )
-from .trigpoly import TrigRing, TrigVariables, joint_coordinates
+from .trigpoly import TrigRing, TrigVariables
 
 
 @dataclass(frozen=True)
@@ -63,29 +63,9 @@ class Dynamics:
         entries = [*self.mass_matrix, *self.coriolis_matrix, *self.gravity_vector]
         return sum(len(sp.Add.make_args(e)) for e in entries)
 
-    @property
-    def parameter_symbols(self) -> tuple[sp.Symbol, ...]:
-        """Symbols other than q, dq, s_i, c_i that remain in the expressions."""
-        tv = self.variables
-        own = (
-            set(tv.q)
-            | set(tv.dq)
-            | {s for _, s, _ in tv.trig_pairs}
-            | {c for _, _, c in tv.trig_pairs}
-            | {x for pair in tv.constant_pairs for x in pair}
-        )
-        found = set()
-        for m in (self.mass_matrix, self.coriolis_matrix, self.gravity_vector):
-            found |= m.free_symbols
-        return tuple(sorted(found - own, key=str))
-
     def in_q(self, expr):
         """An expression of this object written with sin(q_i), cos(q_i)."""
         return self.variables.to_q(expr)
-
-
-def _ring_matrix(tr: TrigRing, m: sp.Matrix) -> list:
-    return [[tr.element(m[i, j]) for j in range(m.cols)] for i in range(m.rows)]
 
 
 def _expr_matrix(tr: TrigRing, rows: list) -> sp.Matrix:
@@ -96,12 +76,9 @@ def _nested_expr(tr: TrigRing, c: list) -> tuple:
     return tuple(tuple(tuple(tr.expr(p) for p in row) for row in plane) for plane in c)
 
 
-# Each quantity is computed once, on `TrigRing` elements (the _functions); the public functions of
-# the same name take and return SymPy expressions, for callers outside `derive` (the proofs).
-
-
 def _mass_matrix(bodies: list, tr: TrigRing) -> list:
-    """bodies: (mass, Jv, Jw, inertia in the base frame) per link, as ring elements."""
+    """M(q) = sum_i m_i Jv_i^T Jv_i + Jw_i^T I_i Jw_i, from the kinetic energy; bodies: (mass,
+    Jv, Jw, inertia in the base frame) per rigid part, as ring elements."""
     n = tr.variables.n
     upper = {}
     for i in range(n):
@@ -117,25 +94,8 @@ def _mass_matrix(bodies: list, tr: TrigRing) -> list:
     return [[upper[min(i, j), max(i, j)] for j in range(n)] for i in range(n)]
 
 
-def mass_matrix(links: tuple[LinkKinematics, ...], masses, tv: TrigVariables) -> sp.Matrix:
-    """M(q) = sum_i m_i Jv_i^T Jv_i + Jw_i^T I_i Jw_i, from the kinetic energy."""
-    inputs = list(masses)
-    for link in links:
-        inputs += [*link.com_jacobian, *link.angular_jacobian, *link.inertia_world]
-    tr = TrigRing(tv, inputs)
-    bodies = [
-        (
-            tr.element(mass),
-            _ring_matrix(tr, link.com_jacobian),
-            _ring_matrix(tr, link.angular_jacobian),
-            _ring_matrix(tr, link.inertia_world),
-        )
-        for link, mass in zip(links, masses, strict=True)
-    ]
-    return _expr_matrix(tr, _mass_matrix(bodies, tr))
-
-
 def _christoffel_symbols(mass: list, tr: TrigRing) -> list:
+    """c_ijk = 1/2 (d m_kj/d q_i + d m_ki/d q_j - d m_ij/d q_k), eq. (3)."""
     n = tr.variables.n
     dm = [[[tr.diff(mass[i][j], k) for j in range(n)] for i in range(n)] for k in range(n)]
     half = tr.element(sp.Rational(1, 2))
@@ -148,13 +108,8 @@ def _christoffel_symbols(mass: list, tr: TrigRing) -> list:
     ]
 
 
-def christoffel_symbols(mass: sp.Matrix, tv: TrigVariables) -> tuple:
-    """c_ijk = 1/2 (d m_kj/d q_i + d m_ki/d q_j - d m_ij/d q_k), eq. (3)."""
-    tr = TrigRing(tv, list(mass))
-    return _nested_expr(tr, _christoffel_symbols(_ring_matrix(tr, mass), tr))
-
-
 def _coriolis_matrix(christoffel: list, tr: TrigRing) -> list:
+    """c_kj = sum_i c_ijk dq_i, eq. (2)."""
     tv = tr.variables
     dq = [tr.gen(v) for v in tv.dq]
     n = tv.n
@@ -164,32 +119,13 @@ def _coriolis_matrix(christoffel: list, tr: TrigRing) -> list:
     ]
 
 
-def coriolis_matrix(christoffel: tuple, tv: TrigVariables) -> sp.Matrix:
-    """c_kj = sum_i c_ijk dq_i, eq. (2)."""
-    tr = TrigRing(tv, [e for plane in christoffel for row in plane for e in row])
-    ring = [[[tr.element(e) for e in row] for row in plane] for plane in christoffel]
-    return _expr_matrix(tr, _coriolis_matrix(ring, tr))
-
-
 def _potential_energy(bodies: list, gravity: list, tr: TrigRing) -> PolyElement:
-    """bodies: (mass, COM position) per link, as ring elements; not reduced."""
+    """P = -sum_i m_i g . p_ci, g the gravity acceleration in the base frame; bodies: (mass,
+    COM position) per rigid part, as ring elements; not reduced."""
     total = tr.zero
     for mass, com in bodies:
         total -= mass * sum((g * p for g, p in zip(gravity, com, strict=True)), tr.zero)
     return total
-
-
-def potential_energy(links: tuple[LinkKinematics, ...], masses, gravity) -> sp.Expr:
-    """P = -sum_i m_i g . p_ci, with g the gravity acceleration vector in the base frame."""
-    n = links[0].com_jacobian.cols if links else 0
-    tv = TrigVariables(*joint_coordinates(n), revolute=(False,) * n)  # COMs are given: no trig
-    inputs = [*masses, *gravity, *(p for link in links for p in link.com_position)]
-    tr = TrigRing(tv, inputs)
-    bodies = [
-        (tr.element(mass), [tr.element(p) for p in link.com_position])
-        for link, mass in zip(links, masses, strict=True)
-    ]
-    return tr.expr(_potential_energy(bodies, [tr.element(g) for g in gravity], tr))
 
 
 def derive(spec: RobotSpec, symbolic: bool = False) -> Dynamics:

@@ -148,9 +148,3 @@ def forward_kinematics_in_ring(chain: Chain, tr: TrigRing) -> tuple[RingLink, ..
             out.append(RingLink(link_frame, com, jv, jw, inertia_world))
         frame = link_frame
     return tuple(out)
-
-
-def forward_kinematics(chain: Chain) -> tuple[LinkKinematics, ...]:
-    """Link frames, centres of mass and their Jacobians, base to tip (one per rigid part)."""
-    tr = TrigRing(variables_of(chain), chain_inputs(chain))
-    return tuple(link.to_expr(tr) for link in forward_kinematics_in_ring(chain, tr))

@@ -1,4 +1,4 @@
-"""Recursive rigid-body algorithms on a `Chain` (Featherstone's spatial recursions, body frames).
+"""Recursive rigid-body algorithms on a `Chain` (Featherstone's spatial recursions).
 
 - `crba`: M(q) by the composite-rigid-body algorithm;
 - `passivity_rnea`: M(q) a_r + C(q, dq) v_r + G(q) by a Newton-Euler pass with a reference
@@ -7,11 +7,14 @@
   B(v) v_r = 1/2 [v x* (I v_r) + v_r x* (I v) - I (v x v_r)] (as Pinocchio's passivityRNEA and
   computeCoriolisMatrix). With v_r = dq it is the ordinary RNEA; note C(q, dq) dq_d is *not*
   RNEA(q, dq, ddq_d)'s velocity product, which is C(q, dq) dq.
-- `coriolis_matrix`: C(q, dq) column by column, C e_j = passivity_rnea(dq, e_j, 0) without G;
-- `forward_dynamics`: M^-1 (tau - C dq - G) by an LDL^T factorisation of the CRBA matrix.
+- `coriolis_matrix`: C(q, dq), whose column j is passivity_rnea(dq, e_j, 0) without G, by
+  composite inertias in base coordinates;
+- `gravity`: G(q), the pass at rest;
+- `ldl_solve`: x with M x = b by an LDL^T factorisation (the forward dynamics of the kernels).
 
 The algorithms are written once, over an `Algebra`: CasADi SX for the generated kernels, exact
-ring elements (`trigpoly.TrigRing`) for the proofs, floats for tests. Only +, -, * (and / in
+ring elements (`trigpoly.TrigRing`) for the proofs, floats (`FloatAlgebra`) for `init_spec` and
+the tests. Only +, -, * (and / in
 the LDL^T solve) are used, and exact 0, 1, -1 stay Python ints, so structural zeros of a chain
 (axes, DH angles of 0 or 90 degrees) cost no operation in any algebra.
 
@@ -101,9 +104,6 @@ def mat_vec(m, x):
 
 def mat_t_vec(m, x):
     return [dot([m[r][c] for r in range(3)], x) for c in range(3)]
-
-
-ZERO3 = (0, 0, 0)
 
 
 # --- algebras ----------------------------------------------------------------------------------
@@ -293,9 +293,6 @@ def _motion_cross_force(w, v, n, f):
 
 
 # --- the algorithms ----------------------------------------------------------------------------
-
-
-FRAMES = ("body", "world")  # where a recursion expresses its spatial vectors
 
 
 def passivity_rnea(
@@ -722,9 +719,3 @@ def ldl_solve(m: list[list], b: list, divide=None) -> list:
         for k in range(i + 1, n):
             x[i] = sub(x[i], mul(lower[k][i], x[k]))
     return x
-
-
-def forward_dynamics(alg: Algebra, dq, tau, frames: str = "body") -> list:
-    """ddq = M(q)^-1 (tau - C(q, dq) dq - G(q)): CRBA, one RNEA pass, LDL^T."""
-    bias = passivity_rnea(alg, dq=dq, dq_r=dq, gravity=True, frames=frames)
-    return ldl_solve(crba(alg, frames), [sub(t, b) for t, b in zip(tau, bias, strict=True)])
