@@ -26,9 +26,11 @@ import sympy as sp
 from random_arms import random_dh_arm, random_planar_arm
 
 from pdcodegen.model import build_chain, recursive
-from pdcodegen.model.algebras import SXAlgebra
+from pdcodegen.model.algebras import RingAlgebra, SXAlgebra
 from pdcodegen.model.chain import Body, Chain, ConstantTable, Joint
+from pdcodegen.model.kinematics import chain_inputs, variables_of
 from pdcodegen.model.recursive import FloatAlgebra
+from pdcodegen.model.trigpoly import TrigRing
 from pdcodegen.spec import parse_spec
 
 STATES = 4  # seeded states per chain
@@ -361,6 +363,36 @@ def test_body_and_world_frames_agree(case):
         out = rec(q, dq, v, a)
         for name in ("M", "rnea", "ordinary", "bias", "G"):
             assert close(out[f"{name}/world"], out[f"{name}/body"]), name
+
+
+@pytest.mark.parametrize("key", [("general", 3, 13), ("parallel", 2, 24)], ids=str)
+def test_the_identities_hold_exactly_on_ring_elements(key):
+    """On exact trig polynomials (`RingAlgebra`, the proofs' algebra; for parallel axes its
+    frames come from the angle-sum formulas of `Algebra.turn`), with symbolic v and a: CRBA =
+    RNEA on unit accelerations, passivity_rnea = M a + C v + G and body = world, to the last
+    term."""
+    chain = chain_of(*key)
+    n = chain.ndof
+    tv = variables_of(chain)
+    v, a = sp.symbols(f"v1:{n + 1}"), sp.symbols(f"a1:{n + 1}")
+    tr = TrigRing(tv, [*chain_inputs(chain), *v, *a])
+    alg = RingAlgebra(chain, tr)
+    dq = [tr.gen(x) for x in tv.dq]
+    v, a = [tr.element(x) for x in v], [tr.element(x) for x in a]
+    coriolis = recursive.coriolis_matrix(alg, dq)
+    passes = {}
+    for f in FRAMES:
+        mass = recursive.crba(alg, f)
+        for j in range(n):
+            unit = [1 if k == j else 0 for k in range(n)]
+            column = recursive.passivity_rnea(alg, None, None, unit, gravity=False, frames=f)
+            assert all(tr.reduce(column[i] - mass[i][j]) == 0 for i in range(n)), (f, j)
+        gravity = recursive.gravity(alg, f)
+        passes[f] = recursive.passivity_rnea(alg, dq, v, a, frames=f)
+        for i in range(n):
+            expected = sum((mass[i][k] * a[k] + coriolis[i][k] * v[k] for k in range(n)), tr.zero)
+            assert tr.reduce(passes[f][i] - expected - gravity[i]) == 0, (f, i)
+    assert all(tr.reduce(x - y) == 0 for x, y in zip(*passes.values(), strict=True))
 
 
 def test_gravity_on_a_first_prismatic_joint_is_the_total_weight():
