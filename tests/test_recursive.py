@@ -215,7 +215,8 @@ def recursions_of(family: str, n: int, seed: int) -> Recursions:
 
 
 def states(n: int, seed: int, count: int = STATES):
-    """(q, dq, v, a) at seeded states; joint positions over several turns, rates of order 1."""
+    """(q, dq, v, a) at seeded states: q over a full turn (prismatic: +-3.1 m), rates and
+    accelerations of order 1."""
     rng = np.random.default_rng(1000 + seed)
     for _ in range(count):
         yield (rng.uniform(-np.pi, np.pi, n), *(rng.uniform(-2.0, 2.0, (3, n))))
