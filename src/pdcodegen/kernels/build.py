@@ -34,6 +34,7 @@ from ..control.laws import ControlLaws
 from ..model import recursive
 from ..model.algebras import SXAlgebra
 from ..model.chain import Chain
+from ..model.recursive import Frames
 from ..spec import TIME
 from ..spec import names as reserved
 from . import catalogue
@@ -121,7 +122,7 @@ def build_kernels(laws: ControlLaws) -> KernelSet:
     frames = cheapest_frames(chain, b.alg, column)
     rates = {"dq": column["dq"], "dq_d": column["dq_d"], "ddq_d": column["ddq_d"]}
     parts = {p.name: p for p in catalogue.PARTS}
-    computed = {name: p.recursion(b.alg, frames.value, rates) for name, p in parts.items()}
+    computed = {name: p.recursion(b.alg, frames.frames, rates) for name, p in parts.items()}
     algorithms = dict.fromkeys(parts, frames)
     closed = _closed_form(laws, b.mapping)
     if closed is not None:
@@ -131,7 +132,7 @@ def build_kernels(laws: ControlLaws) -> KernelSet:
         """A part at other rates (a law's), computed the way the kernels compute it."""
         if algorithms[name] is Algorithm.CLOSED:
             return parts[name].closed(closed, v)
-        return parts[name].recursion(b.alg, algorithms[name].value, v)
+        return parts[name].recursion(b.alg, algorithms[name].frames, v)
 
     mass, coriolis, gravity = (computed[k] for k in ("mass_matrix", "coriolis_matrix", "gravity"))
     bias, feedforward = computed["bias"], computed["feedforward"]
@@ -378,13 +379,13 @@ def cheapest_frames(chain: Chain, alg: SXAlgebra, column: dict) -> Algorithm:
     if not recursive.parallel_axes(chain):
         return Algorithm.BODY
 
-    def cost(frames: str) -> int:
+    def cost(frames: Frames) -> int:
         out = recursive.passivity_rnea(
             alg, column["dq"], column["dq_d"], column["ddq_d"], frames=frames
         ) + [e for row in recursive.crba(alg, frames) for e in row]
         return _cost(out, column)
 
-    world = cost(Algorithm.WORLD.value) < cost(Algorithm.BODY.value)
+    world = cost(Frames.WORLD) < cost(Frames.BODY)
     return Algorithm.WORLD if world else Algorithm.BODY
 
 

@@ -8,6 +8,8 @@ from dataclasses import dataclass
 
 import casadi as ca
 
+from ..model.recursive import Frames
+
 
 class Algorithm(enum.Enum):
     """How a part of the kernels (M, C, G, C dq + G, the feed-forward) is computed."""
@@ -15,6 +17,11 @@ class Algorithm(enum.Enum):
     BODY = "body"  # the recursions in body coordinates
     WORLD = "world"  # the recursions in base coordinates (parallel axes: cheaper)
     CLOSED = "closed"  # the factored closed form (`model.factored`)
+
+    @property
+    def frames(self) -> Frames:
+        """The recursions' coordinates (CLOSED has none: it is not a recursion)."""
+        return Frames(self.value)
 
 
 @dataclass(frozen=True)

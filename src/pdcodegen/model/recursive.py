@@ -25,12 +25,21 @@ about its frame origin is (m, h = m c, I_o).
 
 from __future__ import annotations
 
+import enum
 from dataclasses import dataclass
 from numbers import Integral
 
 import sympy as sp
 
 from .chain import Chain
+
+
+class Frames(enum.StrEnum):
+    """The coordinates a recursion works in: each body's own, or the base's (cheaper when the
+    axes are parallel). A str, so callers may still pass "body" / "world"."""
+
+    BODY = "body"
+    WORLD = "world"
 
 # --- scalar arithmetic that skips exact zeros and ones ------------------------------------------
 
@@ -296,7 +305,7 @@ def _motion_cross_force(w, v, n, f):
 
 
 def passivity_rnea(
-    alg: Algebra, dq=None, dq_r=None, ddq_r=None, gravity: bool = True, frames: str = "body"
+    alg: Algebra, dq=None, dq_r=None, ddq_r=None, gravity: bool = True, frames: Frames = Frames.BODY
 ) -> list:
     """M(q) ddq_r + C(q, dq) dq_r (+ G(q)), C Christoffel-consistent; None means zero.
 
@@ -305,7 +314,7 @@ def passivity_rnea(
     or base coordinates (`passivity_rnea_world`, cheaper for long chains with parallel axes);
     the two are the same function of their inputs.
     """
-    run = passivity_rnea_world if frames == "world" else passivity_rnea_body
+    run = passivity_rnea_world if frames == Frames.WORLD else passivity_rnea_body
     tau = run(alg, dq, dq_r, ddq_r, gravity)
     if ddq_r is None or not alg.chain.has_armature:
         return tau
@@ -426,11 +435,11 @@ def _add_bodies(a: _Body, b: _Body) -> _Body:
     )
 
 
-def crba(alg: Algebra, frames: str = "body") -> list[list]:
+def crba(alg: Algebra, frames: Frames = Frames.BODY) -> list[list]:
     """M(q) by the composite-rigid-body algorithm; symmetric by construction (one object per
     pair (i, j)). `frames` as for `passivity_rnea`. The joints' armature is added to the
     diagonal."""
-    mass = crba_world(alg) if frames == "world" else crba_body(alg)
+    mass = crba_world(alg) if frames == Frames.WORLD else crba_body(alg)
     for i, a in enumerate(alg.chain.armature):
         if a != 0:
             mass[i][i] = alg.settle([add(mass[i][i], alg.number(a))])[0]
@@ -684,7 +693,7 @@ def _apply_columns(columns, x):
     return out
 
 
-def gravity(alg: Algebra, frames: str = "body") -> list:
+def gravity(alg: Algebra, frames: Frames = Frames.BODY) -> list:
     """G(q): the joint torques that hold the chain at rest against gravity."""
     return passivity_rnea(alg, gravity=True, frames=frames)
 

@@ -283,7 +283,7 @@ def regressor_function(
     chain: Chain,
     armature: bool | None = None,
     friction: bool | None = None,
-    frames: str = "body",
+    frames: recursive.Frames = recursive.Frames.BODY,
 ) -> ca.Function:
     """Y(q, dq, dq_r, ddq_r) as a CasADi Function `<name>_regressor` (inputs q, dq, dq_r,
     ddq_r, each n; output Y, n x p dense, p = `layout(...).size`) with

@@ -125,7 +125,7 @@ def exact_checks(laws: ControlLaws, algorithms: dict | None = None) -> ExactChec
                 if how is Algorithm.CLOSED:
                     ours = part.closed(factored, rates)
                 else:
-                    ours = part.recursion(alg, how.value, rates)
+                    ours = part.recursion(alg, how.frames, rates)
                 if part.matrix:
                     ours = [e for row in ours for e in row]
                 results[part.name] = compare(ours, [ring(e) for e in part.reference(laws)])
