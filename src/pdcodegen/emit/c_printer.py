@@ -8,25 +8,21 @@ runtime, introspection functions or null-pointer tests to strip, one kernel sign
 variants with `f` literals and functions, and compact code: an intermediate read once is folded
 into its reader (fully parenthesised, so nothing is reordered), and only shared ones get a
 `const` local. A 7-joint arm's kernels are a few thousand lines, not tens of thousands.
+
+The walk of the instruction list and the choice of what gets a name are `printing.CodePrinter`'s,
+shared with the Python printer; this module says how C writes numbers, entries and functions.
 """
 
 from __future__ import annotations
 
 import math
 import struct
-from dataclasses import dataclass
 
-import casadi as ca
-
-from .casadi_kernels import Kernel
-from .printing import BINARY, MATH_CALLS, nonfinite, strip_parentheses
+from .casadi_kernels import Kernel, Port
+from .printing import CodePrinter, nonfinite, strip_parentheses
 
 _MAX_DEPTH = 6  # nesting of a folded expression; deeper ones get a name (readable lines)
 _MAX_TEXT = 90  # characters of a folded expression before it gets a name
-
-_BINARY = BINARY
-_CALLS = {**MATH_CALLS, ca.OP_FABS: "fabs", ca.OP_FMAX: "fmax"}
-
 
 _NONFINITE = {"nan": "NAN", "inf": "INFINITY", "-inf": "(-INFINITY)"}  # <math.h>, float
 
@@ -73,97 +69,42 @@ def c_literal(value: float, real: str) -> str:
     return text
 
 
-@dataclass
-class _Node:
-    op: int
-    operands: tuple[int, ...] = ()
-    text: str = ""  # inputs and constants: their C text
-    uses: int = 0
-    depth: int = 0
-    name: str | None = None
+class CPrinter(CodePrinter):
+    """C99 in `real` (double or float): `c_literal`s, `x[k]` entries, <math.h> functions (the
+    `f` ones in single precision, so nothing is silently evaluated in double)."""
 
-    @property
-    def atomic(self) -> bool:
-        return self.op in (ca.OP_INPUT, ca.OP_CONST)
+    def __init__(self, kernel: Kernel, real: str):
+        self.real = real
+        super().__init__(kernel)
 
+    def literal(self, value: float) -> str:
+        return c_literal(value, self.real)
 
-def _nodes(kernel: Kernel, real: str):
-    function = kernel.function
-    nodes: list[_Node] = []
-    slot: dict[int, int] = {}
-    outputs: list[tuple[int, int, int]] = []  # (output, nonzero, node)
-    for k in range(function.n_instructions()):
-        op = function.instruction_id(k)
-        ins, outs = function.instruction_input(k), function.instruction_output(k)
-        if op == ca.OP_OUTPUT:
-            node = slot[ins[0]]
-            outputs.append((outs[0], outs[1], node))
-            nodes[node].uses += 1
-            continue
-        if op == ca.OP_INPUT:
-            port = kernel.inputs[ins[0]]
-            new = _Node(op, text=port.name if port.scalar else f"{port.name}[{ins[1]}]")
-        elif op == ca.OP_CONST:
-            value = float(function.instruction_constant(k))
-            literal = c_literal(value, real)
-            atomic = value >= 0 or literal.startswith("(")
-            new = _Node(op, text=literal if atomic else f"({literal})")
-        else:
-            if not (op in _BINARY or op in _CALLS or op in _UNARY):
-                raise ValueError(f"no C printing for CasADi operation {op}")
-            operands = tuple(slot[i] for i in ins)
-            new = _Node(op, operands)
-            for i in operands * (2 if op == ca.OP_SQ else 1):  # x*x reads x twice
-                nodes[i].uses += 1
-        slot[outs[0]] = len(nodes)
-        nodes.append(new)
-    return nodes, outputs
+    def input_entry(self, port: Port, entry: int) -> str:
+        return port.name if port.scalar else f"{port.name}[{entry}]"
 
-
-_UNARY = {
-    ca.OP_NEG: "(-{0})",
-    ca.OP_SQ: "({0} * {0})",
-    ca.OP_TWICE: "({two} * {0})",
-    ca.OP_INV: "({one} / {0})",
-    ca.OP_ASSIGN: "{0}",
-}
-
-
-def _template(op: int, real: str) -> str:
-    if op in _BINARY:
-        return "({0} " + _BINARY[op] + " {1})"
-    if op in _CALLS:
-        name = _CALLS[op] + ("f" if real == "float" else "")
-        return name + ("({0}, {1})" if op in (ca.OP_POW, ca.OP_CONSTPOW, ca.OP_FMAX) else "({0})")
-    return _UNARY[op].replace("{two}", c_literal(2.0, real)).replace("{one}", c_literal(1.0, real))
+    def function(self, name: str) -> str:
+        return name + ("f" if self.real == "float" else "")
 
 
 def kernel_body(kernel: Kernel, real: str) -> list[str]:
-    """The statements of the kernel's C function, indented, in evaluation order."""
-    nodes, outputs = _nodes(kernel, real)
+    """The statements of the kernel's C function, indented, in evaluation order: a `const`
+    local per named intermediate (w0, w1, ... in order), then the output entries."""
+    printer = CPrinter(kernel, real)
     lines: list[str] = []
-    counter = 0
-    for node in nodes:
-        if node.atomic:
-            continue
-        parts = [nodes[i].name or nodes[i].text for i in node.operands]
-        node.text = _template(node.op, real).format(*parts)
-        node.depth = 1 + max((nodes[i].depth for i in node.operands), default=0)
-        if node.uses > 1 or node.depth >= _MAX_DEPTH or len(node.text) > _MAX_TEXT:
-            node.name = f"w{counter}"
-            counter += 1
-            lines.append(f"  const {real} {node.name} = {strip_parentheses(node.text)};")
-            node.depth = 0
-    read = set()
-    for node in nodes:
-        if node.op == ca.OP_INPUT and node.uses:
-            read.add(node.text.split("[")[0])
-    for output, nonzero, index in outputs:
-        node = nodes[index]
-        value = node.name or node.text
-        lines.append(f"  {kernel.outputs[output].name}[{nonzero}] = {strip_parentheses(value)};")
-    unused = [p.name for p in kernel.inputs if p.name not in read]
+
+    def assign(i: int, expression: str) -> str:
+        name = f"w{len(lines)}"
+        lines.append(f"  const {real} {name} = {strip_parentheses(expression)};")
+        return name
+
+    text = printer.fold(_MAX_DEPTH, _MAX_TEXT, assign).text
+    for output in printer.instructions.outputs:
+        value = strip_parentheses(text[output.node])
+        lines.append(f"  {kernel.outputs[output.port].name}[{output.entry}] = {value};")
+    read = printer.instructions.ports_read
     # an input the result does not depend on (a one-link arm's M reads no q) is said to be so
+    unused = [p.name for k, p in enumerate(kernel.inputs) if k not in read]
     return [f"  (void){name};" for name in unused] + lines
 
 

@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import heapq
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import casadi as ca
 
@@ -40,101 +40,55 @@ from ..control.laws import ControlLaws
 from ..safe_text import Code
 from ..templating import preamble, render
 from .casadi_kernels import Kernel, Port
-from .printing import BINARY, MATH_CALLS, nonfinite, strip_parentheses
+from .printing import CodePrinter, nonfinite, strip_parentheses
 
 _MAX_DEPTH = 24  # nesting of folded expressions; CPython's parser refuses about 200
 
-_BINARY = BINARY
-_COMMUTATIVE = {ca.OP_ADD, ca.OP_MUL}  # a op b == b op a, bit for bit, in IEEE arithmetic
-_CALLS = {**MATH_CALLS, ca.OP_FABS: "abs", ca.OP_FMAX: "max"}
-_BUILTINS = {"abs", "max"}
 # The function each printing calls: `math`'s (imported as _sin, ...) for one state, numpy's for
-# batches. `abs` is the builtin, which serves floats and arrays alike, so nothing is imported.
-# `max` is the builtin too: the kernels only take fmax(floor, x) with the constant floor first,
-# and max(floor, nan) is the floor, as C's fmax and numpy's fmax give.
-_SINGLE = {name: f"_{name}" for name in _CALLS.values()} | {"abs": "abs", "max": "max"}
-_BATCH = {name: f"_np.{name}" for name in _CALLS.values()} | {
-    "atan": "_np.arctan",
-    "pow": "_np.power",
-    "abs": "abs",
-    "max": "_np.fmax",
-}
-_SIMPLE = {
-    ca.OP_NEG: "(-{0})",
-    ca.OP_SQ: "({0} * {0})",
-    ca.OP_TWICE: "(2.0 * {0})",
-    ca.OP_INV: "(1.0 / {0})",
-    ca.OP_ASSIGN: "{0}",
-}
+# batches. |x| is the builtin abs, which serves floats and arrays alike, so nothing is imported.
+# fmax is the builtin max for one state: the kernels only take fmax(floor, x) with the constant
+# floor first, and max(floor, nan) is the floor, as C's fmax and numpy's fmax give.
+_BUILTINS = {"fabs": "abs", "fmax": "max"}
+_NUMPY = {"fabs": "abs", "fmax": "_np.fmax", "atan": "_np.arctan", "pow": "_np.power"}
 
 
-@dataclass
-class _Node:
-    op: int
-    operands: tuple[int, ...] = ()
-    text: str = ""  # of an input or a constant
-    uses: int = 0
-    name: str | None = None  # of an assigned intermediate; "" until it is chosen
-    depth: int = 0  # nesting of the folded expression
-    reads: set[int] = field(default_factory=set)  # assigned nodes its folded expression reads
-    calls: frozenset[str] = frozenset()  # what it takes from `math`: functions, nan, inf
+def _single(name: str) -> str:
+    return _BUILTINS.get(name, f"_{name}")
 
-    @property
-    def atomic(self) -> bool:
-        return self.op in (ca.OP_INPUT, ca.OP_CONST)
+
+def _batch(name: str) -> str:
+    return _NUMPY.get(name, f"_np.{name}")
 
 
 def _input_name(port: Port, nz: int) -> str:
     return port.name if port.scalar else f"{port.name}{nz + 1}"
 
 
-def _nodes(kernel: Kernel):
-    """SSA nodes of the instruction list (CasADi reuses work slots); the node of each output."""
-    f = kernel.function
-    nodes: list[_Node] = []
-    slot: dict[int, int] = {}
-    outputs: dict[tuple[int, int], int] = {}
-    for k in range(f.n_instructions()):
-        op = f.instruction_id(k)
-        ins, outs = f.instruction_input(k), f.instruction_output(k)
-        if op == ca.OP_OUTPUT:
-            outputs[(outs[0], outs[1])] = slot[ins[0]]
-            nodes[slot[ins[0]]].uses += 1
-            continue
-        if op == ca.OP_INPUT:
-            node = _Node(op, text=_input_name(kernel.inputs[ins[0]], ins[1]))
-        elif op == ca.OP_CONST:
-            value = float(f.instruction_constant(k))
-            special = nonfinite(value)
-            if special is not None:  # math.nan / math.inf, imported as _nan / _inf
-                name = special.lstrip("-")
-                text = f"_{name}" if special[0] != "-" else f"(-_{name})"
-                node = _Node(op, text=text, calls=frozenset({name}))
-            else:
-                text = repr(value)
-                node = _Node(op, text=text if value >= 0 else f"({text})")
-        else:
-            if not (op in _BINARY or op in _CALLS or op in _SIMPLE):
-                raise ValueError(f"no Python printing for CasADi operation {op}")
-            operands = tuple(slot[i] for i in ins)
-            called = {_CALLS[op]} - _BUILTINS if op in _CALLS else set()
-            node = _Node(op, operands, calls=frozenset(called))
-            # x*x reads its operand twice, so a square's operand must be a name or a literal
-            for i in operands * (2 if op == ca.OP_SQ else 1):
-                nodes[i].uses += 1
-        slot[outs[0]] = len(nodes)
-        nodes.append(node)
-    return nodes, outputs
+class PythonPrinter(CodePrinter):
+    """Python for one state: `repr` literals (math.nan and math.inf as _nan, _inf), one argument
+    per input entry (q1, q2, ...), `math`'s functions."""
 
+    def literal(self, value: float) -> str:
+        special = nonfinite(value)
+        if special is not None:  # math.nan / math.inf, imported as _nan / _inf
+            return "-_inf" if special == "-inf" else f"_{special}"
+        return repr(value)
 
-def _template(op: int, functions: dict[str, str]) -> str:
-    """The operation as a format string over its operands, calling `functions`."""
-    if op in _BINARY:
-        return "({0} " + _BINARY[op] + " {1})"
-    if op in _CALLS:
-        binary = _CALLS[op] in ("pow", "max")
-        return functions[_CALLS[op]] + ("({0}, {1})" if binary else "({0})")
-    return _SIMPLE[op]
+    def input_entry(self, port: Port, entry: int) -> str:
+        return _input_name(port, entry)
+
+    def function(self, name: str) -> str:
+        return _single(name)
+
+    def imports(self) -> list[str]:
+        """What the single-state printing takes from `math`: its functions and nan, inf."""
+        called = set()
+        for node in self.nodes:
+            if not node.atomic and node.operation.function is not None:
+                called.add(node.operation.function)
+            elif node.port < 0 and node.atomic and nonfinite(node.value) is not None:
+                called.add(nonfinite(node.value).lstrip("-"))
+        return sorted(called - set(_BUILTINS))
 
 
 @dataclass
@@ -155,58 +109,57 @@ def python_function_body(kernel: Kernel) -> PythonBody:
     order; the others are folded into their consumer. Each assignment takes the lowest-numbered
     name whose value is dead by then, so a batch keeps only the arrays it will still read.
     """
-    nodes, outputs = _nodes(kernel)
-    reads: dict[int, list[int]] = {}  # each assigned node: the assigned nodes its expression reads
+    printer = PythonPrinter(kernel)
+    nodes = printer.nodes
+    named = printer.fold(_MAX_DEPTH).named  # first the choice: the names depend on the reads
+    is_named = set(named)
+    reach: list[frozenset[int]] = [frozenset()] * len(nodes)  # named nodes an expression reads
+    reads: dict[int, list[int]] = {}  # each named node: the named nodes its expression reads
     for index, node in enumerate(nodes):
         if node.atomic:
             continue
-        node.depth = 1 + max(nodes[i].depth for i in node.operands)
-        node.reads = set().union(*(nodes[i].reads for i in node.operands))
-        node.calls = node.calls.union(*(nodes[i].calls for i in node.operands))
-        if node.uses > 1 or node.depth >= _MAX_DEPTH:
-            reads[index] = sorted(node.reads)
-            node.reads, node.depth, node.name = {index}, 0, ""
-    entries = [outputs[(o, nz)] for o, port in enumerate(kernel.outputs) for nz in range(port.size)]
-    kept = set().union(*(nodes[i].reads for i in entries))  # read by the return
-    last_read = {i: step for step, target in enumerate(reads) for i in reads[target]}
+        reach[index] = frozenset().union(*(reach[k] for k in node.operands))
+        if index in is_named:
+            reads[index] = sorted(reach[index])
+            reach[index] = frozenset({index})
+    where = printer.instructions.output_nodes()
+    entries = [where[(o, nz)] for o, port in enumerate(kernel.outputs) for nz in range(port.size)]
+    kept = frozenset().union(*(reach[i] for i in entries))  # read by the return
+    last_read = {i: step for step, target in enumerate(named) for i in reads[target]}
+    step_of = {target: step for step, target in enumerate(named)}
+    number: dict[int, int] = {}  # each named node: the number of its name w<k>
     free: list[int] = []  # numbers of the names whose value is dead
     count = 0
     lines: list[str] = []
-    batch = _BatchPrinter(nodes)
-    for step, target in enumerate(reads):
+    batch = _BatchPrinter(printer)
+
+    def assign(target: int, expression: str) -> str:
+        nonlocal count
+        step = step_of[target]
         for i in reads[target]:  # read here for the last time: the name is free for the target
             if last_read[i] == step and i not in kept:
-                heapq.heappush(free, int(nodes[i].name[1:]))
+                heapq.heappush(free, number[i])
         if free:
-            number = heapq.heappop(free)
+            number[target] = heapq.heappop(free)
         else:
-            number, count = count, count + 1
+            number[target], count = count, count + 1
+        name = f"w{number[target]}"
         # printed before the target takes its name, which may be that of a value read here
-        lines.append(f"w{number} = {strip_parentheses(_nested(nodes, target, _SINGLE, root=True))}")
-        batch.assign(f"w{number}", target)
-        nodes[target].name = f"w{number}"
+        lines.append(f"{name} = {strip_parentheses(expression)}")
+        batch.assign(name, target)
+        batch.names[target] = name
         if target not in last_read and target not in kept:
-            heapq.heappush(free, number)  # never read
+            heapq.heappush(free, number[target])  # never read
+        return name
+
+    text = printer.fold(_MAX_DEPTH, assign=assign).text
     results, offset = [], 0
     for port in kernel.outputs:
         part = entries[offset : offset + port.size]
-        results.append([strip_parentheses(_nested(nodes, i, _SINGLE)) for i in part])
+        results.append([strip_parentheses(text[i]) for i in part])
         offset += port.size
     batch_results = [batch.result(i) for i in entries]
-    called = set().union(*(nodes[i].calls for i in [*reads, *entries]))
-    return PythonBody(lines, results, batch.lines, batch_results, sorted(called))
-
-
-def _nested(nodes: list[_Node], i: int, functions: dict[str, str], root: bool = False) -> str:
-    """The folded expression of node i, over names and literals (its own name unless root)."""
-    node = nodes[i]
-    if node.atomic:
-        return node.text
-    if node.name and not root:
-        return node.name
-    return _template(node.op, functions).format(
-        *(_nested(nodes, k, functions) for k in node.operands)
-    )
+    return PythonBody(lines, results, batch.lines, batch_results, printer.imports())
 
 
 class _BatchPrinter:
@@ -219,8 +172,9 @@ class _BatchPrinter:
     floats, which `+=` simply replaces.
     """
 
-    def __init__(self, nodes: list[_Node]):
-        self.nodes = nodes
+    def __init__(self, printer: PythonPrinter):
+        self.printer = printer
+        self.names: list[str | None] = [None] * len(printer.nodes)  # of the named nodes
         self.lines: list[str] = []
         self._free: list[int] = []  # numbers of the temporaries free for a new value
         self._count = 0
@@ -244,23 +198,25 @@ class _BatchPrinter:
         return value
 
     def _value(self, i: int, root: bool = False) -> str:
-        node = self.nodes[i]
+        node = self.printer.nodes[i]
         if node.atomic:
-            return node.text
-        if node.name and not root:
-            return node.name
+            return self.printer.atoms[i]
+        if self.names[i] and not root:
+            return self.names[i]
         if node.op == ca.OP_ASSIGN:
             return self._value(node.operands[0])
         operands = [self._value(k) for k in node.operands]
-        if node.op in _BINARY or node.op == ca.OP_TWICE:
-            a, b = operands if node.op != ca.OP_TWICE else (operands[0], "2.0")
-            symbol = _BINARY.get(node.op, "*")
+        infix, commutative, pair = node.operation.infix, node.operation.commutative, operands
+        if node.op == ca.OP_TWICE:  # 2x as x * 2.0: updated in place like a product
+            infix, commutative, pair = "*", True, [operands[0], self.printer.constant(2.0)]
+        if infix is not None:
+            a, b = pair
             if a in self._fresh:
-                self.lines.append(f"{a} {symbol}= {b}")
+                self.lines.append(f"{a} {infix}= {b}")
                 self._release(b)
                 return a
-            if b in self._fresh and (node.op in _COMMUTATIVE or node.op == ca.OP_TWICE):
-                self.lines.append(f"{b} {symbol}= {a}")
+            if b in self._fresh and commutative:
+                self.lines.append(f"{b} {infix}= {a}")
                 return b
         for value in operands:
             self._release(value)
@@ -269,7 +225,7 @@ class _BatchPrinter:
         else:
             number, self._count = self._count, self._count + 1
         temporary = f"t{number}"
-        value = strip_parentheses(_template(node.op, _BATCH).format(*operands))
+        value = strip_parentheses(self.printer.expression(i, operands, _batch))
         self.lines.append(f"{temporary} = {value}")
         self._fresh.add(temporary)
         return temporary
