@@ -109,7 +109,8 @@ def _c(kernel: Kernel, real: str, folder):
     )
     extra = STRICT_FLOAT if real == "float" else []
     library = shared_library(compile_object(folder, source.stem, extra))
-    ctype, dtype = (ctypes.c_double, np.float64) if real == "double" else (ctypes.c_float, np.float32)
+    double = real == "double"
+    ctype, dtype = (ctypes.c_double, np.float64) if double else (ctypes.c_float, np.float32)
     pointer = ctypes.POINTER(ctype)
     library.run.argtypes = [pointer, ctype, pointer, pointer]
     size = kernel.outputs[0].size
@@ -305,7 +306,8 @@ def test_constants_negative_and_non_finite(tmp_path):
     c_double, c_text = _c(kernel, "double", tmp_path)
     c_float, float_text = _c(kernel, "float", tmp_path)
     assert "(-1.5) * x[0]" in c_text and "((double)NAN)" in c_text
-    assert "y[3] = -INFINITY;" in float_text and "3e-300" not in float_text  # 0.0f: what float makes
+    # a product below float's range is 0.0f, what float makes of it
+    assert "y[3] = -INFINITY;" in float_text and "3e-300" not in float_text
     for state in _states(3)[:30]:
         expected = _casadi(function, state)
         assert np.array_equal(np.array(single(*state.tolist())), expected, equal_nan=True)
