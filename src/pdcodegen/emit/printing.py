@@ -38,7 +38,8 @@ class Folding:
 
 
 class CodePrinter:
-    """One kernel's instruction list, printed in the language a subclass defines."""
+    """One kernel's instruction list, printed in the language a subclass defines (a subclass
+    sets what its hooks need before calling this `__init__`, which prints the atoms)."""
 
     def __init__(self, kernel: Kernel):
         self.kernel = kernel

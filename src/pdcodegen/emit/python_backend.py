@@ -1,6 +1,7 @@
 """Python back end: the CasADi kernels as straight-line Python, rendered into `<name>.py`.
 
-The module is printed by walking each CasADi Function's instruction list rather than by a second
+The module is printed from each CasADi Function's instruction list (`walker`, `printing`: the
+walk and the choice of named intermediates are shared with the C printer) rather than by a second
 SymPy `cse` + printer: the instructions are the very computation CasADi turned into the C kernels
 (same common subexpressions, same operation order, same constants), so C and Python can only
 differ by the compiler's and the interpreter's rounding of identical IEEE operations, and there is
@@ -84,11 +85,11 @@ class PythonPrinter(CodePrinter):
         """What the single-state printing takes from `math`: its functions and nan, inf."""
         called = set()
         for node in self.nodes:
-            if not node.atomic and node.operation.function is not None:
-                called.add(node.operation.function)
-            elif node.port < 0 and node.atomic and nonfinite(node.value) is not None:
-                called.add(nonfinite(node.value).lstrip("-"))
-        return sorted(called - set(_BUILTINS))
+            if node.op == ca.OP_CONST:
+                called.add((nonfinite(node.value) or "").lstrip("-"))
+            elif not node.atomic:
+                called.add(node.operation.function or "")
+        return sorted(called - set(_BUILTINS) - {""})
 
 
 @dataclass
