@@ -308,6 +308,10 @@ def test_constants_negative_and_non_finite(tmp_path):
     assert "(-1.5) * x[0]" in c_text and "((double)NAN)" in c_text
     # a product below float's range is 0.0f, what float makes of it
     assert "y[3] = -INFINITY;" in float_text and "3e-300" not in float_text
+    # the rule is the text's, not the value's: -0.0 is an operand in parentheses too
+    assert python_backend.PythonPrinter(kernel).constant(-0.0) == "(-0.0)"
+    assert c_printer.CPrinter(kernel, "float").constant(-0.0) == "(-0.0f)"
+    assert c_printer.CPrinter(kernel, "double").constant(math.nan) == "((double)NAN)"
     for state in _states(3)[:30]:
         expected = _casadi(function, state)
         assert np.array_equal(np.array(single(*state.tolist())), expected, equal_nan=True)
