@@ -424,7 +424,7 @@ def _exact_verdict(claim: KernelClaim, exact, n: int):
         # printed from a SymPy expression itself (friction): exact whatever the size of the
         # closed form, which it does not use
         return True
-    if exact.skipped is not None:
+    if exact.skipped is not None or not claim.parts:  # no part: nothing exact to cite
         return None
     parts = [exact.results.get(name) for name in claim.parts]
     bad = next((p for p in parts if p is not True), None)
