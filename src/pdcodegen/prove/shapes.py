@@ -9,61 +9,32 @@ exact numbers a reader can check.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import sympy as sp
 
-from ..control.gain_shapes import GainShape
+from ..control.gain_shapes import GAIN, PARAM, GainShape, ShapeIntegral, U, generic_gain
+from ..control.gain_shapes import integral as closed_form_integral
 from .budget import call_budget
 
-U = sp.Symbol("u", positive=True)
-GAIN = sp.Symbol("K", positive=True)
-PARAM = sp.Symbol("a", positive=True)
-_S = sp.Symbol("s", positive=True)
 _GRID = tuple(sp.Rational(2) ** k for k in range(-6, 11)) + (sp.Rational(3, 2), sp.Rational(3))
 
 
-@dataclass(frozen=True)
-class ShapeIntegral:
-    """Closed form of eq. (14)'s integral on both half-lines, and whether d/dx gives x k(x)."""
-
-    positive_branch: sp.Expr  # F_+(u)
-    negative_branch: sp.Expr  # F_-(u)
-    derivative_checked: bool  # F_+'(u) = u k(u) and F_-'(u) = u k(-u), exactly
-
-    @property
-    @call_budget("the symmetry check of a gain shape's integral")
-    def even(self) -> bool:
-        return sp.simplify(self.positive_branch - self.negative_branch) == 0
-
-    def at(self, x: sp.Expr, gain: sp.Expr, parameter: sp.Expr) -> sp.Expr:
-        """int_0^x s k(s) ds for a real x, with the shape's K and a replaced."""
-        values = {GAIN: gain, PARAM: parameter}
-        plus = self.positive_branch.xreplace(values)
-        minus = self.negative_branch.xreplace(values)
-        if self.even:
-            return plus.xreplace({U: sp.Abs(x)})
-        return sp.Piecewise((plus.xreplace({U: x}), x >= 0), (minus.xreplace({U: -x}), True))
-
-
 def gain(shape: GainShape, x: sp.Expr) -> sp.Expr:
-    return shape.gain(x, GAIN, PARAM)
-
-
-def tidy(expr: sp.Expr) -> sp.Expr:
-    """Split logarithms and take out common factors: K(u + a log(a) - a log(a + u))."""
-    return sp.factor_terms(sp.expand(sp.expand_log(expr, force=True)))
+    return generic_gain(shape, x)
 
 
 @call_budget("the integral of a gain shape")
 def integral(shape: GainShape) -> ShapeIntegral:
-    plus = tidy(sp.integrate(_S * gain(shape, _S), (_S, 0, U)))
-    minus = tidy(sp.integrate(_S * gain(shape, -_S), (_S, 0, U)))
+    """The control stage's closed form (`control.gain_shapes.integral`), checked: its derivative
+    is x k(x) on both half-lines, exactly."""
+    closed = closed_form_integral(shape)
+    plus, minus = closed.positive_branch, closed.negative_branch
     checked = (
         sp.simplify(sp.diff(plus, U) - U * gain(shape, U)) == 0
         and sp.simplify(sp.diff(minus, U) - U * gain(shape, -U)) == 0
     )
-    return ShapeIntegral(plus, minus, checked)
+    return replace(closed, derivative_checked=checked)
 
 
 def _negative_at(expr: sp.Expr) -> sp.Expr | None:

@@ -6,7 +6,10 @@
   step (zero-order hold), as firmware runs it (`csim/closed_loop_rk4.c`).
 
 Both use the code pdcodegen emits, never the SymPy expressions, so a simulation also tests the
-product. With `torque_limits` in the spec the plant of both paths receives the law's torque
+product. Every law of the control stage (`ControlLaws.laws`) is a `--controller` choice; both
+paths call its generated function through one argument table (`law_table`), and its gains come
+from the spec's `controller.<name>` or, where the spec gives none, from the law's own
+`default_gains`. With `torque_limits` in the spec the plant of both paths receives the law's torque
 clamped by the generated `saturate` (as firmware applies it) unless saturation is turned off;
 every interval in which the law asks for more than a limit is reported. The generated code and
 its compiled C come from the user cache (`cache`) when an intact entry for the spec exists.
@@ -26,16 +29,18 @@ from enum import Enum
 from pathlib import Path
 
 import numpy as np
-import sympy as sp
 from scipy.integrate import solve_ivp
 
+from ..control import pdplus
+from ..control.law import ControlLaw
 from ..control.laws import ControlLaws
 from ..errors import PdcodegenError, SpecError
-from ..prove import shapes
 from ..safe_text import visible
+from . import law_table
+from .lyapunov import lyapunov_of
 
 SETTLING_THRESHOLD = 1e-3  # rad (or m): the issue's definition of "converged"
-CONTROLLERS = ("linear", "nonlinear")
+ADAPTIVE = "adaptive"  # the `--controller` of the payload scenario (`adaptive`), not a law
 # what the sampled controller drives: pdcodegen's own plant (the generated forward dynamics
 # under RK4) or MuJoCo's model of the same robot file (simulate/mujoco_plant.py)
 PLANTS = ("pdcodegen", "mujoco")
@@ -52,18 +57,75 @@ LYAPUNOV_RELATIVE_TOLERANCE = 1e-6
 # far more means the gains make the loop stiff, where an explicit integrator would take hours.
 MAX_RHS_PER_SAMPLE = 50
 PER_JOINT_KEYS = ("settling_time", "peak_error", "rms_error", "peak_torque")
+# the keys about V along the reference run: null for a law without a V (`lyapunov`)
+LYAPUNOV_KEYS = (
+    "lyapunov_initial",
+    "lyapunov_final",
+    "lyapunov_max_increase",
+    "lyapunov_tolerance",
+    "lyapunov_max_relative_increase",
+    "lyapunov_relative_tolerance",
+    "lyapunov_round_off",
+    "lyapunov_verdict",
+    "lyapunov_nonincreasing",
+)
 
 
 class SimulationError(PdcodegenError):
     """The generated code could not be built or run."""
 
 
+def controller_choices(laws: ControlLaws) -> tuple[str, ...]:
+    """What `simulate --controller` takes for this spec: every law, and the adaptive scenario
+    when the spec has `controller.adaptive`."""
+    return laws.names + ((ADAPTIVE,) if laws.adaptive is not None else ())
+
+
+def check_controller(laws: ControlLaws, controller: str) -> None:
+    """Refuse a controller the spec's laws do not have, listing the choices (bad input)."""
+    choices = controller_choices(laws)
+    if controller not in choices:
+        raise SpecError(
+            laws.spec.path,
+            "controller",
+            f"has no law {visible(controller)!r} for `simulate --controller`: the choices are "
+            + ", ".join(choices),
+        )
+
+
+class GainSource(Enum):
+    """Where a run's gains came from (metrics.json `gains_source`)."""
+
+    SPEC = "spec"  # the spec's controller.<law>
+    DEFAULT = "default"  # the law's `default_gains` (the spec gives none for the law)
+
+
 @dataclass(frozen=True)
 class Gains:
-    kp: tuple[float, ...]
-    kv: tuple[float, ...]
-    alpha: tuple[float, ...]
-    beta: tuple[float, ...]
+    """One law's gains for a run: argument -> per-joint floats for each of the law's
+    `gain_arguments`, and where they came from."""
+
+    law: ControlLaw
+    values: dict[str, tuple[float, ...]]
+    source: GainSource = GainSource.SPEC
+
+    def __getitem__(self, argument: str) -> tuple[float, ...]:
+        return self.values[argument]
+
+    @property
+    def arrays(self) -> list[tuple[float, ...]]:
+        """The per-joint arrays in the law's `gain_arguments` order (the C driver's)."""
+        return [self.values[a] for a in self.law.gain_arguments]
+
+    def metrics(self) -> dict:
+        """What metrics.json records of them."""
+        out = {
+            "gains": {a: list(v) for a, v in self.values.items()},
+            "gains_source": self.source.value,
+        }
+        if self.source is GainSource.DEFAULT:
+            out["gains_default_rule"] = self.law.default_gains_text
+        return out
 
 
 @dataclass
@@ -116,6 +178,10 @@ class GeneratedCode:
     module: object
     library: ctypes.CDLL | None
     folder: Path
+    law_names: tuple[str, ...] = ()  # the laws of the C driver's `pdc_law`, by index
+
+    def law_index(self, law: ControlLaw) -> int:
+        return self.law_names.index(law.name)
 
 
 def _float(value, where: str, spec_path: str) -> float:
@@ -127,32 +193,47 @@ def _float(value, where: str, spec_path: str) -> float:
         ) from None
 
 
-def spec_gains(laws: ControlLaws, controller: str) -> Gains:
+def spec_gains(laws: ControlLaws, controller: str, mass_diagonal=None) -> Gains:
+    """The law's gains: the spec's `controller.<name>`, else the law's `default_gains`.
+
+    `mass_diagonal`: a function giving the diagonal of M at the simulation's q0, for defaults
+    that need it (computed torque's kp_i / M_ii(q0)); the generated mass_matrix evaluates it."""
     spec = laws.spec
+    law = laws.law(controller)
     g = spec.controllers.get(controller)
-    if g is None:
+    n = spec.ndof
+    values = spec.numeric_parameters
+
+    def vec(v, where):
+        if v is None:
+            return (1.0,) * n  # alpha/beta of a shape without a parameter: unused
+        return tuple(
+            _float(x.xreplace(values), f"{where}[{i}]", spec.path) for i, x in enumerate(v)
+        )
+
+    if g is not None:
+        where = f"controller.{controller}"
+        return Gains(law, {a: vec(getattr(g, a, None), f"{where}.{a}") for a in law.gain_arguments})
+    # the built-in default gains are derived from linear PD+'s (control/computed_torque.py,
+    # control/pd_gravity.py): the comparison runs each law at the stiffness PD+ is given
+    base = spec.controllers.get(pdplus.LINEAR)
+    if law.default_gains is None or base is None:
+        also = (
+            f", or controller.{pdplus.LINEAR}'s for its defaults ({law.default_gains_text})"
+            if law.default_gains is not None
+            else ""
+        )
         raise SpecError(
             spec.path,
             f"controller.{controller}",
-            f"missing: `simulate --controller {controller}` needs these gains",
+            f"missing: `simulate --controller {controller}` needs these gains{also}",
         )
-    n = spec.ndof
-    where = f"controller.{controller}"
-    values = spec.numeric_parameters
-
-    def vec(v, key):
-        if v is None:
-            return (1.0,) * n  # alpha/beta are unused by the linear law
-        return tuple(
-            _float(x.xreplace(values), f"{where}.{key}[{i}]", spec.path) for i, x in enumerate(v)
-        )
-
-    return Gains(
-        kp=vec(g.kp, "kp"),
-        kv=vec(g.kv, "kv"),
-        alpha=vec(g.alpha, "alpha"),
-        beta=vec(g.beta, "beta"),
-    )
+    where = f"controller.{pdplus.LINEAR}"
+    linear = {a: vec(getattr(base, a), f"{where}.{a}") for a in ("kp", "kv")}
+    if mass_diagonal is None:
+        raise SimulationError(f"the default gains of {law.name} need M(q0): no mass_diagonal")
+    defaults = law.default_gains(linear, tuple(float(m) for m in mass_diagonal()))
+    return Gains(law, {a: tuple(defaults[a]) for a in law.gain_arguments}, GainSource.DEFAULT)
 
 
 def build_generated(laws: ControlLaws, folder: Path, with_c: bool = True) -> GeneratedCode:
@@ -164,8 +245,11 @@ def build_generated(laws: ControlLaws, folder: Path, with_c: bool = True) -> Gen
     for filename, text in emit_code(laws, precision="double").items():
         (folder / filename).write_text(text, encoding="utf-8")
     module = _import_module(folder / f"{spec.name}.py", f"pdcodegen_generated_{spec.name}")
-    library = _compile_closed_loop(folder, spec.name, spec.ndof) if with_c else None
-    return GeneratedCode(spec.name, spec.ndof, module, library, folder)
+    library = None
+    if with_c:
+        (folder / law_table.HEADER).write_text(law_table.c_law_header(laws.laws), encoding="utf-8")
+        library = _compile_closed_loop(folder, spec.name, spec.ndof)
+    return GeneratedCode(spec.name, spec.ndof, module, library, folder, laws.names)
 
 
 def _library_name(name: str) -> str:
@@ -183,6 +267,9 @@ def kernel_cache_key(laws: ControlLaws, with_c: bool) -> dict:
         "spec_file": Path(spec.path).name,  # the generated preambles name it
         "precision": "double",
         "c": compiler_identity() if with_c else None,
+        # the law table compiled into the C driver: the laws of this run's control stage
+        "laws": list(laws.names),
+        "laws_header_sha256": law_table.header_sha256(laws.laws) if with_c else None,
     }
 
 
@@ -202,7 +289,7 @@ def load_generated(laws: ControlLaws, folder: Path, with_c: bool = True, cache=N
             (folder / filename).write_bytes(data)
         module = _import_module(folder / f"{spec.name}.py", f"pdcodegen_generated_{spec.name}")
         library = _load_library(folder / _library_name(spec.name)) if with_c else None
-        return GeneratedCode(spec.name, spec.ndof, module, library, folder), True
+        return GeneratedCode(spec.name, spec.ndof, module, library, folder, laws.names), True
     code = build_generated(laws, folder, with_c)
     names = [f"{spec.name}.py", f"{spec.name}.c", f"{spec.name}.h"]
     names += [_library_name(spec.name)] if with_c else []
@@ -259,6 +346,7 @@ def _load_library(library: Path) -> ctypes.CDLL:
     lib = ctypes.CDLL(str(library))
     dbl = ctypes.POINTER(ctypes.c_double)
     lib.pdcodegen_closed_loop.restype = ctypes.c_long
+    gains = ctypes.POINTER(dbl)  # the law's per-joint gain arrays, in gain_arguments order
     lib.pdcodegen_closed_loop.argtypes = [
         ctypes.c_int,
         ctypes.c_int,
@@ -266,16 +354,24 @@ def _load_library(library: Path) -> ctypes.CDLL:
         ctypes.c_long,
         ctypes.c_double,
         dbl,
-        dbl,
-        dbl,
-        dbl,
-        dbl,
+        gains,
         ctypes.c_long,
         dbl,
     ]
-    lib.pdcodegen_control.restype = None
-    lib.pdcodegen_control.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_double] + [dbl] * 9
+    lib.pdcodegen_control.restype = ctypes.c_int
+    lib.pdcodegen_control.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_double, dbl, gains]
+    lib.pdcodegen_control.argtypes += [dbl] * 4
     return lib
+
+
+def c_gain_arrays(gains: Gains):
+    """The law's gains as the C driver takes them: an array of pointers to per-joint arrays.
+    Returns (the array, the arrays it points to: keep them alive while C reads them)."""
+    dbl = ctypes.POINTER(ctypes.c_double)
+    arrays = [(ctypes.c_double * len(v))(*v) for v in gains.arrays]
+    count = max(1, len(arrays))
+    pointers = (dbl * count)(*[ctypes.cast(a, dbl) for a in arrays])
+    return pointers, arrays
 
 
 def _time_grid(t_final: float, rate_hz: float) -> tuple[int, np.ndarray]:
@@ -285,10 +381,8 @@ def _time_grid(t_final: float, rate_hz: float) -> tuple[int, np.ndarray]:
     return steps, np.arange(steps + 1) / rate_hz
 
 
-def _law_torque(m, controller: str, gains: Gains, q, dq, qd, dqd, ddqd):
-    if controller == "linear":
-        return m.pdplus_linear(q, dq, qd, dqd, ddqd, gains.kp, gains.kv)
-    return m.pdplus_nonlinear(q, dq, qd, dqd, ddqd, gains.kp, gains.kv, gains.alpha, gains.beta)
+def _law_torque(m, gains: Gains, q, dq, qd, dqd, ddqd):
+    return law_table.python_torque(m, gains.law, gains.values, q, dq, qd, dqd, ddqd)
 
 
 def simulate_python(
@@ -309,9 +403,8 @@ def simulate_python(
     """
     m = code.module
     n = code.ndof
-    gain_args = {"kp": gains.kp, "kv": gains.kv}
-    if controller == "nonlinear":
-        gain_args.update(alpha=gains.alpha, beta=gains.beta)
+    gain_args = dict(gains.values)
+    controller = gains.law.name
     t_final = float(t_grid[-1])
     progress = _Progress(log, t_final)
     budget = [MAX_RHS_PER_SAMPLE * len(t_grid)]
@@ -327,7 +420,7 @@ def simulate_python(
         if not saturate:
             return m.closed_loop_rhs(t, x, controller=controller, gains=gain_args)
         q, dq = x[:n], x[n:]
-        tau = _law_torque(m, controller, gains, q, dq, *m.desired_trajectory(t))
+        tau = _law_torque(m, gains, q, dq, *m.desired_trajectory(t))
         return np.concatenate((dq, m.forward_dynamics(q, dq, m.saturate(tau))))
 
     sol = solve_ivp(rhs, (0.0, t_final), x0, method="DOP853", t_eval=t_grid, rtol=RTOL, atol=ATOL)
@@ -338,7 +431,7 @@ def simulate_python(
     for k, t in enumerate(t_grid):
         qd, dqd, ddqd = m.desired_trajectory(float(t))
         q_d[k], dq_d[k] = qd, dqd
-        tau[k] = _law_torque(m, controller, gains, q[k], dq[k], qd, dqd, ddqd)
+        tau[k] = _law_torque(m, gains, q[k], dq[k], qd, dqd, ddqd)
     run = Run("python", t_grid.copy(), q, dq, q_d, dq_d, tau)
     run.tau_applied = m.saturate(tau) if saturate else tau.copy()
     return run
@@ -399,17 +492,15 @@ def simulate_c(
 
     mode = "zero-order hold" if hold else "controller at every stage"
     log(f"simulate: c       {steps} steps at {rate_hz:g} Hz (RK4, {mode})")
+    pointers, _alive = c_gain_arrays(gains)
     written = code.library.pdcodegen_closed_loop(
-        1 if controller == "nonlinear" else 0,
+        code.law_index(gains.law),
         1 if hold else 0,
         1 if saturate else 0,
         steps,
         rate_hz,
         arr(list(x0)),
-        arr(gains.kp),
-        arr(gains.kv),
-        arr(gains.alpha),
-        arr(gains.beta),
+        pointers,
         1,
         out.ctypes.data_as(ctypes.POINTER(ctypes.c_double)),
     )
@@ -429,41 +520,37 @@ def simulate_c(
     return run
 
 
-def lyapunov_integral_terms(laws: ControlLaws, controller: str, gains: Gains):
-    """The integral terms of V, eq. (13)-(14), as numeric functions of e_i.
-
-    They are the closed forms the proof stage checks (`shapes.integral`), so the V(t)
-    plotted is the V proven non-increasing; for the linear law each is 1/2 kp_i e_i^2.
-    """
-    closed = shapes.integral(getattr(laws, controller).kp_shape)
-    x = sp.Symbol("x", real=True)
-    return [
-        sp.lambdify(
-            x, closed.at(x, sp.Float(gains.kp[i], 17), sp.Float(gains.alpha[i], 17)), "math"
-        )
-        for i in range(laws.model.ndof)
-    ]
+def feedback_free_gains(laws: ControlLaws, gains: Gains) -> Gains:
+    """The gains with every argument that scales a gain matrix of the law (K_p or K_v: setting
+    it to zero zeroes the matrix) at zero; the others (a shape's alpha, beta) kept. The law's
+    torque at these gains is its model term, so tau minus it is the feedback the gains add."""
+    law, sym = gains.law, laws.symbols
+    values = dict(gains.values)
+    for argument in law.gain_arguments:
+        symbols = getattr(sym, argument, ())
+        zero = {s: 0 for s in symbols}
+        if zero and any(m.xreplace(zero).is_zero_matrix for m in (law.kp_matrix, law.kv_matrix)):
+            values[argument] = (0.0,) * len(values[argument])
+    return Gains(law, values, gains.source)
 
 
 def attach_derived(run: Run, code: GeneratedCode, laws: ControlLaws, controller: str, gains: Gains):
-    """Feedback torque (tau minus model feed-forward) and V(t) along a run, from generated code."""
+    """Feedback torque (tau minus the law's model term) and, where the law has one
+    (`lyapunov`), V(t) along a run, from generated code; run.lyapunov stays None without."""
+    del controller  # the law is gains.law
     m = code.module
-    potential = lyapunov_integral_terms(laws, controller, gains)
-    zeros = np.zeros(code.ndof)
+    lyapunov = lyapunov_of(laws, gains.law, gains.values)
+    model_only = feedback_free_gains(laws, gains)
     feedback = np.empty_like(run.tau)
     lyap = np.empty(len(run.t))
-    errors, error_rates = run.e, run.de
     for k, t in enumerate(run.t):
         qd, dqd, ddqd = m.desired_trajectory(float(t))
-        feedforward = m.pdplus_linear(run.q[k], run.dq[k], qd, dqd, ddqd, zeros, zeros)
-        feedback[k] = run.tau[k] - feedforward
-        de = error_rates[k]
-        mass = m.mass_matrix(run.q[k])
-        lyap[k] = 0.5 * de @ mass @ de + sum(
-            p(float(e)) for p, e in zip(potential, errors[k], strict=True)
-        )
+        feedback[k] = run.tau[k] - _law_torque(m, model_only, run.q[k], run.dq[k], qd, dqd, ddqd)
+        if lyapunov is not None:
+            mass = m.mass_matrix(run.q[k])
+            lyap[k] = lyapunov.value(run.q[k], run.dq[k], run.q_d[k], run.dq_d[k], mass)
     run.feedback = feedback
-    run.lyapunov = lyap
+    run.lyapunov = lyap if lyapunov is not None else None
 
 
 def settling_time(t: np.ndarray, error: np.ndarray, threshold: float = SETTLING_THRESHOLD) -> float:
@@ -565,6 +652,7 @@ def compute_metrics(
     kv_argument: str,
     torque_limits: tuple[float, ...] | None = None,
     saturation: bool = False,
+    lyapunov_text: str | None = None,
 ) -> dict:
     """The metrics.json contract.
 
@@ -608,11 +696,11 @@ def compute_metrics(
                     joints[-1]["c_peak_torque"] > torque_limits[i]
                 )
     v = ref.lyapunov
-    increase = float(np.max(np.diff(v))) if len(v) > 1 else 0.0
     metrics = {
         "spec": spec_name,
         "controller": controller,
-        "kv_argument": kv_argument if controller == "nonlinear" else None,
+        # the argument of the nonlinear PD+ law's B_v (eq. 28 or 29): the only law that has one
+        "kv_argument": kv_argument if controller == pdplus.NONLINEAR else None,
         "reference_path": ref.path,
         "t_final": t_final,
         "rate_hz": rate_hz,
@@ -621,16 +709,28 @@ def compute_metrics(
         # the same per-joint numbers as lists in joint order, under the issue's exact names,
         # for tools that read metrics.json by key
         **{key: [j[key] for j in joints] for key in PER_JOINT_KEYS},
-        "lyapunov_initial": float(v[0]),
-        "lyapunov_final": float(v[-1]),
-        "lyapunov_max_increase": max(increase, 0.0),
-        "lyapunov_tolerance": LYAPUNOV_TOLERANCE,
-        "lyapunov_max_relative_increase": relative_rise(v),
-        "lyapunov_relative_tolerance": LYAPUNOV_RELATIVE_TOLERANCE,
-        "lyapunov_round_off": LYAPUNOV_ROUND_OFF,
+        # V of the law's closed loop (`lyapunov`); None: the law states none for this q_d
+        "lyapunov_function": lyapunov_text,
     }
-    metrics["lyapunov_verdict"] = lyapunov_verdict(metrics).value
-    metrics["lyapunov_nonincreasing"] = metrics["lyapunov_verdict"] != LyapunovVerdict.RISES.value
+    if v is None:
+        metrics.update({key: None for key in LYAPUNOV_KEYS})
+    else:
+        increase = float(np.max(np.diff(v))) if len(v) > 1 else 0.0
+        metrics.update(
+            {
+                "lyapunov_initial": float(v[0]),
+                "lyapunov_final": float(v[-1]),
+                "lyapunov_max_increase": max(increase, 0.0),
+                "lyapunov_tolerance": LYAPUNOV_TOLERANCE,
+                "lyapunov_max_relative_increase": relative_rise(v),
+                "lyapunov_relative_tolerance": LYAPUNOV_RELATIVE_TOLERANCE,
+                "lyapunov_round_off": LYAPUNOV_ROUND_OFF,
+            }
+        )
+        metrics["lyapunov_verdict"] = lyapunov_verdict(metrics).value
+        metrics["lyapunov_nonincreasing"] = (
+            metrics["lyapunov_verdict"] != LyapunovVerdict.RISES.value
+        )
     if "python" in result_runs and "c" in result_runs:
         py, c = result_runs["python"], result_runs["c"]
         metrics["python_c_max_difference"] = float(np.max(np.abs(py.q - c.q)))
@@ -639,6 +739,8 @@ def compute_metrics(
             metrics["python_c_continuous_max_difference"] = float(
                 np.max(np.abs(py.q - result_runs["c_continuous"].q))
             )
+    if "python" in result_runs and "c" in result_runs and v is not None:
+        c = result_runs["c"]
         c_increase = float(np.max(np.diff(c.lyapunov)))
         metrics["c_lyapunov_max_increase"] = max(c_increase, 0.0)
         metrics["c_lyapunov_max_relative_increase"] = relative_rise(c.lyapunov)
@@ -682,8 +784,9 @@ def simulate(
     sampled C controller against MuJoCo's model of the robot instead (`mujoco_plant`; the
     sampled path alone).
     """
-    if controller not in CONTROLLERS:
-        raise PdcodegenError(f"unknown controller {controller!r} (expected linear or nonlinear)")
+    check_controller(laws, controller)
+    if controller == ADAPTIVE:
+        raise PdcodegenError("the adaptive scenario is `adaptive.run_mismatch`, not a law's run")
     if plant not in PLANTS:
         raise PdcodegenError(f"unknown plant {plant!r} (expected {' or '.join(PLANTS)})")
     if plant == "mujoco":
@@ -697,7 +800,6 @@ def simulate(
         raise SpecError(
             spec.path, "trajectory", "missing: simulate needs the desired trajectory q_d(t)"
         )
-    gains = spec_gains(laws, controller)
     sim = spec.simulation
     values = spec.numeric_parameters
     t_final = _float(sim.t_final.xreplace(values), "simulation.t_final", spec.path)
@@ -706,6 +808,7 @@ def simulate(
     x0 = np.array(
         [_float(v.xreplace(values), "simulation.q0", spec.path) for v in sim.q0 + sim.dq0]
     )
+    n = spec.ndof
     from ..spec.limits import simulation_steps_problem  # also when --rate overrides the spec
 
     problem = simulation_steps_problem(t_final, rate_hz)
@@ -732,6 +835,12 @@ def simulate(
         )
         if cached:
             log(f"simulate: generated code and compiled C of {spec.name} from the cache")
+        gains = spec_gains(laws, controller, lambda: np.diag(code.module.mass_matrix(x0[:n])))
+        if gains.source is GainSource.DEFAULT:
+            shown = "; ".join(f"{a} = [{', '.join(f'{x:g}' for x in v)}]"
+                              for a, v in gains.values.items())  # fmt: skip
+            log(f"simulate: {controller}: no controller.{controller} in the spec, its default "
+                f"gains: {shown} ({gains.law.default_gains_text})")  # fmt: skip
         cause = _check_stiffness(laws, code, controller, gains, x0, t_final, rate_hz, paths, log)
         runs: dict[str, Run] = {}
         if "python" in paths:
@@ -758,10 +867,15 @@ def simulate(
             runs["c_continuous"] = check
         sys.modules.pop(f"pdcodegen_generated_{spec.name}", None)
     names = tuple(link.name for link in spec.links)
-    kv_argument = laws.nonlinear.kv_argument
+    kv_argument = gains.law.kv_argument
+    lyapunov = lyapunov_of(laws, gains.law, gains.values)
     metrics = compute_metrics(
-        runs, names, controller, spec.name, t_final, rate_hz, kv_argument, limits, saturate
-    )
+        runs, names, controller, spec.name, t_final, rate_hz, kv_argument, limits, saturate,
+        lyapunov_text=lyapunov.text if lyapunov is not None else None,
+    )  # fmt: skip
+    metrics.update(gains.metrics())
+    metrics["law"] = gains.law.title
+    metrics["tracking"] = gains.law.tracking
     if plant != "pdcodegen":  # said where it is not the default (existing outputs unchanged)
         metrics["plant"] = plant
     return SimulationResult(
@@ -794,7 +908,7 @@ def _check_stiffness(laws, code, controller, gains, x0, t_final, rate_hz, paths,
     revolute = chain.revolute
 
     def torque(q, dq, t):
-        return _law_torque(m, controller, gains, q, dq, *m.desired_trajectory(t))
+        return _law_torque(m, gains, q, dq, *m.desired_trajectory(t))
 
     found = stiffness.estimate(
         m, torque, drives, x0, t_final, lambda i: "kg m^2" if revolute[i] else "kg"
@@ -893,14 +1007,20 @@ def summary_lines(result: SimulationResult, joint_types: tuple[str, ...]) -> lis
         phrase = lyapunov_phrase(m, sampled=beside)
         return f"V(t) {phrase} along the {run} run ({m['lyapunov_initial']:.4g} -> {final:.3g} J)"
 
-    lines.append(
-        lyapunov(
-            False,
-            m["lyapunov_final"],
-            "continuous" if ref.path == "python" else "sampled C",
+    if m["lyapunov_function"] is None:
+        lines.append(
+            f"V(t): none recorded: {visible(m['law'])} states no Lyapunov function of this "
+            "closed loop" + ("" if m["tracking"] else " for a moving q_d (a regulator)")
         )
-    )
-    if sampled:
+    else:
+        lines.append(
+            lyapunov(
+                False,
+                m["lyapunov_final"],
+                "continuous" if ref.path == "python" else "sampled C",
+            )
+        )
+    if sampled and m["lyapunov_function"] is not None:
         lines.append(
             lyapunov(True, m["c_lyapunov_final"], "sampled C")
             + ": a zero-order hold is outside the continuous-time argument"

@@ -3,7 +3,8 @@
 The plant is MuJoCo's own model of the robot, compiled by the official `mujoco` package from
 the same URDF or MJCF file the spec's chain was read from (`RobotSpec.description_file`), and
 stepped by the model's own integrator (`mj_step`). The controller is the compiled generated C
-(`pdcodegen_control` of the closed-loop driver: the law and `<name>_saturate`), sampled at the
+(`pdcodegen_control` of the closed-loop driver: any law of the control stage, by its index in
+the driver's law table, and `<name>_saturate`), sampled at the
 spec's rate and held in between (zero-order hold), its torque applied as `qfrc_applied`: what
 firmware on the real arm does.
 
@@ -120,7 +121,7 @@ def simulate_mujoco(code, spec, controller: str, gains, x0, steps: int, rate_hz:
 
     mujoco = import_mujoco()
 
-    from .closed_loop import Run, SimulationError
+    from .closed_loop import Run, SimulationError, c_gain_arrays
 
     model, qpos, dof, ids = mujoco_model(spec)
     n = code.ndof
@@ -142,9 +143,9 @@ def simulate_mujoco(code, spec, controller: str, gains, x0, steps: int, rate_hz:
     def ptr(array: np.ndarray):
         return array.ctypes.data_as(dbl)
 
-    kp, kv, alpha, beta = (
-        np.array(g, dtype=float) for g in (gains.kp, gains.kv, gains.alpha, gains.beta)
-    )
+    del controller  # the law is gains.law
+    law = code.law_index(gains.law)
+    pointers, _alive = c_gain_arrays(gains)
     rows = steps + 1
     t = np.arange(rows) * period
     q, dq, q_d, dq_d, tau, applied = (np.zeros((rows, n)) for _ in range(6))
@@ -155,9 +156,8 @@ def simulate_mujoco(code, spec, controller: str, gains, x0, steps: int, rate_hz:
         x[:n], x[n:] = data.qpos[qpos], data.qvel[dof]
         q[k], dq[k] = x[:n], x[n:]
         code.library.pdcodegen_control(
-            1 if controller == "nonlinear" else 0, 1 if saturate else 0, float(t[k]), ptr(x),
-            ptr(kp), ptr(kv), ptr(alpha), ptr(beta), ptr(q_d[k]), ptr(dq_d[k]), ptr(tau[k]),
-            ptr(applied[k]),
+            law, 1 if saturate else 0, float(t[k]), ptr(x), pointers, ptr(q_d[k]),
+            ptr(dq_d[k]), ptr(tau[k]), ptr(applied[k]),
         )  # fmt: skip
         for i, ((low, high), limited) in enumerate(ranges):
             if limited and left[i] is None and not low <= x[i] <= high:

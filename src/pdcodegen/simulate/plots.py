@@ -22,6 +22,20 @@ from ..spec.limits import UNLIMITED_TORQUE
 from .closed_loop import SETTLING_THRESHOLD, SimulationResult, lyapunov_phrase
 
 FIGURES = ("position", "velocity", "error", "error_log", "torque", "lyapunov")
+
+
+def figure_names(result: SimulationResult) -> tuple[str, ...]:
+    """The figures of a scenario: FIGURES, without V(t) for a law that records none."""
+    if result.metrics.get("lyapunov_function", "") is None:
+        return tuple(f for f in FIGURES if f != "lyapunov")
+    return FIGURES
+
+
+def law_title(result: SimulationResult) -> str:
+    """The law as figures name it: "linear PD+", "computed torque", ..."""
+    return result.metrics.get("law") or f"{result.controller} PD+"
+
+
 _RUN_FIELDS = ("t", "q", "dq", "q_d", "dq_d", "tau", "feedback", "lyapunov", "tau_applied")
 
 
@@ -88,7 +102,7 @@ def _joint_figure(result: SimulationResult, title: str, ylabel, draw, log: bool 
     for ax in axes:  # every panel: with 7 joints the last column's bottom is not the last row
         ax.set_xlabel("time [s]")
         ax.tick_params(labelbottom=True)
-    fig.suptitle(f"{result.name}, {result.controller} PD+: {title}")
+    fig.suptitle(f"{result.name}, {law_title(result)}: {title}")
     return _to_png(fig)
 
 
@@ -232,6 +246,8 @@ def scenario_figures(result: SimulationResult, joint_types: tuple[str, ...]) -> 
         torque,
     )
 
+    if "lyapunov" not in figure_names(result):
+        return out
     fig, ax = _pyplot().subplots(figsize=(7.6, 3.8))
     floor = lyapunov_floor(result)
     ax.semilogy(ref.t, np.maximum(ref.lyapunov, floor), "C4", lw=1.4, label=f"V(t), {ref_label}")
@@ -247,7 +263,7 @@ def scenario_figures(result: SimulationResult, joint_types: tuple[str, ...]) -> 
     ax.set_ylabel("Lyapunov function V [J] (log; clipped at the floor)")
     ax.grid(alpha=0.3, which="both")
     ax.legend(loc="best", fontsize=7, framealpha=0.7)
-    ax.set_title(f"{result.name}, {result.controller} PD+:\n{lyapunov_title(result)}", fontsize=9)
+    ax.set_title(f"{result.name}, {law_title(result)}:\n{lyapunov_title(result)}", fontsize=9)
     out["lyapunov"] = _to_png(fig)
     return out
 
@@ -292,8 +308,9 @@ def cached_figures(
         return scenario_figures(result, joint_types)
     key = figures_key(result, joint_types)
     stored = cache.get("figures", key)
-    if stored is not None and set(stored) == {f"{f}.png" for f in FIGURES}:
-        return {f: stored[f"{f}.png"] for f in FIGURES}
+    names = figure_names(result)
+    if stored is not None and set(stored) == {f"{f}.png" for f in names}:
+        return {f: stored[f"{f}.png"] for f in names}
     figures = scenario_figures(result, joint_types)
     cache.put("figures", key, {f"{f}.png": png for f, png in figures.items()})
     return figures

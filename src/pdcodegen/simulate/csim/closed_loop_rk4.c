@@ -10,6 +10,10 @@
  * Compiled by pdcodegen's simulate stage against one generated robot:
  *   -DROBOT=<name> -DROBOT_HEADER='"<name>.h"' -DNDOF=<n>
  *   -DROBOT_HAS_TORQUE_LIMITS=<NAME>_HAS_TORQUE_LIMITS (the generated header's own flag)
+ * and -I a folder holding pdc_laws.h, which the simulate stage writes from the control stage's
+ * laws (simulate/law_table.py): `pdc_law`, one case per law calling <ROBOT>_<function> with its
+ * arguments. A law is chosen by its index there; its gains are an array of per-joint arrays in
+ * the law's gain_arguments order.
  * Part of pdcodegen (not generated).
  */
 #include <stddef.h>
@@ -31,10 +35,12 @@
 #define PDC_P
 #endif
 
+#include "pdc_laws.h"
+
 struct gains {
-    int nonlinear;
+    int law;
     int saturate;
-    const double *kp, *kv, *alpha, *beta;
+    const double *const *gains;
 };
 
 /* The torque the plant receives: the law's, clamped to the limits when asked (firmware does). */
@@ -58,11 +64,8 @@ static void control(const struct gains *g, double t, const double x[2 * NDOF], d
 {
     double ddq_d[NDOF];
     PDC_FN(desired_trajectory)(PDC_P t, q_d, dq_d, ddq_d);
-    if (g->nonlinear) {
-        PDC_FN(pdplus_nonlinear)(PDC_P x, x + NDOF, q_d, dq_d, ddq_d, g->kp, g->kv, g->alpha, g->beta, tau);
-    } else {
-        PDC_FN(pdplus_linear)(PDC_P x, x + NDOF, q_d, dq_d, ddq_d, g->kp, g->kv, tau);
-    }
+    /* the law index is checked once, by the entry points below */
+    (void)pdc_law(g->law, x, q_d, dq_d, ddq_d, g->gains, tau);
 }
 
 /* dx/dt of the plant; with g != NULL the torque is recomputed from (t, x) instead of held. */
@@ -94,20 +97,24 @@ static void axpy(double out[2 * NDOF], const double x[2 * NDOF], double h, const
  * (and at step 0) writes a row t, q[n], dq[n], q_d[n], dq_d[n], tau[n], tau_applied[n] into
  * `out`; tau is the controller's torque at that row's t, tau_applied what the plant receives
  * (with hold, until the next step): tau saturated when `saturate`, else tau.
- * Returns the number of rows written.
+ * `law` indexes pdc_laws.h, `gains` its gain arrays. Returns the number of rows written, or -1
+ * (nothing written) for a law index out of range.
  */
-long pdcodegen_closed_loop(int nonlinear, int hold, int saturate, long steps, double rate_hz,
-                           const double x0[2 * NDOF], const double kp[NDOF], const double kv[NDOF],
-                           const double alpha[NDOF], const double beta[NDOF], long record_every,
-                           double *out)
+long pdcodegen_closed_loop(int law, int hold, int saturate, long steps, double rate_hz,
+                           const double x0[2 * NDOF], const double *const gains[PDC_MAX_GAINS],
+                           long record_every, double *out)
 {
     const double h = 1.0 / rate_hz;
-    const struct gains g = {nonlinear, saturate, kp, kv, alpha, beta};
+    const struct gains g = {law, saturate, gains};
     const struct gains *stage = hold ? NULL : &g;
     double x[2 * NDOF], k1[2 * NDOF], k2[2 * NDOF], k3[2 * NDOF], k4[2 * NDOF], tmp[2 * NDOF];
     double q_d[NDOF], dq_d[NDOF], tau[NDOF], tau_applied[NDOF];
     long step, rows = 0;
     int i;
+
+    if (law < 0 || law >= PDC_LAW_COUNT) {
+        return -1;
+    }
 
     for (i = 0; i < 2 * NDOF; ++i) {
         x[i] = x0[i];
@@ -149,13 +156,17 @@ long pdcodegen_closed_loop(int nonlinear, int hold, int saturate, long steps, do
 /*
  * One controller sample for an outside plant (MuJoCo): the law's torque at (t, x) and what the
  * plant receives, with the desired motion at t; the same `control` and `applied` as above.
+ * Returns 0, or -1 (nothing written) for a law index out of range.
  */
-void pdcodegen_control(int nonlinear, int saturate, double t, const double x[2 * NDOF],
-                       const double kp[NDOF], const double kv[NDOF], const double alpha[NDOF],
-                       const double beta[NDOF], double q_d[NDOF], double dq_d[NDOF],
-                       double tau[NDOF], double tau_applied[NDOF])
+int pdcodegen_control(int law, int saturate, double t, const double x[2 * NDOF],
+                      const double *const gains[PDC_MAX_GAINS], double q_d[NDOF],
+                      double dq_d[NDOF], double tau[NDOF], double tau_applied[NDOF])
 {
-    const struct gains g = {nonlinear, saturate, kp, kv, alpha, beta};
+    const struct gains g = {law, saturate, gains};
+    if (law < 0 || law >= PDC_LAW_COUNT) {
+        return -1;
+    }
     control(&g, t, x, q_d, dq_d, tau);
     applied(&g, tau, tau_applied);
+    return 0;
 }
