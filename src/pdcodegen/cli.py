@@ -116,7 +116,10 @@ def cmd_derive(args) -> int:
     status = 0
     for spec in args.spec:
         result = derive_controller(
-            spec, args.output, precision=args.precision, log=_log(args.quiet),
+            spec,
+            args.output,
+            precision=args.precision,
+            log=_log(args.quiet),
             **_spec_options(args),
         )
         if result.report.refuted:
@@ -158,31 +161,42 @@ def cmd_simulate(args) -> int:
     from .model import build_model
     from .output import check_replaceable, write_result
     from .pipeline import log_notes, manifest_fields
-    from .simulate.closed_loop import metrics_json, simulate, summary_lines, trajectory_csv
+    from .simulate.closed_loop import (
+        ADAPTIVE,
+        check_controller,
+        metrics_json,
+        simulate,
+        summary_lines,
+        trajectory_csv,
+    )
     from .simulate.plots import cached_figures, require_matplotlib
 
     require_matplotlib()
     log = _log(args.quiet)
     spec = _load(args.spec, args)
     log_notes(spec, log, "simulate")
-    spec.require_simulation(args.controller)  # every missing field at once, before any work
+    model = build_model(spec)
+    laws = build_control_laws(model)
+    check_controller(laws, args.controller)  # the choices are the spec's laws (exit 2 if not)
+    law = None if args.controller == ADAPTIVE else laws.law(args.controller)
+    if law is None or args.controller in spec.controllers or law.default_gains is None:
+        spec.require_simulation(args.controller)  # every missing field at once, before any work
     mujoco = args.plant == "mujoco"
-    if mujoco and (args.controller == "adaptive" or args.path == "python"):
+    if mujoco and (args.controller == ADAPTIVE or args.path == "python"):
         raise PdcodegenError(
-            "--plant mujoco runs the sampled C controller (--path c) of the linear or nonlinear "
-            "law against MuJoCo's model"
+            "--plant mujoco runs the sampled C controller (--path c) of a law against MuJoCo's "
+            "model"
         )
     # a run on another plant is another result: it never replaces the pdcodegen plant's
     leaf = f"{args.controller}-mujoco" if mujoco else args.controller
     out = Path(args.output) / spec.name / leaf
     check_replaceable(out)
-    if args.controller == "adaptive":
-        return _simulate_adaptive(args, spec, out, log)
+    if args.controller == ADAPTIVE:
+        return _simulate_adaptive(args, spec, out, log, laws)
     paths = ("python", "c") if args.path == "both" else (args.path,)
     cache = _cache(args, log)
-    model = build_model(spec)
     result = simulate(
-        build_control_laws(model),
+        laws,
         args.controller,
         paths=paths,
         log=log,
@@ -234,18 +248,16 @@ def _motion(chain, run, log) -> dict[str, bytes]:
         return {}
 
 
-def _simulate_adaptive(args, spec, out: Path, log) -> int:
-    """The payload the controller does not know: linear PD+ (wrong model) vs adaptive PD+."""
+def _simulate_adaptive(args, spec, out: Path, log, laws) -> int:
+    """The payload the controller does not know: linear PD+ and computed torque with the wrong
+    model vs adaptive PD+."""
     import tempfile
 
-    from .control.laws import build_control_laws
-    from .model import build_model
     from .output import write_result
     from .pipeline import manifest_fields
-    from .simulate.adaptive import error_figure, metrics_json, run_mismatch
+    from .simulate.adaptive import RUNS, error_figure, metrics_json, run_mismatch
     from .simulate.closed_loop import load_generated
 
-    laws = build_control_laws(build_model(spec))
     if laws.adaptive is None:
         raise SpecError(spec.path, "controller.adaptive", "missing: --controller adaptive needs it")
     with tempfile.TemporaryDirectory() as folder:
@@ -254,10 +266,11 @@ def _simulate_adaptive(args, spec, out: Path, log) -> int:
     files = {"metrics.json": metrics_json(result), "error.png": error_figure(result)}
     write_result(out, files, **manifest_fields(spec, command="simulate", controller="adaptive"))
     m = result.metrics
-    runs = (("linear PD+, believed model", "linear_mismatched"), ("adaptive PD+", "adaptive"))
-    for run, key in runs:
-        worst = ", ".join(f"{v:.3g}" for v in m[key]["steady_max_error"])
-        log(f"simulate: {run}: steady max |e| per joint {worst}")
+    for run in RUNS:
+        if run.metrics_key not in m:
+            continue
+        worst = ", ".join(f"{v:.3g}" for v in m[run.metrics_key]["steady_max_error"])
+        log(f"simulate: {run.label}: steady max |e| per joint {worst}")
     log(f"simulate: wrote {out}/ ({', '.join(sorted([*files, 'manifest.json']))})")
     return 0
 
@@ -423,9 +436,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--controller",
         required=True,
-        choices=("linear", "nonlinear", "adaptive"),
-        help="adaptive: the Slotine-Li law of controller.adaptive against linear PD+ with the "
-        "model of simulation.controller_parameters (continuous, generated Python)",
+        metavar="LAW",
+        help="a control law of the spec: the built-in laws linear, nonlinear (PD+), "
+        "computed_torque, pd_gravity (gains from controller.<law>, or for the last two from "
+        "the linear PD+ gains), checked against the spec's laws after loading it; or adaptive: "
+        "the Slotine-Li law of controller.adaptive against linear PD+ and computed torque with "
+        "the model of simulation.controller_parameters (continuous, generated Python)",
     )
     p.add_argument(
         "-o", "--output", default="out", help="writes OUTPUT/<name>/<controller>/ (default: out/)"

@@ -1,11 +1,15 @@
-"""The payload the controller does not know: linear PD+ with a wrong model vs adaptive PD+.
+"""The payload the controller does not know: linear PD+ and computed torque with a wrong model
+vs adaptive PD+.
 
 The plant is the generated forward dynamics at the spec's values of the run-time parameters
 (the true payload); the controllers believe `simulation.controller_parameters` instead. The
-linear PD+ law computes its feed-forward from the believed model; the adaptive law (Slotine-Li)
-starts its estimate theta_hat at the believed model's standard parameters and adapts it. Both
-run through the generated Python module under solve_ivp (DOP853, rtol 1e-10), the closed loop
-[q, dq] (and theta_hat for the adaptive law) integrated together, continuous time.
+linear PD+ law computes its feed-forward from the believed model; computed torque (the issue's
+comparison: its sensitivity to model error next to PD+'s) cancels the believed model at the
+actual state, with its gains from controller.computed_torque or its defaults at the believed
+M(q0); the adaptive law (Slotine-Li) starts its estimate theta_hat at the believed model's
+standard parameters and adapts it. All run through the generated Python module under solve_ivp
+(DOP853, rtol 1e-10), the closed loop [q, dq] (and theta_hat for the adaptive law) integrated
+together, continuous time.
 """
 
 from __future__ import annotations
@@ -16,10 +20,33 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..control import computed_torque, pdplus
 from ..errors import PdcodegenError, SpecError
 from .closed_loop import spec_gains
+from .law_table import python_torque
 
 TAIL = 0.25  # the last quarter of the horizon: the steady error
+
+
+@dataclass(frozen=True)
+class MismatchRun:
+    """One run of the scenario: its key in `MismatchResult.error`, metrics.json and the plot."""
+
+    key: str
+    metrics_key: str
+    label: str
+    style: str
+
+
+# The scenario names its laws on purpose: the issue compares linear PD+ and computed torque,
+# both with the believed model, with the adaptive law.
+RUNS = (
+    MismatchRun(pdplus.LINEAR, "linear_mismatched", "linear PD+, believed model", "-"),
+    MismatchRun(
+        computed_torque.NAME, "computed_torque_mismatched", "computed torque, believed model", ":"
+    ),
+    MismatchRun("adaptive", "adaptive", "adaptive PD+", "--"),
+)
 
 
 @dataclass
@@ -36,8 +63,9 @@ def _float(value) -> float:
 
 
 def run_mismatch(laws, module, log=print) -> MismatchResult:
-    """Linear PD+ (believed model) and adaptive PD+ (estimate from the believed model) on the
-    true plant; `module` is the robot's generated Python module."""
+    """Linear PD+ and computed torque (believed model) and adaptive PD+ (estimate from the
+    believed model) on the true plant; `module` is the robot's generated Python module. A spec
+    whose control stage has no computed-torque law gets the other two runs."""
     from scipy.integrate import solve_ivp
 
     spec = laws.spec
@@ -57,8 +85,15 @@ def run_mismatch(laws, module, log=print) -> MismatchResult:
     sim = spec.simulation
     t_final = _float(sim.t_final.xreplace(values))
     x0 = np.array([_float(v.xreplace(values)) for v in sim.q0 + sim.dq0])
-    gains = spec_gains(laws, "linear")  # the scenario compares with linear PD+
-    kp, kv = np.array(gains.kp), np.array(gains.kv)
+    gains = spec_gains(laws, pdplus.LINEAR)  # the scenario compares with linear PD+
+    kp, kv = np.array(gains["kp"]), np.array(gains["kv"])
+    ct_law = computed_torque.NAME in laws.names and laws.law(computed_torque.NAME)
+    ct_gains = None
+    if ct_law:
+        q0 = x0[:n]
+        ct_gains = spec_gains(  # defaults scaled by the M(q0) the controller believes
+            laws, computed_torque.NAME, lambda: np.diag(module.mass_matrix(q0, **believed))
+        )
     a = spec.adaptive
     lam = np.array([_float(v.xreplace(values)) for v in a.lam])
     kd = np.array([_float(v.xreplace(values)) for v in a.kd])
@@ -77,6 +112,11 @@ def run_mismatch(laws, module, log=print) -> MismatchResult:
         tau = module.pdplus_linear(q, dq, q_d, dq_d, ddq_d, kp, kv, **believed)
         return np.concatenate((dq, module.forward_dynamics(q, dq, tau, **true)))
 
+    def computed_torque_rhs(t, x):
+        q, dq = x[:n], x[n:]
+        tau = python_torque(module, ct_law, ct_gains.values, q, dq, *desired(t), **believed)
+        return np.concatenate((dq, module.forward_dynamics(q, dq, tau, **true)))
+
     def adaptive_rhs(t, x):
         q, dq, theta_hat = x[:n], x[n : 2 * n], x[2 * n :]
         q_d, dq_d, ddq_d = desired(t)
@@ -87,14 +127,20 @@ def run_mismatch(laws, module, log=print) -> MismatchResult:
     log(f"simulate: {spec.name}: linear PD+ with the believed model, {t_final:g} s")
     linear = solve_ivp(linear_rhs, (0.0, t_final), x0, "DOP853", t_eval=t_eval, rtol=1e-10,
                        atol=1e-12)  # fmt: skip
+    solutions = {RUNS[0].key: linear}
+    if ct_law:
+        log(f"simulate: {spec.name}: computed torque with the believed model, {t_final:g} s")
+        solutions[RUNS[1].key] = solve_ivp(computed_torque_rhs, (0.0, t_final), x0, "DOP853",
+                                           t_eval=t_eval, rtol=1e-10, atol=1e-12)  # fmt: skip
     log(f"simulate: {spec.name}: adaptive PD+ from the believed model, {t_final:g} s")
     adaptive = solve_ivp(adaptive_rhs, (0.0, t_final), np.concatenate((x0, theta0)), "DOP853",
                          t_eval=t_eval, rtol=1e-10, atol=1e-12)  # fmt: skip
-    for name, sol in (("linear", linear), ("adaptive", adaptive)):
+    solutions[RUNS[2].key] = adaptive
+    for name, sol in solutions.items():
         if not sol.success:
             raise PdcodegenError(f"{spec.path}: the {name} run failed: {sol.message}")
     q_d = np.array([desired(t)[0] for t in t_eval])
-    error = {"linear": linear.y[:n].T - q_d, "adaptive": adaptive.y[:n].T - q_d}
+    error = {name: sol.y[:n].T - q_d for name, sol in solutions.items()}
     theta_hat = adaptive.y[2 * n :].T
     theta_error = np.linalg.norm(theta_hat - theta_true, axis=1) / np.linalg.norm(theta_true)
     tail = t_eval >= (1 - TAIL) * t_final
@@ -113,12 +159,14 @@ def run_mismatch(laws, module, log=print) -> MismatchResult:
         "believed_parameters": believed,
         "t_final": t_final,
         "steady_window": [float((1 - TAIL) * t_final), t_final],
-        "linear_mismatched": summary(error["linear"]),
-        "adaptive": summary(error["adaptive"]),
+        **{run.metrics_key: summary(error[run.key]) for run in RUNS if run.key in error},
         "adaptive_gains": {"lambda": lam.tolist(), "kd": kd.tolist(), "gamma": gamma},
         "theta_relative_error_initial": float(theta_error[0]),
         "theta_relative_error_final": float(theta_error[-1]),
     }
+    if ct_gains is not None:
+        metrics["computed_torque_gains"] = {a: list(v) for a, v in ct_gains.values.items()}
+        metrics["computed_torque_gains_source"] = ct_gains.source.value
     return MismatchResult(spec.name, t_eval, error, theta_error, metrics)
 
 
@@ -136,13 +184,14 @@ def error_figure(result: MismatchResult) -> bytes:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    n = result.error["linear"].shape[1]
+    n = result.error[RUNS[0].key].shape[1]
     fig, axes = plt.subplots(n, 1, figsize=(7, 2.4 * n), sharex=True, squeeze=False)
     for i in range(n):
         ax = axes[i, 0]
-        for run, style in (("linear", "-"), ("adaptive", "--")):
-            label = "linear PD+, believed model" if run == "linear" else "adaptive PD+"
-            ax.semilogy(result.t, np.abs(result.error[run][:, i]) + 1e-16, style, label=label)
+        for run in RUNS:
+            if run.key in result.error:
+                e = np.abs(result.error[run.key][:, i]) + 1e-16
+                ax.semilogy(result.t, e, run.style, label=run.label)
         ax.set_ylabel(f"|e_{i + 1}| [rad]")
         ax.set_ylim(bottom=1e-7)  # an exact start (e = 0) would stretch the axis to 1e-16
         ax.grid(True, which="both", alpha=0.3)

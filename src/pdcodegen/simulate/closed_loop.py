@@ -193,6 +193,15 @@ def _float(value, where: str, spec_path: str) -> float:
         ) from None
 
 
+def gains_available(laws: ControlLaws, controller: str) -> bool:
+    """Whether `spec_gains` finds gains for the law: the spec's, or its defaults' base."""
+    spec = laws.spec
+    law = laws.law(controller)
+    if controller in spec.controllers:
+        return True
+    return law.default_gains is not None and pdplus.LINEAR in spec.controllers
+
+
 def spec_gains(laws: ControlLaws, controller: str, mass_diagonal=None) -> Gains:
     """The law's gains: the spec's `controller.<name>`, else the law's `default_gains`.
 

@@ -1,7 +1,9 @@
 """Simulation report: every scenario of every spec, and the claims a spec states, with numbers.
 
 Every scenario is simulated through the generated Python (continuous) and C (RK4 at the spec's
-rate, zero-order hold) code; both runs are reported side by side. Claims come from each spec's
+rate, zero-order hold) code; both runs are reported side by side. Every law of the control stage
+with gains (the spec's, or the law's defaults) is a scenario, and a table puts the laws side by
+side on the spec's trajectory. Claims come from each spec's
 `simulation.claims` and get a verdict with numbers. For the paper's arms (`paper_findings: true`)
 it is the reproduction of the paper's section 4 and says so; for any other robot it is a
 simulation report about that robot, with no paper wording.
@@ -13,24 +15,26 @@ from pathlib import Path
 
 import numpy as np
 
+from ..control import pdplus
 from ..control.laws import build_control_laws
 from ..model import build_model
 from ..output import write_result
 from ..safe_text import Code, name, visible
 from ..spec import load_spec
 from ..templating import preamble, render
+from .adaptive import RUNS as MISMATCH_RUNS
 from .adaptive import error_figure as mismatch_figure
 from .adaptive import metrics_json as mismatch_json
 from .adaptive import run_mismatch
 from .closed_loop import (
-    CONTROLLERS,
     SETTLING_THRESHOLD,
     SimulationResult,
+    gains_available,
     lyapunov_phrase,
     metrics_json,
     simulate,
 )
-from .plots import FIGURES, cached_figures, lyapunov_floor, lyapunov_title
+from .plots import cached_figures, figure_names, lyapunov_floor, lyapunov_title
 
 # "About N seconds" is read off a plot with no stated threshold. Moving the threshold by a factor
 # of sqrt(10) around 1e-3 rad moves our settling times by about +-25 %, so a claim within 20 % of
@@ -71,6 +75,13 @@ def _settling_claim(claim, result: SimulationResult) -> dict:
     }
 
 
+def _same_family(laws, results: dict[str, SimulationResult], controller: str) -> dict:
+    """The results of the laws of `controller`'s family: a claim about PD+ gains compares PD+
+    laws, not the other laws the report also simulates."""
+    family = laws.law(controller).family
+    return {c: r for c, r in results.items() if laws.law(c).family == family}
+
+
 def _convergence_claim(claim, results: dict[str, SimulationResult]) -> dict:
     mine = results[claim.controller]
     parts = [
@@ -91,13 +102,13 @@ def _convergence_claim(claim, results: dict[str, SimulationResult]) -> dict:
 
 def _saturation_claim(claim, results: dict[str, SimulationResult], laws) -> dict:
     parts = []
-    nonlinear = laws.nonlinear
+    nonlinear = laws.nonlinear  # the paper's claim: the nonlinear PD+ law's bounded feedback
     if (
         nonlinear.kp_shape.name == "inverse_abs"
         and nonlinear.kv_shape.name == "inverse_abs"
-        and "nonlinear" in results
+        and pdplus.NONLINEAR in results
     ):
-        gains = laws.spec.controllers["nonlinear"]
+        gains = laws.spec.controllers[pdplus.NONLINEAR]
         bounds = [float(kp + kv) for kp, kv in zip(gains.kp, gains.kv, strict=True)]
         parts.append(
             "nonlinear feedback is bounded whatever the error: |τ_fb,i| < kp1_i + kv1_i = "
@@ -121,12 +132,13 @@ def evaluate_claims(spec, laws, results: dict[str, SimulationResult]) -> list[di
     for claim in spec.simulation.claims if spec.simulation else ():
         if claim.controller not in results:
             continue
+        family = _same_family(laws, results, claim.controller)
         if claim.kind == "settling":
             verdict = _settling_claim(claim, results[claim.controller])
         elif claim.kind == "convergence":
-            verdict = _convergence_claim(claim, results)
+            verdict = _convergence_claim(claim, family)
         else:
-            verdict = _saturation_claim(claim, results, laws)
+            verdict = _saturation_claim(claim, family, laws)
         row = {
             "source": claim.source,
             "text": claim.text,
@@ -163,15 +175,21 @@ def _scenario_row(result: SimulationResult, joint_types=None) -> dict:
     m = result.metrics
     joint_types = joint_types or ("revolute",) * len(result.joint_names)
     excesses = _excess_rows(result, joint_types)
+    lyapunov = m["lyapunov_function"] is not None
     return {
         "controller": result.controller,
+        "title": m["law"],
+        "tracking": m["tracking"],
+        "gains": "; ".join(f"{a} = {', '.join(_fmt(x) for x in v)}" for a, v in m["gains"].items()),
+        "gains_default_rule": m.get("gains_default_rule"),
+        "lyapunov": lyapunov,
         "folder": Code(f"{name(result.name)}/{name(result.controller)}"),
-        "figures": list(FIGURES),
+        "figures": list(figure_names(result)),
         "joints": [
             {k: (_fmt(v) if isinstance(v, float) else v) for k, v in j.items()} for j in m["joints"]
         ],
         "sampled": "c_settling_time" in m["joints"][0],
-        "lyapunov_title": lyapunov_title(result),
+        "lyapunov_title": lyapunov_title(result) if lyapunov else "",
         "c_lyapunov_phrase": lyapunov_phrase(m, sampled=True) if "c_lyapunov_verdict" in m else "",
         "c_lyapunov_final": _fmt(m.get("c_lyapunov_final", float("nan"))),
         "torque_limits": (
@@ -182,10 +200,10 @@ def _scenario_row(result: SimulationResult, joint_types=None) -> dict:
         "saturation": result.saturation,
         "excesses": excesses[:MAX_EXCESS_ROWS],
         "excesses_left_off": max(0, len(excesses) - MAX_EXCESS_ROWS),
-        "lyapunov_phrase": lyapunov_phrase(m),
-        "lyapunov_floor": _fmt(lyapunov_floor(result)),
-        "lyapunov_initial": _fmt(m["lyapunov_initial"]),
-        "lyapunov_final": _fmt(m["lyapunov_final"]),
+        "lyapunov_phrase": lyapunov_phrase(m) if lyapunov else "",
+        "lyapunov_floor": _fmt(lyapunov_floor(result)) if lyapunov else "",
+        "lyapunov_initial": _fmt(m["lyapunov_initial"]) if lyapunov else "",
+        "lyapunov_final": _fmt(m["lyapunov_final"]) if lyapunov else "",
         "python_c_max_difference": _fmt(m.get("python_c_max_difference", float("nan"))),
         "python_c_continuous_max_difference": _fmt(
             m.get("python_c_continuous_max_difference", float("nan"))
@@ -219,8 +237,9 @@ def build_report(spec_paths: list[str | Path], log=print, cache=None) -> dict[st
         laws = build_control_laws(build_model(spec))
         joint_types = tuple(link.joint for link in spec.links)
         results: dict[str, SimulationResult] = {}
-        for controller in CONTROLLERS:
-            if controller not in spec.controllers:
+        for controller in laws.names:
+            if not gains_available(laws, controller):
+                log(f"report: {spec.name}: {controller}: no controller.{controller}; skipped")
                 continue
             log(f"report: {spec.name}: {controller}")
             result = simulate(laws, controller, log=log, cache=cache)
@@ -259,7 +278,14 @@ def _mismatch_view(result) -> dict:
         return ", ".join(f"{k} = {_fmt(v)}" for k, v in values.items())
 
     lin, ada = m["linear_mismatched"], m["adaptive"]
+    ct = m.get(MISMATCH_RUNS[1].metrics_key)
     return {
+        "computed_torque": ct is not None,
+        "computed_torque_gains": "; ".join(
+            f"{a} = {', '.join(_fmt(x) for x in v)}"
+            for a, v in m.get("computed_torque_gains", {}).items()
+        ),
+        "computed_torque_defaults": m.get("computed_torque_gains_source") == "default",
         "true": named(m["true_parameters"]),
         "believed": named(m["believed_parameters"]),
         "lam": ", ".join(map(_fmt, m["adaptive_gains"]["lambda"])),
@@ -273,6 +299,8 @@ def _mismatch_view(result) -> dict:
                 "adaptive_max": _fmt(ada["steady_max_error"][i]),
                 "linear_final": _fmt(lin["final_error"][i]),
                 "adaptive_final": _fmt(ada["final_error"][i]),
+                "ct_max": _fmt(ct["steady_max_error"][i]) if ct else "",
+                "ct_final": _fmt(ct["final_error"][i]) if ct else "",
             }
             for i in range(len(lin["final_error"]))
         ],
@@ -292,9 +320,55 @@ def robot_entry(spec, laws, results: dict[str, SimulationResult]) -> dict:
         "tag": Code(" *(the paper's arm)*" if spec.paper_findings else ""),
         "description": spec.description,
         "scenarios": [_scenario_row(r, joint_types) for r in results.values()],
+        "comparison": comparison(laws, results),
         "claims": evaluate_claims(spec, laws, results),
         "t_final": _fmt(next(iter(results.values())).t_final),
         "mismatch": None,
+    }
+
+
+def comparison(laws, results: dict[str, SimulationResult]) -> dict | None:
+    """The laws side by side on the spec's trajectory: per law and joint peak and RMS error
+    (continuous run), and for each regulator on a moving q_d its lag beside linear PD+'s."""
+    if len(results) < 2:
+        return None
+    trajectory = laws.trajectory
+    moving = not (trajectory is not None and trajectory.dq_d.is_zero_matrix is True)
+    rows = []
+    for controller, result in results.items():
+        m = result.metrics
+        rows.append(
+            {
+                "title": m["law"],
+                "controller": controller,
+                "peak": ", ".join(_fmt(x) for x in m["peak_error"]),
+                "rms": ", ".join(_fmt(x) for x in m["rms_error"]),
+                "final": ", ".join(_fmt(j["final_error"]) for j in m["joints"]),
+                "gains": m["gains_source"],
+            }
+        )
+    # the issue compares each law with linear PD+ (the paper's baseline), on the same gains
+    reference = results.get(pdplus.LINEAR)
+    lags = []
+    for controller, result in results.items():
+        if not moving or reference is None or laws.law(controller).tracking:
+            continue
+        m, r = result.metrics, reference.metrics
+        lags.append(
+            {
+                "title": m["law"],
+                "peak": ", ".join(_fmt(x) for x in m["peak_error"]),
+                "rms": ", ".join(_fmt(x) for x in m["rms_error"]),
+                "reference_peak": ", ".join(_fmt(x) for x in r["peak_error"]),
+                "reference_rms": ", ".join(_fmt(x) for x in r["rms_error"]),
+                "ratio": _fmt(max(m["rms_error"]) / max(max(r["rms_error"]), 1e-300)),
+            }
+        )
+    return {
+        "rows": rows,
+        "lags": lags,
+        "moving": moving,
+        "reference": reference.metrics["law"] if reference is not None else "",
     }
 
 
