@@ -13,8 +13,9 @@ from dataclasses import dataclass, replace
 
 import sympy as sp
 
-from ..control.gain_shapes import GAIN, PARAM, GainShape, ShapeIntegral, U, generic_gain
-from ..control.gain_shapes import integral as closed_form_integral
+from ..control.gain_shapes import GainShape
+from ..control.shape_integral import GAIN, PARAM, ShapeIntegral, U, generic_gain
+from ..control.shape_integral import integral as closed_form_integral
 from .budget import call_budget
 
 _GRID = tuple(sp.Rational(2) ** k for k in range(-6, 11)) + (sp.Rational(3, 2), sp.Rational(3))
@@ -26,7 +27,7 @@ def gain(shape: GainShape, x: sp.Expr) -> sp.Expr:
 
 @call_budget("the integral of a gain shape")
 def integral(shape: GainShape) -> ShapeIntegral:
-    """The control stage's closed form (`control.gain_shapes.integral`), checked: its derivative
+    """The control stage's closed form (`control.shape_integral.integral`), checked: its derivative
     is x k(x) on both half-lines, exactly."""
     closed = closed_form_integral(shape)
     plus, minus = closed.positive_branch, closed.negative_branch

@@ -6,7 +6,7 @@ stable without a V of the robot's state; a law appended in a test) records none,
 metrics and figures say so. Registered:
 
 - PD+ (eq. 13-14): V = 1/2 de^T M(q) de + sum_i int_0^e_i s k_p,i(s) ds along any q_d, with the
-  closed form of the integral from the control stage (`control.gain_shapes.integral`, the one
+  closed form of the integral from the control stage (`control.shape_integral.integral`, the one
   the proof stage checks), so the V plotted is the V proven non-increasing;
 - PD + gravity (Takegaki-Arimoto): V = 1/2 dq^T M(q) dq + 1/2 e^T Kp e, a Lyapunov function of
   the closed loop for a constant q_d only: for a moving q_d none is recorded.
@@ -21,7 +21,7 @@ import numpy as np
 import sympy as sp
 
 from ..control import pd_gravity, pdplus
-from ..control.gain_shapes import integral
+from ..control.shape_integral import integral
 
 
 @dataclass(frozen=True)
