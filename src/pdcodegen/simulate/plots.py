@@ -33,7 +33,8 @@ def figure_names(result: SimulationResult) -> tuple[str, ...]:
 
 def law_title(result: SimulationResult) -> str:
     """The law as figures name it: "linear PD+", "computed torque", ..."""
-    return result.metrics.get("law") or f"{result.controller} PD+"
+    metrics = getattr(result, "metrics", None) or {}  # a result of a PD+ law before laws had titles
+    return metrics.get("law") or f"{result.controller} PD+"
 
 
 _RUN_FIELDS = ("t", "q", "dq", "q_d", "dq_d", "tau", "feedback", "lyapunov", "tau_applied")
