@@ -176,8 +176,10 @@ def test_controller_choices_add_adaptive_only_with_its_section():
     assert controller_choices(with_it) == ("a", "b", "adaptive")
     assert controller_choices(without) == ("a", "b")
     check_controller(with_it, "adaptive")
-    with pytest.raises(SpecError, match="the choices are a, b$"):
+    with pytest.raises(SpecError, match=r"controller.adaptive: missing.*choices are a, b\)$"):
         check_controller(without, "adaptive")
+    with pytest.raises(SpecError, match="has no law 'c'.*the choices are a, b$"):
+        check_controller(without, "c")
 
 
 def test_mismatch_scenario_has_the_computed_torque_run():

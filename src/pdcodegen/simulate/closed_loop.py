@@ -84,6 +84,14 @@ def controller_choices(laws: ControlLaws) -> tuple[str, ...]:
 def check_controller(laws: ControlLaws, controller: str) -> None:
     """Refuse a controller the spec's laws do not have, listing the choices (bad input)."""
     choices = controller_choices(laws)
+    if controller == ADAPTIVE and controller not in choices:
+        raise SpecError(
+            laws.spec.path,
+            "controller.adaptive",
+            "missing: `simulate --controller adaptive` needs it (the other choices are "
+            + ", ".join(choices)
+            + ")",
+        )
     if controller not in choices:
         raise SpecError(
             laws.spec.path,
