@@ -27,12 +27,13 @@ ROOT = Path(__file__).resolve().parents[1]
 def _both_plants(spec, controller: str, tmp_path):
     laws = build_control_laws(build_model(spec))
     code = closed_loop.build_generated(laws, tmp_path / spec.name)
-    gains = closed_loop.spec_gains(laws, controller)
     values = spec.numeric_parameters
     sim = spec.simulation
     t_final = float(sim.t_final.xreplace(values))
     rate = float(sim.rate_hz.xreplace(values))
     x0 = np.array([float(v.xreplace(values)) for v in sim.q0 + sim.dq0])
+    mass_diagonal = lambda: np.diag(code.module.mass_matrix(x0[: spec.ndof]))  # noqa: E731
+    gains = closed_loop.spec_gains(laws, controller, mass_diagonal)
     steps, _ = closed_loop._time_grid(t_final, rate)
     saturate = spec.torque_limits is not None
     lines: list[str] = []
@@ -43,7 +44,7 @@ def _both_plants(spec, controller: str, tmp_path):
     return ours, theirs, lines
 
 
-@pytest.mark.parametrize("controller", ["linear", "nonlinear"])
+@pytest.mark.parametrize("controller", ["linear", "nonlinear", "computed_torque"])
 def test_ur5e_tracks_alike_on_mujoco_and_pdcodegen_plants(tmp_path, controller):
     ours, theirs, lines = _both_plants(
         load_spec(ROOT / "derive" / "ur5e.yaml"), controller, tmp_path
