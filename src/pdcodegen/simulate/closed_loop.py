@@ -120,6 +120,13 @@ class Gains:
     def __getitem__(self, argument: str) -> tuple[float, ...]:
         return self.values[argument]
 
+    def __getattr__(self, argument: str) -> tuple[float, ...]:
+        # gains.kp as before gains became per law; only the law's own gain arguments
+        values = self.__dict__.get("values", {})
+        if argument in values:
+            return values[argument]
+        raise AttributeError(argument)
+
     @property
     def arrays(self) -> list[tuple[float, ...]]:
         """The per-joint arrays in the law's `gain_arguments` order (the C driver's)."""
