@@ -269,3 +269,38 @@ def test_a_law_argument_that_is_neither_state_nor_gain_is_refused(monkeypatch):
     bad = SimpleNamespace(**{**law.__dict__, "arguments": (*law.arguments, "gamma")})
     with pytest.raises(law_table.LawTableError, match="gamma"):
         law_table.c_law_header((bad,))
+
+
+def test_report_puts_the_laws_side_by_side(twolink, results):
+    from pdcodegen.simulate.reproduction import render_report, robot_entry
+
+    spec = twolink.spec
+    text = render_report([spec], [robot_entry(spec, twolink, results)])
+    assert "### twolink: the laws side by side" in text
+    for title in ("linear PD+", "nonlinear PD+", "computed torque", "PD + gravity"):
+        assert f"### twolink, {title}\n" in text
+    assert "PD + gravity is a regulator" in text and "visibly lags this moving q_d" in text
+    rms = results["pd_gravity"].metrics["rms_error"]
+    assert f"{rms[0]:.3f}".rstrip("0") in text  # its measured error, beside linear PD+'s
+    assert "V(t): none recorded: computed torque" in text
+    assert "the spec gives no `controller.computed\\_torque`, so the law's defaults" in text
+    # the paper's claims stay about the PD+ laws only
+    claims = [c for c in robot_entry(spec, twolink, results)["claims"] if c["controller"]]
+    assert all("computed" not in c["measured"] for c in claims)
+
+
+def test_cli_simulate_a_law_without_a_lyapunov_function(tmp_path, capsys):
+    from pdcodegen.cli import main as cli_main
+
+    argv = ["simulate", str(ONELINK), "--controller", "computed_torque", "-o", str(tmp_path),
+            "--no-render", "--no-cache"]  # fmt: skip
+    assert cli_main(argv) == 0
+    err = capsys.readouterr().err
+    assert "its default gains: kp = [20]; kv = [50]" in err  # 2.5 / (m l^2 = 0.125), 6.25 / 0.125
+    folder = tmp_path / "onelink" / "computed_torque"
+    names = {p.name for p in folder.iterdir()}
+    assert {"metrics.json", "trajectory.csv", "trajectory_c.csv", "error.png"} <= names
+    assert "lyapunov.png" not in names
+    metrics = json.loads((folder / "metrics.json").read_text())
+    assert metrics["gains"] == {"kp": [20.0], "kv": [50.0]}
+    assert metrics["lyapunov_initial"] is None and metrics["settling_time"][0] < 20.0
