@@ -304,3 +304,18 @@ def test_cli_simulate_a_law_without_a_lyapunov_function(tmp_path, capsys):
     metrics = json.loads((folder / "metrics.json").read_text())
     assert metrics["gains"] == {"kp": [20.0], "kv": [50.0]}
     assert metrics["lyapunov_initial"] is None and metrics["settling_time"][0] < 20.0
+
+
+def test_the_spec_gains_of_a_law_are_used_and_recorded(tmp_path):
+    text = TWOLINK.read_text().replace(
+        "controller:\n", "controller:\n  computed_torque: {kp: [4, 9], kv: [4, 6]}\n", 1
+    )
+    assert "computed_torque: {kp: [4, 9]" in text
+    path = tmp_path / "ct.yaml"
+    path.write_text(text)
+    laws = build_control_laws(build_model(load_spec(path)))
+    m = simulate(laws, "computed_torque", paths=("python",), log=quiet).metrics
+    assert m["gains"] == {"kp": [4.0, 9.0], "kv": [4.0, 6.0]}
+    assert m["gains_source"] == GainSource.SPEC.value and "gains_default_rule" not in m
+    # the closed loop is e'' + Kv e' + Kp e = 0: critically damped joints (kv^2 = 4 kp) settle
+    assert all(j["final_error"] < 1e-6 for j in m["joints"])
