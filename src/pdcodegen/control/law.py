@@ -87,6 +87,15 @@ class LawTexts:
 
 
 @dataclass(frozen=True)
+class Lyapunov:
+    """A law's V along a run: `value(q, dq, q_d, dq_d, mass)` of one sample (numbers; the mass
+    matrix from the generated code), and what V is, in words."""
+
+    text: str
+    value: Callable
+
+
+@dataclass(frozen=True)
 class ControlLaw:
     """One control law: tau = feedback + `model_term`, over `ControlSymbols` and q, dq.
 
@@ -113,6 +122,9 @@ class ControlLaw:
     # gains to simulate with when the spec gives none: laws -> {argument: per-joint floats}
     default_gains: Callable | None = None
     default_gains_text: str = ""  # how the report says where the default gains come from
+    # (laws, law, gains) -> the `Lyapunov` function a simulation records, or None where the law's
+    # theory gives none (computed torque; PD + gravity along a moving q_d)
+    lyapunov: Callable | None = None
 
     @property
     def equation(self) -> str:

@@ -13,7 +13,7 @@ from __future__ import annotations
 import sympy as sp
 
 from .gain_shapes import GAIN_SHAPES
-from .law import ControlLaw, InverseDynamicsTerm, LawContext, LawTexts
+from .law import ControlLaw, InverseDynamicsTerm, LawContext, LawTexts, Lyapunov
 
 NAME = "pd_gravity"
 
@@ -56,7 +56,25 @@ def build(ctx: LawContext) -> ControlLaw:
         tracking=False,
         default_gains=default_gains,
         default_gains_text="the linear PD+ gains (the same units and meaning)",
+        lyapunov=lyapunov,
     )
+
+
+def lyapunov(laws, law: ControlLaw, gains: dict) -> Lyapunov | None:
+    """V = 1/2 dq^T M(q) dq + 1/2 e^T Kp e, a Lyapunov function of the closed loop for a
+    constant q_d only: for a moving q_d there is none to record."""
+    trajectory = laws.trajectory
+    if trajectory is not None and trajectory.dq_d.is_zero_matrix is not True:
+        return None  # no spec trajectory: rest at q_d = 0, a constant
+    kp = [float(k) for k in gains["kp"]]
+
+    def value(q, dq, q_d, dq_d, mass):
+        e = q - q_d
+        return 0.5 * dq @ mass @ dq + 0.5 * float(
+            sum(k * x * x for k, x in zip(kp, e, strict=True))
+        )
+
+    return Lyapunov("V = 1/2 dq^T M(q) dq + 1/2 e^T Kp e (constant q_d)", value)
 
 
 def default_gains(linear: dict, mass_diagonal) -> dict:

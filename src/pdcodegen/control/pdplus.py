@@ -12,7 +12,8 @@ import sympy as sp
 
 from ..spec import GainSpec
 from .gain_shapes import GAIN_SHAPES, GainShape
-from .law import ControlLaw, InverseDynamicsTerm, LawContext, LawTexts, gain_matrix
+from .law import ControlLaw, InverseDynamicsTerm, LawContext, LawTexts, Lyapunov, gain_matrix
+from .shape_integral import integral
 
 LINEAR, NONLINEAR = "linear", "nonlinear"  # the laws' names (and spec sections)
 FAMILY = "pdplus"
@@ -89,7 +90,31 @@ def build(
         kp_matrix=kp,
         kv_matrix=kv,
         gains=gains,
+        lyapunov=lyapunov,
     )
+
+
+def lyapunov(laws, law: ControlLaw, gains: dict) -> Lyapunov:
+    """V = 1/2 de^T M(q) de + sum_i int_0^e_i s k_p,i(s) ds (eq. 13-14) along any q_d, the
+    integral in the closed form the proof stage checks (`shape_integral.integral`), so the V a
+    simulation plots is the V proven non-increasing."""
+    closed = integral(law.kp_shape)
+    x = sp.Symbol("x", real=True)
+    n = len(gains["kp"])
+    parameters = gains.get("alpha", (1.0,) * n)  # a shape without a parameter ignores it
+    potential = [
+        sp.lambdify(
+            x, closed.at(x, sp.Float(gains["kp"][i], 17), sp.Float(parameters[i], 17)), "math"
+        )
+        for i in range(n)
+    ]
+
+    def value(q, dq, q_d, dq_d, mass):
+        de = dq - dq_d
+        e = q - q_d
+        return 0.5 * de @ mass @ de + sum(p(float(v)) for p, v in zip(potential, e, strict=True))
+
+    return Lyapunov("V = 1/2 de^T M(q) de + sum_i int_0^e_i s k_p,i(s) ds (eq. 13-14)", value)
 
 
 def linear(ctx: LawContext) -> ControlLaw:

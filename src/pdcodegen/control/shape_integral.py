@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
+from ..call_budget import call_budget
 from .gain_shapes import GainShape
 
 # the generic symbols of a shape's integral: every result holds for all K > 0, a > 0, and each
@@ -52,11 +53,12 @@ def tidy(expr: sp.Expr) -> sp.Expr:
     return sp.factor_terms(sp.expand(sp.expand_log(expr, force=True)))
 
 
+@call_budget("the integral of a gain shape")
 def integral(shape: GainShape) -> ShapeIntegral:
     """The closed form of int_0^x s k(s) ds on both half-lines (unchecked: see the docstring).
 
-    SymPy's integrate has no bound of its own: a caller that takes shapes from a spec bounds the
-    call (`prove.budget.call_budget`)."""
+    SymPy's integrate has no bound of its own: the call is bounded by a count of Python calls
+    (`call_budget`), for every stage that integrates a spec's shape."""
     plus = tidy(sp.integrate(_S * generic_gain(shape, _S), (_S, 0, U)))
     minus = tidy(sp.integrate(_S * generic_gain(shape, -_S), (_S, 0, U)))
     return ShapeIntegral(plus, minus, even=sp.simplify(plus - minus) == 0)
