@@ -24,7 +24,7 @@ digits: those depend on the CPU.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
@@ -61,6 +61,44 @@ class ExactCheck:
 
     results: dict[str, bool | str]
     skipped: str | None = None  # the reason no exact check was made
+    # part -> how the degree-bounded grid certificate (`prove.certificate`) decided it, for the
+    # parts it decided where the closed form was over its budget
+    certificates: dict[str, str] = field(default_factory=dict)
+    # part -> why the grid certificate did not decide it (the closed form being over budget)
+    uncertified: dict[str, str] = field(default_factory=dict)
+
+    def decided(self, parts) -> bool:
+        """Whether every part has an exact verdict (by the closed form or by the grid)."""
+        if self.skipped is None:
+            return all(p in self.results for p in parts)
+        return all(p in self.certificates for p in parts)
+
+    def certificate_method(self, parts) -> str | None:
+        """The grid certificates' method text of these parts, or None unless all have one."""
+        if self.skipped is None or not all(p in self.certificates for p in parts):
+            return None
+        if len(parts) == 1:
+            return self.certificates[parts[0]]
+        return "; ".join(f"{CERTIFIED_NAMES[p]}: {self.certificates[p]}" for p in parts)
+
+    def why_not(self, parts) -> str:
+        """Why these parts have no exact verdict, in the report's words."""
+        reasons = [f"{CERTIFIED_NAMES.get(p, p)}: {self.uncertified[p]}" for p in parts
+                   if p in self.uncertified and p not in self.certificates]  # fmt: skip
+        text = self.skipped or ""
+        if reasons:
+            text += "; the degree-bounded grid certificate did not decide " + "; ".join(reasons)
+        return text
+
+
+# the parts the grid certificate knows, as the report names them
+CERTIFIED_NAMES = {
+    "mass_matrix": "M",
+    "gravity": "G",
+    "coriolis_matrix": "C",
+    "bias": "C dq + G",
+    "feedforward": "the feed-forward pass",
+}
 
 
 def exact_checks(laws: ControlLaws, algorithms: dict | None = None) -> ExactCheck:
@@ -73,7 +111,10 @@ def exact_checks(laws: ControlLaws, algorithms: dict | None = None) -> ExactChec
     try:
         dyn = model.proof_closed_form()
     except SizeBudgetExceeded as exc:
-        return ExactCheck({}, skipped=f"the closed form outgrew its term budget ({exc})")
+        return _certified(
+            laws, algorithms, ExactCheck({}, skipped=f"the closed form outgrew its term budget "
+                                             f"({exc})")  # fmt: skip
+        )
     sym = laws.symbols
     tv = dyn.variables
     extra = [*sym.dq_d, *sym.ddq_d]
@@ -130,8 +171,34 @@ def exact_checks(laws: ControlLaws, algorithms: dict | None = None) -> ExactChec
                     ours = [e for row in ours for e in row]
                 results[part.name] = compare(ours, [ring(e) for e in part.reference(laws)])
     except SizeBudgetExceeded as exc:  # or WorkBudgetExceeded
-        return ExactCheck(results, skipped=f"the exact recursion outgrew its term budget ({exc})")
+        return _certified(
+            laws,
+            algorithms,
+            ExactCheck(results, skipped=f"the exact recursion outgrew its term budget ({exc})"),
+        )
     return ExactCheck(results)
+
+
+def _certified(laws: ControlLaws, algorithms: dict, exact: ExactCheck) -> ExactCheck:
+    """`exact` (the closed form over its budget) with the parts the degree-bounded grid
+    certificate (`prove.certificate`) decides, each run as its kernel computes it."""
+    from .certificate import SIDES, certify
+
+    results, methods, reasons = {}, {}, {}
+    for part in PARTS:
+        how = algorithms.get(part.name, Algorithm.BODY)
+        if part.name not in SIDES:
+            reasons[part.name] = "no grid certificate for this part yet"
+            continue
+        if how is Algorithm.CLOSED:
+            reasons[part.name] = "the kernel is the factored closed form, which the grid does not take"
+            continue
+        verdict = certify(laws.model.chain, part.name, how.value)
+        if verdict.verdict is None:
+            reasons[part.name] = verdict.method
+            continue
+        results[part.name], methods[part.name] = verdict.verdict, verdict.method
+    return ExactCheck(results, exact.skipped, certificates=methods, uncertified=reasons)
 
 
 def _ring(value, tr: TrigRing):

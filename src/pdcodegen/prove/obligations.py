@@ -35,6 +35,7 @@ from ..model import SizeBudgetExceeded
 from . import computed_torque, lemmas, pd_gravity, pdplus, shapes  # noqa: F401 (register)
 from . import laws as law_proofs
 from .budget import CallBudgetExceeded, safety_stop
+from .certificate import certificate_how
 from .kernels import TOLERANCE, exact_checks, numeric_checks, stated_bound
 from .laws import GENERIC, _generic_identity
 from .paper import paper_findings
@@ -379,21 +380,23 @@ class _Evidence:
                 **fields,
             )
         verdict = _exact_verdict(claim, exact, self.laws.model.ndof)
+        grid = None if claim.exact_by_construction else exact.certificate_method(claim.parts)
+        how = claim.how if grid is None else certificate_how(claim)
         if verdict is True:
             return Obligation(
-                method=EXACT,
+                method=grid or EXACT,
                 status=PROVEN,
-                detail=claim.how + " " + measured,
+                detail=how + " " + measured,
                 **fields,
             )
-        if isinstance(verdict, str) and exact.skipped is None:
+        if isinstance(verdict, str) and exact.decided(claim.parts):
             return Obligation(
-                method=EXACT, status=REFUTED, residual=verdict, detail=claim.how, **fields
+                method=grid or EXACT, status=REFUTED, residual=verdict, detail=how, **fields
             )
         return Obligation(
             method=sampled(numeric.states),
             status=NOT_PROVEN,
-            detail=f"Not checked exactly: {exact.skipped}. " + measured,
+            detail=f"Not checked exactly: {exact.why_not(claim.parts)}. " + measured,
             **fields,
         )
 
@@ -424,7 +427,7 @@ def _exact_verdict(claim: KernelClaim, exact, n: int):
         # printed from a SymPy expression itself (friction): exact whatever the size of the
         # closed form, which it does not use
         return True
-    if exact.skipped is not None:
+    if not exact.decided(claim.parts):
         return None
     parts = [exact.results.get(name) for name in claim.parts]
     bad = next((p for p in parts if p is not True), None)

@@ -1,0 +1,146 @@
+"""The energy-based model of eq. (1)-(3) on any algebra of `model.recursive`: the reference side.
+
+Independent of the recursions (no composite inertia, no Newton-Euler pass): forward kinematics
+frame by frame from the chain's joints, each part's centre of mass in base coordinates as a
+dual number (value and its derivative along every joint coordinate, forward-mode automatic
+differentiation: d cos q_k = -sin q_k, d sin q_k = cos q_k, d q_k = 1), so the COM Jacobian
+Jv = d com / dq is exact; the angular velocity Jacobian of each body in its own frame (the
+joints' axes carried into the body frame by the relative rotations); then
+
+    M = sum_parts m Jv^T Jv + Jw^T I_c Jw (+ diag(armature)),   G = dP/dq = -sum m g . Jv.
+
+It uses only +, -, x, so it runs on exact rationals, on residues modulo primes at a grid of
+points and on degree bounds (`prove.grid`) alike: one implementation for the certificate's
+degree bound and its evaluation, as `prove.kernels.EnergyModel` is this model in floating point.
+"""
+
+from __future__ import annotations
+
+from ..model.recursive import Algebra, add, mul, neg, sub, total
+
+
+class Dual:
+    """value + sum_k t[k] e_k: a scalar and its derivatives along the joint coordinates."""
+
+    __slots__ = ("v", "t")
+
+    def __init__(self, v, t: dict):
+        self.v, self.t = v, t
+
+    def __add__(self, other):
+        if not isinstance(other, Dual):
+            return Dual(add(self.v, other), self.t)
+        t = dict(self.t)
+        for k, x in other.t.items():
+            t[k] = add(t[k], x) if k in t else x
+        return Dual(add(self.v, other.v), t)
+
+    __radd__ = __add__
+
+    def __neg__(self):
+        return Dual(neg(self.v), {k: neg(x) for k, x in self.t.items()})
+
+    def __sub__(self, other):
+        return self + (-other if isinstance(other, Dual) else neg(other))
+
+    def __rsub__(self, other):
+        return (-self) + other
+
+    def __mul__(self, other):
+        if not isinstance(other, Dual):
+            return Dual(mul(self.v, other), {k: mul(x, other) for k, x in self.t.items()})
+        t = {k: mul(x, other.v) for k, x in self.t.items()}
+        for k, x in other.t.items():
+            term = mul(self.v, x)
+            t[k] = add(t[k], term) if k in t else term
+        return Dual(mul(self.v, other.v), t)
+
+    __rmul__ = __mul__
+
+
+def _tangent(x, k: int):
+    return x.t.get(k, 0) if isinstance(x, Dual) else 0
+
+
+def _value(x):
+    return x.v if isinstance(x, Dual) else x
+
+
+def _mat_vec(m, x):
+    return [total(mul(m[r][c], x[c]) for c in range(3)) for r in range(3)]
+
+
+def _mat_t_vec(m, x):
+    return [total(mul(m[r][c], x[r]) for r in range(3)) for c in range(3)]
+
+
+def _mat_mat(a, b):
+    return [[total(mul(a[r][k], b[k][c]) for k in range(3)) for c in range(3)] for r in range(3)]
+
+
+def _joint_motion(alg: Algebra, i: int, dual: bool):
+    """Joint i's own motion: rotation about its axis (Rodrigues) or its slide along it."""
+    joint = alg.chain.joints[i]
+    axis = [alg.number(a) for a in joint.axis]
+    if not joint.revolute:
+        x = alg.coordinate(i)
+        x = Dual(x, {i: 1}) if dual else x
+        return [[1 if r == c else 0 for c in range(3)] for r in range(3)], [mul(a, x) for a in axis]
+    c, s = alg.cos_sin(i)
+    if dual:
+        c, s = Dual(c, {i: neg(s)}), Dual(s, {i: c})
+    k = [[0, neg(axis[2]), axis[1]], [axis[2], 0, neg(axis[0])], [neg(axis[1]), axis[0], 0]]
+    kk = _mat_mat(k, k)
+    one_minus_c = sub(1, c)
+    rotation = [
+        [add(add(1 if r == col else 0, mul(s, k[r][col])), mul(one_minus_c, kk[r][col]))
+         for col in range(3)]
+        for r in range(3)
+    ]  # fmt: skip
+    return rotation, [0, 0, 0]
+
+
+def energy_model(alg: Algebra, mass: bool = True, gravity: bool = True) -> dict:
+    """{"mass_matrix": rows, "gravity": list} of the energy-based model on `alg`."""
+    chain = alg.chain
+    n = chain.ndof
+    g = [alg.number(x) for x in chain.gravity]
+    rotation = [[1 if r == c else 0 for c in range(3)] for r in range(3)]
+    origin = [0, 0, 0]
+    columns: list = []  # the angular Jacobian's columns in the current body frame
+    m_out = [[0] * n for _ in range(n)]
+    g_out = [0] * n
+    for i, (joint, body) in enumerate(zip(chain.joints, chain.bodies, strict=True)):
+        fixed = [[alg.number(joint.rotation[r, c]) for c in range(3)] for r in range(3)]
+        shift = [alg.number(x) for x in joint.translation]
+        motion, slide = _joint_motion(alg, i, dual=True)
+        placed = _mat_mat(rotation, fixed)
+        origin = [add(o, x) for o, x in zip(origin, _mat_vec(rotation, shift), strict=True)]
+        origin = [add(o, x) for o, x in zip(origin, _mat_vec(placed, slide), strict=True)]
+        rotation = _mat_mat(placed, motion)
+        plain = [[_value(x) for x in row] for row in motion]
+        columns = [_mat_t_vec(plain, _mat_t_vec(fixed, col)) for col in columns]
+        columns.append([alg.number(a) for a in joint.axis] if joint.revolute else [0, 0, 0])
+        for part in body.parts:
+            m = alg.number(part.mass)
+            com = [add(o, x) for o, x in zip(
+                origin, _mat_vec(rotation, [alg.number(x) for x in part.com]), strict=True)]  # fmt: skip
+            jv = [[_tangent(x, k) for x in com] for k in range(n)]
+            if gravity:
+                for k in range(i + 1):
+                    g_out[k] = sub(g_out[k], mul(m, total(mul(a, b) for a, b in zip(g, jv[k]))))
+            if not mass:
+                continue
+            inertia = [[alg.number(part.inertia[r, c]) for c in range(3)] for r in range(3)]
+            spun = [_mat_vec(inertia, col) for col in columns]
+            for k in range(i + 1):
+                for j in range(k, i + 1):
+                    linear = mul(m, total(mul(a, b) for a, b in zip(jv[k], jv[j])))
+                    angular = total(mul(a, b) for a, b in zip(columns[k], spun[j]))
+                    m_out[k][j] = add(m_out[k][j], add(linear, angular))
+    for k in range(n):
+        for j in range(k):
+            m_out[k][j] = m_out[j][k]
+        if chain.joints[k].armature != 0:
+            m_out[k][k] = add(m_out[k][k], alg.number(chain.joints[k].armature))
+    return {"mass_matrix": m_out, "gravity": g_out}
