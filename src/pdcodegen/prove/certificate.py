@@ -25,7 +25,6 @@ The work is counted, never timed: scalar operations x grid points x primes, agai
 
 from __future__ import annotations
 
-import itertools
 from dataclasses import dataclass
 from fractions import Fraction
 from math import gcd, prod
@@ -102,11 +101,6 @@ class PartCertificate:
     method: str
 
 
-@dataclass(frozen=True)
-class _Side:
-    compute: object  # alg -> flat list of entries
-
-
 def _flat(value) -> list:
     return [e for row in value for e in row] if value and isinstance(value[0], list) else value
 
@@ -115,7 +109,10 @@ SIDES = {
     # part -> (the recursion the kernel runs, the energy model's entries)
     "mass_matrix": (
         lambda alg, frames: recursive.crba(alg, frames),
-        lambda alg: energy_exact.energy_model(alg, gravity=False)["mass_matrix"],
+        # at q_1 = 0: M does not depend on q_1 (`energy_model`), which saves the grid that axis
+        lambda alg: energy_exact.energy_model(alg, gravity=False, first_at_zero=True)[
+            "mass_matrix"
+        ],
     ),
     "gravity": (
         lambda alg, frames: recursive.gravity(alg, frames),
@@ -124,10 +121,13 @@ SIDES = {
 }
 
 
-def certify(chain, part: str, frames: str, budget: int = WORK_BUDGET) -> PartCertificate:
+def certify(
+    chain, part: str, frames: str, budget: int = WORK_BUDGET, recursion=None
+) -> PartCertificate:
     """The grid certificate of `part` ("mass_matrix" or "gravity") as the recursion in `frames`
-    computes it, against the energy model."""
+    computes it (or `recursion(alg, frames)`: a test's mutant), against the energy model."""
     ours, theirs = SIDES[part]
+    ours = recursion or ours
     n = chain.ndof
     if chain.runtime:
         return PartCertificate(None, "run-time parameters are not constants of the chain")
@@ -209,18 +209,19 @@ def certify(chain, part: str, frames: str, budget: int = WORK_BUDGET) -> PartCer
             if gap.any():
                 column = int(np.argmax(gap.any(axis=0)))
                 point = [axes[k][block[k, column]] for k in range(n)]
-                return PartCertificate(_counterexample(chain, part, frames, e, point), method)
+                text = _counterexample(chain, part, (ours, theirs), frames, e, point)
+                return PartCertificate(text, method)
     return PartCertificate(True, method)
 
 
-def _counterexample(chain, part: str, frames: str, entry: int, point: list) -> str:
+def _counterexample(chain, part: str, sides, frames: str, entry: int, point: list) -> str:
     """The entry's two exact values at the grid point that refutes it."""
     n = chain.ndof
     trig = [(Fraction(p[0], p[2]), Fraction(p[1], p[2])) if isinstance(p, tuple) else None
             for p in point]  # fmt: skip
     coordinates = [None if isinstance(p, tuple) else Fraction(p) for p in point]
     alg = _FractionAlgebra(chain, trig, coordinates)
-    ours, theirs = SIDES[part]
+    ours, theirs = sides
     a, b = _flat(ours(alg, frames))[entry], _flat(theirs(alg))[entry]
     where = ", ".join(
         f"(cos q{k + 1}, sin q{k + 1}) = ({p[0]}/{p[2]}, {p[1]}/{p[2]})"
@@ -254,6 +255,12 @@ def certificate_how(claim) -> str:
         "integer their difference becomes there), and a trigonometric polynomial of degree d "
         "with 2d + 1 zeros is zero, so they agree for every q."
     )
+    if "mass_matrix" in claim.parts:
+        text += (
+            " The model's M is taken at q_1 = 0: moving joint 1 moves all it carries by one "
+            "rigid motion of the base frame, which changes no kinetic energy, so M does not "
+            "depend on q_1."
+        )
     if claim.law is not None:
         return "The feedback is the law's SymPy expression itself; " + text[0].lower() + text[1:]
     return text

@@ -66,6 +66,10 @@ def _value(x):
     return x.v if isinstance(x, Dual) else x
 
 
+def _dot(a, b):
+    return total(mul(x, y) for x, y in zip(a, b, strict=True))
+
+
 def _mat_vec(m, x):
     return [total(mul(m[r][c], x[c]) for c in range(3)) for r in range(3)]
 
@@ -78,15 +82,16 @@ def _mat_mat(a, b):
     return [[total(mul(a[r][k], b[k][c]) for k in range(3)) for c in range(3)] for r in range(3)]
 
 
-def _joint_motion(alg: Algebra, i: int, dual: bool):
-    """Joint i's own motion: rotation about its axis (Rodrigues) or its slide along it."""
+def _joint_motion(alg: Algebra, i: int, dual: bool, at_zero: bool = False):
+    """Joint i's own motion: rotation about its axis (Rodrigues) or its slide along it; with
+    `at_zero`, at q_i = 0 (cos 1, sin 0), its derivative still along q_i."""
     joint = alg.chain.joints[i]
     axis = [alg.number(a) for a in joint.axis]
     if not joint.revolute:
-        x = alg.coordinate(i)
+        x = 0 if at_zero else alg.coordinate(i)
         x = Dual(x, {i: 1}) if dual else x
         return [[1 if r == c else 0 for c in range(3)] for r in range(3)], [mul(a, x) for a in axis]
-    c, s = alg.cos_sin(i)
+    c, s = (1, 0) if at_zero else alg.cos_sin(i)
     if dual:
         c, s = Dual(c, {i: neg(s)}), Dual(s, {i: c})
     k = [[0, neg(axis[2]), axis[1]], [axis[2], 0, neg(axis[0])], [neg(axis[1]), axis[0], 0]]
@@ -100,8 +105,15 @@ def _joint_motion(alg: Algebra, i: int, dual: bool):
     return rotation, [0, 0, 0]
 
 
-def energy_model(alg: Algebra, mass: bool = True, gravity: bool = True) -> dict:
-    """{"mass_matrix": rows, "gravity": list} of the energy-based model on `alg`."""
+def energy_model(
+    alg: Algebra, mass: bool = True, gravity: bool = True, first_at_zero: bool = False
+) -> dict:
+    """{"mass_matrix": rows, "gravity": list} of the energy-based model on `alg`.
+
+    `first_at_zero`: evaluated at q_1 = 0, whatever q_1 is. M does not depend on q_1: moving
+    joint 1 by d moves everything it carries by one rigid motion of the base frame (about or
+    along joint 1's fixed axis), which maps every velocity by one rotation, so the kinetic
+    energy, hence M, is the same (G does depend on q_1: gravity is not moved)."""
     chain = alg.chain
     n = chain.ndof
     g = [alg.number(x) for x in chain.gravity]
@@ -113,7 +125,7 @@ def energy_model(alg: Algebra, mass: bool = True, gravity: bool = True) -> dict:
     for i, (joint, body) in enumerate(zip(chain.joints, chain.bodies, strict=True)):
         fixed = [[alg.number(joint.rotation[r, c]) for c in range(3)] for r in range(3)]
         shift = [alg.number(x) for x in joint.translation]
-        motion, slide = _joint_motion(alg, i, dual=True)
+        motion, slide = _joint_motion(alg, i, dual=True, at_zero=first_at_zero and i == 0)
         placed = _mat_mat(rotation, fixed)
         origin = [add(o, x) for o, x in zip(origin, _mat_vec(rotation, shift), strict=True)]
         origin = [add(o, x) for o, x in zip(origin, _mat_vec(placed, slide), strict=True)]
@@ -123,20 +135,20 @@ def energy_model(alg: Algebra, mass: bool = True, gravity: bool = True) -> dict:
         columns.append([alg.number(a) for a in joint.axis] if joint.revolute else [0, 0, 0])
         for part in body.parts:
             m = alg.number(part.mass)
-            com = [add(o, x) for o, x in zip(
-                origin, _mat_vec(rotation, [alg.number(x) for x in part.com]), strict=True)]  # fmt: skip
+            placed_com = _mat_vec(rotation, [alg.number(x) for x in part.com])
+            com = [add(o, x) for o, x in zip(origin, placed_com, strict=True)]
             jv = [[_tangent(x, k) for x in com] for k in range(n)]
             if gravity:
                 for k in range(i + 1):
-                    g_out[k] = sub(g_out[k], mul(m, total(mul(a, b) for a, b in zip(g, jv[k]))))
+                    g_out[k] = sub(g_out[k], mul(m, _dot(g, jv[k])))
             if not mass:
                 continue
             inertia = [[alg.number(part.inertia[r, c]) for c in range(3)] for r in range(3)]
             spun = [_mat_vec(inertia, col) for col in columns]
             for k in range(i + 1):
                 for j in range(k, i + 1):
-                    linear = mul(m, total(mul(a, b) for a, b in zip(jv[k], jv[j])))
-                    angular = total(mul(a, b) for a, b in zip(columns[k], spun[j]))
+                    linear = mul(m, _dot(jv[k], jv[j]))
+                    angular = _dot(columns[k], spun[j])
                     m_out[k][j] = add(m_out[k][j], add(linear, angular))
     for k in range(n):
         for j in range(k):

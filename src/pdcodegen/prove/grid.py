@@ -28,6 +28,7 @@ import sympy as sp
 from ..model import recursive
 from ..model.chain import Chain
 
+
 def _primes(count: int) -> tuple[int, ...]:
     out, p = [], 2**31
     while len(out) < count:

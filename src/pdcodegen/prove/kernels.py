@@ -191,7 +191,7 @@ def _certified(laws: ControlLaws, algorithms: dict, exact: ExactCheck) -> ExactC
             reasons[part.name] = "no grid certificate for this part yet"
             continue
         if how is Algorithm.CLOSED:
-            reasons[part.name] = "the kernel is the factored closed form, which the grid does not take"
+            reasons[part.name] = "the kernel is the factored closed form (not a recursion)"
             continue
         verdict = certify(laws.model.chain, part.name, how.value)
         if verdict.verdict is None:

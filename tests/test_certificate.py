@@ -1,0 +1,234 @@
+"""prove.certificate: exact certificates of M and G by a degree bound and an exact grid.
+
+The arms are built here: rational rotations (Cayley transforms of rational skew matrices), axes
+in no coordinate direction, full inertia tensors, prismatic joints and gravity in a general
+direction, so every constant is exact and nothing is special about the geometry.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import sympy as sp
+
+from pdcodegen.kernels.catalogue import model_claims
+from pdcodegen.model import build_model, recursive
+from pdcodegen.model.chain import Body, Chain, ConstantTable, Joint
+from pdcodegen.prove import certificate, energy_exact
+from pdcodegen.prove.grid import Bound, BoundAlgebra
+from pdcodegen.prove.kernels import EnergyModel, ExactCheck
+from pdcodegen.prove.obligations import _exact_verdict
+from pdcodegen.spec import parse_spec
+from pdcodegen.spec.reader import load_spec
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _rational(rng, low, high, den=97):
+    return sp.Rational(int(rng.integers(int(low * den), int(high * den) + 1)), den)
+
+
+def _rotation(rng) -> sp.Matrix:
+    """A rational rotation: the Cayley transform (I + K)(I - K)^-1 of a rational skew K."""
+    a, b, c = (_rational(rng, -1, 1, 7) for _ in range(3))
+    k = sp.Matrix([[0, -c, b], [c, 0, -a], [-b, a, 0]])
+    return (sp.eye(3) + k) * (sp.eye(3) - k).inv()
+
+
+def rational_arm(seed: int, n: int, prismatic=(2, 5)) -> Chain:
+    """A random n-joint arm with every constant rational and a general geometry."""
+    rng = np.random.default_rng(seed)
+    joints, bodies = [], []
+    for i in range(n):
+        axis = tuple(_rotation(rng)[:, 2])
+        joints.append(
+            Joint(
+                name=f"j{i + 1}",
+                revolute=i not in prismatic,
+                axis=axis,
+                rotation=_rotation(rng),
+                translation=tuple(_rational(rng, -0.4, 0.4) for _ in range(3)),
+            )
+        )
+        mass = _rational(rng, 0.5, 4)
+        principal = [_rational(rng, 0.01, 0.05) for _ in range(3)]
+        moments = sp.diag(
+            principal[1] + principal[2], principal[0] + principal[2], principal[0] + principal[1]
+        )
+        r = _rotation(rng)
+        bodies.append(
+            Body(
+                mass=mass,
+                com=tuple(_rational(rng, -0.2, 0.2) for _ in range(3)),
+                inertia=sp.expand(r * moments * r.T),
+            )
+        )
+    gravity = tuple(sp.Rational(int(x), 10) for x in rng.integers(-98, 99, 3))
+    return Chain(f"rational_{n}_{seed}", tuple(joints), tuple(bodies), gravity, ConstantTable())
+
+
+@pytest.fixture(scope="module")
+def arm7() -> Chain:
+    return rational_arm(3, 7)
+
+
+def _with_mass(chain: Chain, body: int, factor) -> Chain:
+    bodies = list(chain.bodies)
+    bodies[body] = dataclasses.replace(bodies[body], mass=bodies[body].mass * factor)
+    return dataclasses.replace(chain, bodies=tuple(bodies))
+
+
+def _recursion_on(mutant: Chain, run):
+    """The part's recursion run on `mutant` (the reference keeps the true chain)."""
+
+    def recursion(alg, frames):
+        original, alg.chain = alg.chain, mutant
+        try:
+            return run(alg, frames)
+        finally:
+            alg.chain = original
+
+    return recursion
+
+
+@pytest.mark.parametrize("frames", recursive.FRAMES)
+def test_m_and_g_of_a_general_arm_are_proven(arm7, frames):
+    # base coordinates (the kernels' choice for parallel axes) have higher degrees on a
+    # general arm: 5 joints keep that grid small
+    arm = arm7 if frames == "body" else rational_arm(8, 5)
+    for part in ("mass_matrix", "gravity"):
+        verdict = certificate.certify(arm, part, frames)
+        assert verdict.verdict is True, verdict
+        assert verdict.method.startswith("exact identity on a degree-bounded grid (")
+        assert "primes above the coefficient bound 2^" in verdict.method
+
+
+def test_m_and_g_of_panda_are_proven():
+    chain = build_model(load_spec(ROOT / "derive" / "panda.yaml")).chain
+    for part in ("mass_matrix", "gravity"):
+        assert certificate.certify(chain, part, "body").verdict is True
+
+
+def test_a_link_mass_off_by_one_part_in_a_million_in_the_recursion_is_refuted(arm7):
+    mutant = _with_mass(arm7, 3, 1 + sp.Rational(1, 10**6))
+    for part, run in (("mass_matrix", recursive.crba), ("gravity", recursive.gravity)):
+        verdict = certificate.certify(arm7, part, "body", recursion=_recursion_on(mutant, run))
+        assert isinstance(verdict.verdict, str), verdict
+        assert "differs at the exact point (cos q1, sin q1) = (" in verdict.verdict
+        assert "q3 = " in verdict.verdict  # the prismatic joint's coordinate
+        # the printed values are the exact ones at that point: they differ by about 1e-6 of M
+        gap = float(verdict.verdict.split("(difference ")[1].rstrip(")"))
+        value = float(verdict.verdict.split("the recursion gives ")[1].split(",")[0])
+        assert 0 < abs(gap) <= 1e-5 * max(1.0, abs(value))
+
+
+def test_a_gravity_with_one_sign_flipped_is_refuted(arm7):
+    g = list(arm7.gravity)
+    g[1] = -g[1]
+    mutant = dataclasses.replace(arm7, gravity=tuple(g))
+    verdict = certificate.certify(arm7, "gravity", "world",
+                                  recursion=_recursion_on(mutant, recursive.gravity))  # fmt: skip
+    assert isinstance(verdict.verdict, str) and "differs at the exact point" in verdict.verdict
+    # M does not see gravity: the same mutant's M is still proven
+    assert (
+        certificate.certify(
+            arm7, "mass_matrix", "body", recursion=_recursion_on(mutant, recursive.crba)
+        ).verdict
+        is True
+    )
+
+
+def _true_degrees(chain: Chain, run, seed: int = 5, samples: int = 16) -> np.ndarray:
+    """The largest frequency of each entry in each revolute q_k (FFT over a full turn, the
+    other joints at seeded values), or the polynomial degree in a prismatic q_k."""
+    rng = np.random.default_rng(seed)
+    n = chain.ndof
+    base = rng.uniform(-np.pi, np.pi, n)
+    out = np.zeros((len(np.ravel(run(recursive.FloatAlgebra(chain, base), "body"))), n), int)
+    for k in range(n):
+        if chain.revolute[k]:
+            angles = 2 * np.pi * np.arange(samples) / samples
+        else:
+            angles = np.arange(samples) / 4.0
+        values = []
+        for a in angles:
+            q = base.copy()
+            q[k] = a
+            values.append(np.ravel(run(recursive.FloatAlgebra(chain, q), "body")))
+        values = np.array(values)
+        scale = np.abs(values).max() + 1e-300
+        for e in range(values.shape[1]):
+            if chain.revolute[k]:
+                spectrum = np.abs(np.fft.rfft(values[:, e])) / samples
+                present = np.nonzero(spectrum > 1e-9 * scale)[0]
+            else:
+                fit = np.polynomial.polynomial.polyfit(angles, values[:, e], 6)
+                present = np.nonzero(np.abs(fit) > 1e-7 * scale)[0]
+            out[e, k] = present.max() if present.size else 0
+    return out
+
+
+def _energy(part):
+    return lambda alg, frames: energy_exact.energy_model(alg)[part]
+
+
+def test_the_degree_bound_holds_and_is_attained_on_a_small_arm():
+    chain = rational_arm(11, 3, prismatic=(1,))
+    runs = (recursive.crba, recursive.gravity, _energy("mass_matrix"), _energy("gravity"))
+    for run in runs:
+        bounds = np.ravel(np.array(run(BoundAlgebra(chain), "body"), dtype=object))
+        bound = np.array(
+            [list(b.deg) if isinstance(b, Bound) and b.deg else [0] * 3 for b in bounds]
+        )
+        true = _true_degrees(chain, run)
+        assert (bound >= true).all(), (bound, true)
+        assert ((bound == true) & (true > 0)).any()  # a bound, not a blanket: attained
+
+
+def test_the_energy_model_on_floats_is_the_casadi_energy_model():
+    # on a general DH arm with opaque angles (which the grid does not take): the reference is
+    # the same model as the floating-point one the sampled check uses
+    from random_arms import random_dh_arm
+
+    chain = build_model(parse_spec(random_dh_arm(4, 6), "arm.yaml")).chain
+    energy = EnergyModel(chain)
+    rng = np.random.default_rng(1)
+    for _ in range(3):
+        q = rng.uniform(-np.pi, np.pi, chain.ndof)
+        ours = energy_exact.energy_model(recursive.FloatAlgebra(chain, q))
+        m = np.array(energy.mass(q)).reshape(chain.ndof, chain.ndof)
+        g = np.array(energy.gravity(q)).ravel()
+        assert np.allclose(np.array(ours["mass_matrix"], float), m, rtol=1e-12, atol=1e-12)
+        assert np.allclose(np.array(ours["gravity"], float), g, rtol=1e-12, atol=1e-10)
+    verdict = certificate.certify(chain, "mass_matrix", "body")
+    assert verdict.verdict is None and "is not rational" in verdict.method
+
+
+def test_the_budget_is_a_count_and_stops_gracefully(arm7):
+    verdict = certificate.certify(arm7, "mass_matrix", "body", budget=10**6)
+    assert verdict.verdict is None and verdict.method.startswith("over its budget")
+
+
+def test_circle_points_are_distinct_rational_points_of_the_unit_circle():
+    points = certificate._circle_points(13)
+    assert len(set(points)) == 13
+    assert all(x * x + y * y == z * z and math.gcd(math.gcd(x, y), z) == 1 for x, y, z in points)
+
+
+def test_a_grid_counterexample_refutes_the_obligation_where_the_closed_form_is_over_budget():
+    claim = model_claims(friction=False, armature=False)["mass_matrix"]
+    exact = ExactCheck(
+        {"mass_matrix": "entry (1, 1) differs"},
+        skipped="the closed form outgrew its term budget",
+        certificates={"mass_matrix": "exact identity on a degree-bounded grid (5 points)"},
+    )
+    assert _exact_verdict(claim, exact, 7) == "entry (1, 1) differs"
+    assert exact.certificate_method(claim.parts).startswith("exact identity")
+    # forward dynamics needs C dq + G too: without its certificate it stays undecided
+    solve = model_claims(friction=False, armature=False)["forward_dynamics"]
+    assert _exact_verdict(solve, exact, 7) is None
+    assert exact.certificate_method(solve.parts) is None
