@@ -232,3 +232,71 @@ def test_a_grid_counterexample_refutes_the_obligation_where_the_closed_form_is_o
     solve = model_claims(friction=False, armature=False)["forward_dynamics"]
     assert _exact_verdict(solve, exact, 7) is None
     assert exact.certificate_method(solve.parts) is None
+
+
+def _rational_mdh_spec(seed: int, n: int = 7) -> str:
+    """A modified-DH spec with right-angle twists (exact), a prismatic joint, general lengths,
+    COMs and full inertia tensors, and gravity in no particular direction."""
+    rng = np.random.default_rng(seed)
+    links = []
+    for i in range(n):
+        kind = "prismatic" if i == 3 else "revolute"
+        alpha = int(rng.choice([-90, 90])) if i else 0
+        a, d = (round(float(x), 4) for x in rng.uniform(-0.3, 0.3, 2))
+        mass = round(float(rng.uniform(0.5, 4)), 4)
+        com = ", ".join(f"{x:.4f}" for x in rng.uniform(-0.1, 0.1, 3))
+        diag = rng.uniform(0.02, 0.05, 3)
+        off = rng.uniform(-0.004, 0.004, 3)
+        links.append(
+            f"  - {{name: l{i + 1}, joint: {kind}, a: {a}, alpha: {alpha} deg, d: {d}, "
+            f"mass: {mass}, com: [{com}], inertia: {{xx: {diag[0]:.4f}, yy: {diag[1]:.4f}, "
+            f"zz: {diag[2]:.4f}, xy: {off[0]:.4f}, xz: {off[1]:.4f}, yz: {off[2]:.4f}}}}}"
+        )
+    gains = ", ".join(["10"] * n)
+    return (
+        f"name: rational_mdh\nkinematics: mdh\ngravity: [1.3, -2.1, -9.4]\nlinks:\n"
+        + "\n".join(links)
+        + f"\ncontroller:\n  linear: {{kp: [{gains}], kv: [{gains}]}}\n"
+    )
+
+
+def _quiet(_line: str) -> None:
+    return None
+
+
+def test_the_proof_stage_proves_m_and_g_by_the_grid_and_refutes_a_wrong_one(tmp_path, monkeypatch):
+    from pdcodegen.control.laws import build_control_laws
+    from pdcodegen.prove.obligations import prove
+
+    from pdcodegen.model import RobotModel, SizeBudgetExceeded
+    from pdcodegen.prove.obligations import _Evidence, kernel_claims
+
+    (tmp_path / "arm.yaml").write_text(_rational_mdh_spec(2))
+    laws = build_control_laws(build_model(load_spec(tmp_path / "arm.yaml")))
+
+    def over_budget(model):  # as the closed form of this arm is (20638 terms), at no cost
+        raise SizeBudgetExceeded(20638, 5000)
+
+    monkeypatch.setattr(RobotModel, "proof_closed_form", over_budget)
+    by_id = {o.id: o for o in prove(laws, log=_quiet).obligations}
+    for key in ("kernel-mass_matrix", "kernel-gravity", "kernel-pd_gravity"):
+        assert by_id[key].status == "proven", by_id[key]
+        assert by_id[key].method.startswith("exact identity on a degree-bounded grid (")
+        assert "2d + 1 zeros is zero" in by_id[key].detail
+    for key in ("kernel-forward_dynamics", "C-christoffel", "kernel-pdplus_linear"):
+        assert by_id[key].status == "not proven"
+        assert "no grid certificate for this part yet" in by_id[key].detail
+    # the recursion with one link 1e-6 heavier: refuted, with the exact point
+    mutant = _with_mass(laws.model.chain, 5, 1 + sp.Rational(1, 10**6))
+    ours, theirs = certificate.SIDES["gravity"]
+    monkeypatch.setitem(
+        certificate.SIDES, "gravity", (_recursion_on(mutant, recursive.gravity), theirs)
+    )
+    claims = kernel_claims(laws, None)
+    evidence = _Evidence(laws, None)  # the exact checks alone (no code to sample)
+    for kernel in ("gravity", "pd_gravity"):
+        refuted = evidence.obligation(kernel, claims[kernel])
+        assert refuted.status == "refuted", refuted
+        assert refuted.method.startswith("exact identity on a degree-bounded grid (")
+        assert "differs at the exact point" in refuted.residual
+    assert evidence.obligation("mass_matrix", claims["mass_matrix"]).status == "proven"

@@ -406,17 +406,19 @@ class _Evidence:
             " The spec leaves parameters symbolic, so no code is generated; this holds for "
             "every value of them."
         )
+        grid = None if claim.exact_by_construction else exact.certificate_method(claim.parts)
+        how = claim.how if grid is None else certificate_how(claim)
         if verdict is True:
-            return Obligation(method=EXACT, status=PROVEN, detail=claim.how + unused, **fields)
-        if isinstance(verdict, str) and exact.skipped is None:
+            return Obligation(method=grid or EXACT, status=PROVEN, detail=how + unused, **fields)
+        if isinstance(verdict, str) and exact.decided(claim.parts):
             return Obligation(
-                method=EXACT, status=REFUTED, residual=verdict, detail=claim.how, **fields
+                method=grid or EXACT, status=REFUTED, residual=verdict, detail=how, **fields
             )
         return Obligation(
             method=BUDGET,
             status=NOT_PROVEN,
-            detail=f"Not checked exactly: {exact.skipped}; with symbolic parameters there is "
-            "no code to sample either.",
+            detail=f"Not checked exactly: {exact.why_not(claim.parts)}; with symbolic "
+            "parameters there is no code to sample either.",
             **fields,
         )
 
