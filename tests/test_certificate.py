@@ -254,7 +254,7 @@ def _rational_mdh_spec(seed: int, n: int = 7) -> str:
         )
     gains = ", ".join(["10"] * n)
     return (
-        f"name: rational_mdh\nkinematics: mdh\ngravity: [1.3, -2.1, -9.4]\nlinks:\n"
+        "name: rational_mdh\nkinematics: mdh\ngravity: [1.3, -2.1, -9.4]\nlinks:\n"
         + "\n".join(links)
         + f"\ncontroller:\n  linear: {{kp: [{gains}], kv: [{gains}]}}\n"
     )
@@ -266,10 +266,8 @@ def _quiet(_line: str) -> None:
 
 def test_the_proof_stage_proves_m_and_g_by_the_grid_and_refutes_a_wrong_one(tmp_path, monkeypatch):
     from pdcodegen.control.laws import build_control_laws
-    from pdcodegen.prove.obligations import prove
-
     from pdcodegen.model import RobotModel, SizeBudgetExceeded
-    from pdcodegen.prove.obligations import _Evidence, kernel_claims
+    from pdcodegen.prove.obligations import _Evidence, kernel_claims, prove
 
     (tmp_path / "arm.yaml").write_text(_rational_mdh_spec(2))
     laws = build_control_laws(build_model(load_spec(tmp_path / "arm.yaml")))
