@@ -190,6 +190,19 @@ def certify(
             tables.append((xs * zinv % m, ys * zinv % m))
         else:
             tables.append(np.array(points, np.int64)[None, :] % m)
+    try:
+        return _evaluate(chain, part, frames, (ours, theirs), axes, tables, primes, method)
+    except NotCertifiable as exc:  # a constant's denominator divisible by a prime
+        return PartCertificate(None, str(exc))
+
+
+def _evaluate(chain, part, frames, sides, axes, tables, primes, method) -> PartCertificate:
+    """Both sides at every grid point, chunk by chunk; the first differing point refutes."""
+    ours, theirs = sides
+    n, count = chain.ndof, len(primes)
+    revolute = chain.revolute
+    m = np.array(primes, dtype=np.int64)[:, None]
+    size = prod(len(p) for p in axes)
     index = np.indices([len(p) for p in axes]).reshape(n, -1)
     for start in range(0, size, CHUNK):
         block = index[:, start : start + CHUNK]
@@ -224,7 +237,7 @@ def _counterexample(chain, part: str, sides, frames: str, entry: int, point: lis
     ours, theirs = sides
     a, b = _flat(ours(alg, frames))[entry], _flat(theirs(alg))[entry]
     where = ", ".join(
-        f"(cos q{k + 1}, sin q{k + 1}) = ({p[0]}/{p[2]}, {p[1]}/{p[2]})"
+        f"(cos q{k + 1}, sin q{k + 1}) = ({Fraction(p[0], p[2])}, {Fraction(p[1], p[2])})"
         if isinstance(p, tuple) else f"q{k + 1} = {p}"
         for k, p in enumerate(point)
     )  # fmt: skip
