@@ -298,3 +298,18 @@ def test_the_proof_stage_proves_m_and_g_by_the_grid_and_refutes_a_wrong_one(tmp_
         assert refuted.method.startswith("exact identity on a degree-bounded grid (")
         assert "differs at the exact point" in refuted.residual
     assert evidence.obligation("mass_matrix", claims["mass_matrix"]).status == "proven"
+
+
+def test_residues_are_exact_for_any_integer_and_rational():
+    from fractions import Fraction
+
+    from pdcodegen.prove.grid import PRIMES, Residues, fraction_residues, residues_of
+
+    primes = PRIMES[:3]
+    m = np.array(primes, dtype=np.int64)[:, None]
+    x = Residues(np.array([[5], [6], [7]], dtype=np.int64) % m, m)
+    big = 3**80  # far beyond int64: reduced per prime, never wrapped
+    got = residues_of(x * big - big, m, 1)[:, 0]
+    assert list(got) == [((v * big - big) % p) for v, p in zip((5, 6, 7), primes, strict=True)]
+    third = fraction_residues(Fraction(-1, 3), primes, m)
+    assert all((int(t) * 3 + 1) % p == 0 for t, p in zip(third[:, 0], primes, strict=True))

@@ -134,7 +134,10 @@ class Residues:
     def _other(self, other) -> np.ndarray:
         if isinstance(other, Residues):
             return other.a
-        return np.asarray(int(other), dtype=np.int64) % self.m
+        other = int(other)
+        if abs(other) < 2**62:
+            return np.asarray(other, dtype=np.int64) % self.m
+        return np.array([[other % int(p)] for p in self.m[:, 0]], dtype=np.int64)
 
     def __add__(self, other):
         if not isinstance(other, Residues | int):
@@ -166,7 +169,8 @@ def residues_of(value, m: np.ndarray, points: int) -> np.ndarray:
     """A result of a computation on `Residues` (or an exact int) as a (primes, points) array."""
     if isinstance(value, Residues):
         return np.broadcast_to(value.a, (len(m), points))
-    return np.broadcast_to(np.asarray(int(value), dtype=np.int64) % m, (len(m), points))
+    column = np.array([[int(value) % int(p)] for p in m[:, 0]], dtype=np.int64)
+    return np.broadcast_to(column, (len(m), points))
 
 
 def inverse_mod(den: int, primes) -> np.ndarray:
