@@ -95,7 +95,7 @@ def _recursion_on(mutant: Chain, run):
     return recursion
 
 
-@pytest.mark.parametrize("frames", recursive.FRAMES)
+@pytest.mark.parametrize("frames", ["body", "world"])
 def test_m_and_g_of_a_general_arm_are_proven(arm7, frames):
     # base coordinates (the kernels' choice for parallel axes) have higher degrees on a
     # general arm: 5 joints keep that grid small

@@ -429,7 +429,7 @@ def _exact_verdict(claim: KernelClaim, exact, n: int):
         # printed from a SymPy expression itself (friction): exact whatever the size of the
         # closed form, which it does not use
         return True
-    if not exact.decided(claim.parts):
+    if not claim.parts or not exact.decided(claim.parts):  # no part: nothing exact to cite
         return None
     parts = [exact.results.get(name) for name in claim.parts]
     bad = next((p for p in parts if p is not True), None)
