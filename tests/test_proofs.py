@@ -839,9 +839,9 @@ def test_sympy_work_on_gain_shapes_is_bounded_by_a_call_count(derived, monkeypat
     """A spec's own gain shape may be one SymPy cannot integrate quickly: its obligations are
     bounded by a count of Python calls, so they are "not proven (budget)" at the same point on
     any machine (here with a budget the built-in inverse_abs shape needs more than)."""
-    from pdcodegen.prove import budget
+    from pdcodegen import call_budget
 
-    monkeypatch.setattr(budget, "SHAPE_CALLS", 20_000)
+    monkeypatch.setattr(call_budget, "SHAPE_CALLS", 20_000)
     reports = [prove(build_control_laws(derived("twolink")), log=_quiet) for _ in range(2)]
     assert reports[0].files() == reports[1].files()
     lemma = _by_id(reports[0].obligations)["lemma1-inverse_abs"]
