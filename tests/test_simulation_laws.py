@@ -13,11 +13,9 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-import sympy as sp
+from toy_law import TOY, toy_law
 
 from pdcodegen.control import laws as control_laws
-from pdcodegen.control.gain_shapes import GAIN_SHAPES
-from pdcodegen.control.law import ControlLaw, InverseDynamicsTerm, LawContext, LawTexts
 from pdcodegen.control.laws import build_control_laws
 from pdcodegen.errors import SpecError
 from pdcodegen.model import build_model
@@ -199,46 +197,6 @@ def test_mismatch_scenario_has_the_computed_torque_run():
     for key in ("linear_mismatched", "adaptive", "theta_relative_error_final"):
         assert key in m  # the existing keys stay
     assert error_figure(result)[:4] == b"\x89PNG"
-
-
-TOY = "toy_pd"
-
-
-def toy_law(ctx: LawContext) -> ControlLaw:
-    """tau = -Kp e - Kv de + M(q) ddq_d + G(q): on the one-link arm (C = 0, no friction) the
-    linear PD+ law itself, so its runs must match linear PD+'s."""
-    sym = ctx.symbols
-    kp, kv = sp.diag(*sym.kp), sp.diag(*sym.kv)
-    e, de = ctx.error, ctx.error_rate
-    constant = GAIN_SHAPES["constant"]
-    return ControlLaw(
-        name=TOY,
-        function=TOY,
-        family="toy",
-        texts=LawTexts(
-            title="toy PD",
-            equation="this test",
-            doc="A test's law: tau = -Kp e - Kv de + M(q) ddq_d + G(q).",
-            claim="the generated toy_pd computes -Kp e - Kv de + M(q) ddq_d + G(q)",
-            claim_latex=r"$\tau = -K_p e - K_v\dot e + M\ddot q_d + G$",
-            model_term="M(q) ddq_d + G(q)",
-        ),
-        arguments=("q", "dq", "q_d", "dq_d", "ddq_d", "kp", "kv"),
-        gain_arguments=("kp", "kv"),
-        feedback=-kp * e - kv * de,
-        feedback_terms=(kp * e, kv * de),
-        model_term=InverseDynamicsTerm(
-            acceleration=sp.Matrix(sym.ddq_d), rate=None, friction_at=None
-        ),
-        kp_shape=constant,
-        kv_shape=constant,
-        kv_argument="de",
-        kp_matrix=kp,
-        kv_matrix=kv,
-        gains=None,
-        default_gains=lambda linear, mass_diagonal: dict(linear),
-        default_gains_text="the linear PD+ gains",
-    )
 
 
 def test_a_law_appended_in_a_test_is_simulated_by_both_paths(monkeypatch):
