@@ -144,7 +144,7 @@ def build_kernels(laws: ControlLaws) -> KernelSet:
         if laws.friction_feedforward:
             reference = [b.to_sx(f) for f in laws.reference_friction()]
             feedforward = [sx(v) + f for v, f in zip(feedforward, reference, strict=True)]
-    claims = catalogue.model_claims(chain.has_friction, chain.has_armature)
+    claims = catalogue.model_claims(chain.has_friction)
     ff_doc = "M(q) ddq_d + C(q, dq) dq_d + G(q)" + (
         " + F(dq_d)" if chain.has_friction and laws.friction_feedforward else ""
     )

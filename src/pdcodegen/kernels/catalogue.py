@@ -99,10 +99,9 @@ _FRICTION_REFERENCE = (
 LAW_MEASURE = "|error of tau_j| / the size of the feedback and feed-forward terms"
 
 
-def model_claims(friction: bool, armature: bool) -> dict[str, KernelClaim]:
+def model_claims(friction: bool) -> dict[str, KernelClaim]:
     """The claims of mass_matrix, coriolis_matrix, gravity, forward_dynamics and friction for a
-    robot with (or without) joint friction."""
-    del armature  # M includes it whatever its value: the claim text is the same
+    robot with (or without) joint friction (armature changes no claim: M includes it)."""
     f_minus = " - F(dq)" if friction else ""
     return {
         "mass_matrix": KernelClaim(
@@ -214,7 +213,7 @@ def claims(laws) -> dict[str, KernelClaim]:
     """Kernel name -> claim of every kernel `build` makes a claim for, without building it (a
     spec with symbolic parameters gets its algorithms proven, no code)."""
     chain = laws.model.chain
-    out = model_claims(chain.has_friction, chain.has_armature)
+    out = model_claims(chain.has_friction)
     if not chain.has_friction:
         del out["friction"]
     out.update({law.function: law_claim(law, chain.has_friction) for law in laws.laws})
