@@ -42,7 +42,15 @@ def pinocchio_model(spec: RobotSpec) -> pin.Model:
     dh: link frame = previous . Rz(theta + q) . Tz(d) . Tx(a) . Rx(alpha) (prismatic: Tz(d + q));
       the joint frame is previous . Rz(theta), the rest is the link's fixed part, which also
       carries the COM and the centroidal inertia given in the link frame.
+    mdh (Craig): joint frame = previous . Rx(alpha) . Tx(a) . Rz(theta) . Tz(d), the four fields
+      of the link's own row; the link frame is the joint's moving frame, which carries the COM
+      and the centroidal inertia (prismatic: Tz(d + q)).
     """
+    if spec.kinematics not in ("planar", "dh", "mdh"):
+        raise ValueError(
+            f"pinocchio_model: {spec.kinematics!r} kinematics; for a URDF spec use "
+            "pinocchio_model_from_urdf (Pinocchio's own loader)"
+        )
     values = spec.numeric_parameters
     model = pin.Model()
     model.gravity.linear = np.array([_number(g, values) for g in spec.gravity])
@@ -56,7 +64,19 @@ def pinocchio_model(spec: RobotSpec) -> pin.Model:
             com = np.array([distance * np.cos(angle), distance * np.sin(angle), 0.0])
             inertia = pin.Inertia(mass, com, np.diag([0.0, 0.0, _number(link.inertia_zz, values)]))
             fixed = _se3_tx(_number(link.length, values))
-        else:
+        elif spec.kinematics == "mdh":
+            placement = (
+                _se3_rx(_number(link.alpha, values))
+                * _se3_tx(_number(link.a, values))
+                * _se3_rz(_number(link.theta, values))
+                * _se3_tz(_number(link.d, values))
+            )
+            joint = pin.JointModelRZ() if link.joint == "revolute" else pin.JointModelPZ()
+            fixed = pin.SE3.Identity()
+            tensor = np.array(link.inertia.xreplace(values).evalf(), dtype=float)
+            com = np.array([_number(c, values) for c in link.com])
+            inertia = pin.Inertia(mass, com, tensor)
+        elif spec.kinematics == "dh":
             placement = before * _se3_rz(_number(link.theta, values))
             joint = pin.JointModelRZ() if link.joint == "revolute" else pin.JointModelPZ()
             fixed = (
@@ -70,7 +90,8 @@ def pinocchio_model(spec: RobotSpec) -> pin.Model:
         parent = model.addJoint(parent, joint, placement, link.name)
         model.appendBodyToJoint(parent, inertia, pin.SE3.Identity())
         before = fixed
-    if spec.payload is not None:  # in the last link's frame: planar the joint's, DH after `fixed`
+    # the payload is in the last link's frame: planar and MDH the joint's, DH after `fixed`
+    if spec.payload is not None:
         tip = pin.SE3.Identity() if spec.kinematics == "planar" else before
         append_payload(model, parent, spec.payload, values, tip)
     return model
