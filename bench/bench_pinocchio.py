@@ -176,18 +176,43 @@ def bench_object(tools: Toolchain, cache: Path | None = None) -> Path:
     return obj
 
 
+def revision() -> str:
+    """Which pdcodegen ran: its checkout's commit (and whether src/ or templates/ differ)."""
+    import pdcodegen
+
+    checkout = Path(pdcodegen.__file__).resolve().parents[2]
+    try:
+        head = subprocess.run(
+            ["git", "-C", str(checkout), "rev-parse", "--short", "HEAD"],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "-C", str(checkout), "status", "--porcelain", "--", "src", "templates"],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return f"pdcodegen {pdcodegen.__version__} from {checkout}"
+    return f"commit {head}" + (" + uncommitted changes in src/ or templates/" if dirty else "")
+
+
 # the code generator without the proof stage (internal API, as bench/bench_codegen.py uses it)
 EMIT_ONLY = """\
 import sys
 from pathlib import Path
 from pdcodegen.control.laws import build_control_laws
 from pdcodegen.emit import emit_code
-from pdcodegen.model.closed_form import derive
+from pdcodegen.kernels import build_kernels
+from pdcodegen.model import build_model
 from pdcodegen.spec import load_spec
 spec = load_spec(sys.argv[1])
 folder = Path(sys.argv[2]) / spec.name
 folder.mkdir(parents=True, exist_ok=True)
-for name, text in emit_code(build_control_laws(derive(spec))).items():
+laws = build_control_laws(build_model(spec))
+for name, text in emit_code(laws, kernels=build_kernels(laws)).items():
     (folder / name).write_text(text, encoding="utf-8")
 """
 

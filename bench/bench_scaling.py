@@ -150,29 +150,6 @@ def robots(sizes: list[int], planar_links: int) -> list[tuple[str, str]]:
     return specs
 
 
-def _revision() -> str:
-    """Which pdcodegen ran: its checkout's commit (and whether src/ or templates/ differ)."""
-    import pdcodegen
-
-    checkout = Path(pdcodegen.__file__).resolve().parents[2]
-    try:
-        head = subprocess.run(
-            ["git", "-C", str(checkout), "rev-parse", "--short", "HEAD"],
-            capture_output=True,
-            text=True,
-            check=True,
-        ).stdout.strip()
-        dirty = subprocess.run(
-            ["git", "-C", str(checkout), "status", "--porcelain", "--", "src", "templates"],
-            capture_output=True,
-            text=True,
-            check=True,
-        ).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return f"pdcodegen {pdcodegen.__version__} from {checkout}"
-    return f"commit {head}" + (" + uncommitted changes in src/ or templates/" if dirty else "")
-
-
 def _cell(value: float | None, digits: int, timeout: bool = False) -> str:
     if value is None:
         return "timeout" if timeout else "–"
@@ -237,7 +214,7 @@ def main(argv: list[str] | None = None) -> int:
         tools = bp.find_toolchain()
         obj = bp.bench_object(tools)
     print(
-        f"`pdcodegen derive` and the generated C by number of joints ({_revision()}; "
+        f"`pdcodegen derive` and the generated C by number of joints ({bp.revision()}; "
         f"{bp._compiler('gcc')}, {' '.join(bp.CFLAGS)}, no -march). Robots: "
         "tests/random_arms.py, `random_dh_arm(seed=n, n)` and "
         f"`random_planar_arm(seed={args.planar_links}, {args.planar_links})`; joints R revolute, "
