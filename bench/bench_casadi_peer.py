@@ -96,36 +96,6 @@ def generator_binary(tools: bp.Toolchain) -> Path:
     return binary
 
 
-def reference_model(spec):
-    """The robot's Pinocchio model: written from the spec's conventions (pinocchio_models), or,
-    for a URDF spec, Pinocchio's own URDF loader with the joints outside the spec's chain
-    locked at their neutral position. Raises SystemExit for what the peer cannot express."""
-    import numpy as np
-    import pinocchio as pin
-    from pinocchio_models import pinocchio_model, pinocchio_model_from_urdf
-
-    if any(link.has_friction for link in spec.links):
-        raise SystemExit(f"{spec.name}: joint friction has no Pinocchio algorithm to compare with")
-    values = spec.numeric_parameters
-    if spec.kinematics != "urdf":
-        model = pinocchio_model(spec)
-    else:
-        if spec.payload is not None or spec.overrides:
-            raise SystemExit(f"{spec.name}: a URDF spec with a payload or --lock is not compared")
-        model = pinocchio_model_from_urdf(Path(spec.description_file).read_text())
-        keep = [link.segment.joint for link in spec.links]
-        lock = [model.getJointId(name) for name in list(model.names)[1:] if name not in keep]
-        if lock:
-            model = pin.buildReducedModel(model, lock, pin.neutral(model))
-        if list(model.names)[1:] != keep:
-            raise SystemExit(f"{spec.name}: Pinocchio's joints {list(model.names)[1:]} != {keep}")
-        model.gravity.linear = np.array([float(g.xreplace(values)) for g in spec.gravity])
-    armature = [float(link.armature.xreplace(values)) for link in spec.links]
-    if any(armature):
-        model.armature = np.array(armature)
-    return model
-
-
 @dataclass
 class Row:
     name: str
@@ -239,7 +209,7 @@ def bench_robot(spec_path: Path, args, generator: Path, work: Path) -> Row:
         row.error = how
         return row
     model_file = work / "model.bin"
-    reference_model(spec).saveToBinary(str(model_file))
+    bp.reference_model(spec).saveToBinary(str(model_file))
     peer = work / "peer"
     peer.mkdir(exist_ok=True)
     out = subprocess.run(

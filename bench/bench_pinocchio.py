@@ -4,15 +4,17 @@ For each robot spec:
 - the generated code: `pdcodegen derive SPEC -o TMP --quiet` (--generated DIR: the code already
   in DIR/<name>/; --emit-only, or a derive past --timeout: the code generator alone, without
   the proofs), `<name>_pdplus_linear` compiled with gcc;
-- Pinocchio: the model built in Python from the same spec by tests/pinocchio_models.py, handed to
-  C++ with `Model.saveToBinary` (the C++ side has no robot description), torque
+- Pinocchio: the model built in Python from the same spec by tests/pinocchio_models.py (a URDF
+  spec: Pinocchio's own URDF loader, `reference_model`), handed to C++ with
+  `Model.saveToBinary` (the C++ side has no robot description), torque
   -kp (q - q_d) - kv (dq - dq_d) + M ddq_d + C(q, dq) dq_d + g with the Christoffel C: one
   `pinocchio::passivityRNEA` if the installed headers have it, else two RNEA passes
   (bench/pinocchio/pdplus_bench.cpp says how);
 - both in one binary (gcc and g++ with the same flags, -O2 -DNDEBUG, no -march), which first
   checks the two torques agree on 1024 random states (largest relative difference <= 1e-9),
-  then times them interleaved; ratio = median over repeats of generated / Pinocchio within each
-  repeat. Target: ratio <= 0.25.
+  then times them interleaved on the process CPU-time clock (CLOCK_PROCESS_CPUTIME_ID: a busy
+  shared machine's waits do not count); ratio = median over repeats of generated / Pinocchio
+  within each repeat. Target: ratio <= 0.25.
 
 python bench/bench_pinocchio.py [--repeats N] [--calls N] [--random N ...] [--generated DIR]
                                 [--timeout S] [--emit-only] [--compile-timeout S]
@@ -326,6 +328,36 @@ def compile_generated(
     return objects, seconds
 
 
+def reference_model(spec):
+    """The robot's Pinocchio model: written from the spec's conventions (pinocchio_models), or,
+    for a URDF spec, Pinocchio's own URDF loader with the joints outside the spec's chain
+    locked at their neutral position. Raises SystemExit for what the peer cannot express."""
+    import numpy as np
+    import pinocchio as pin
+    from pinocchio_models import pinocchio_model, pinocchio_model_from_urdf
+
+    if any(link.has_friction for link in spec.links):
+        raise SystemExit(f"{spec.name}: joint friction has no Pinocchio algorithm to compare with")
+    values = spec.numeric_parameters
+    if spec.kinematics != "urdf":
+        model = pinocchio_model(spec)
+    else:
+        if spec.payload is not None or spec.overrides:
+            raise SystemExit(f"{spec.name}: a URDF spec with a payload or --lock is not compared")
+        model = pinocchio_model_from_urdf(Path(spec.description_file).read_text())
+        keep = [link.segment.joint for link in spec.links]
+        lock = [model.getJointId(name) for name in list(model.names)[1:] if name not in keep]
+        if lock:
+            model = pin.buildReducedModel(model, lock, pin.neutral(model))
+        if list(model.names)[1:] != keep:
+            raise SystemExit(f"{spec.name}: Pinocchio's joints {list(model.names)[1:]} != {keep}")
+        model.gravity.linear = np.array([float(g.xreplace(values)) for g in spec.gravity])
+    armature = [float(link.armature.xreplace(values)) for link in spec.links]
+    if any(armature):
+        model.armature = np.array(armature)
+    return model
+
+
 def bench_robot(
     spec_path: Path,
     objects: list[str],
@@ -336,14 +368,12 @@ def bench_robot(
     work: Path,
 ) -> Result:
     """Link the side-by-side binary (`objects`: from compile_generated) and run it."""
-    from pinocchio_models import pinocchio_model
-
     from pdcodegen.spec import load_spec
 
     spec = load_spec(spec_path)
     work.mkdir(parents=True, exist_ok=True)
     model_file = work / f"{spec.name}.bin"
-    pinocchio_model(spec).saveToBinary(str(model_file))
+    reference_model(spec).saveToBinary(str(model_file))
     binary = work / "pdplus_bench"
     lib = tools.prefix / "lib"
     link = [str(obj), *objects, "-o", str(binary), f"-L{lib}", f"-Wl,-rpath,{lib}"]

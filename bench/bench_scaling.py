@@ -10,7 +10,8 @@ planar arm with 12 revolute links (seed 12). Per robot:
 - C lines: lines of the generated <name>.c + <name>.h; gcc s: seconds to compile <name>.c
   (gcc -O2, --compile-timeout);
 - C ns/call: `<name>_pdplus_linear`, gcc -O2 -DNDEBUG (no -march), timed in a small C driver
-  over a table of 1024 random states (as bench/handwritten/bench_driver.c), median of repeats;
+  over a table of 1024 random states (as bench/handwritten/bench_driver.c), process CPU time,
+  median of repeats;
 - with --pinocchio: Pinocchio C++'s exact PD+ torque in the same binary as the generated law,
   interleaved, and the ratio generated / Pinocchio (bench/bench_pinocchio.py).
 
@@ -51,10 +52,10 @@ extern const pdplus_law pdplus_generated;
 
 #define STATES 1024
 
-static double now_ns(void)
+static double now_ns(void) /* process CPU time: a busy shared machine's waits do not count */
 {
     struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
     return (double)t.tv_sec * 1e9 + (double)t.tv_nsec;
 }
 

@@ -24,7 +24,7 @@ static double input[STATES][7][2];
 static double now_ns(void)
 {
     struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t); /* CPU time: waits on a busy machine do not count */
     return (double)t.tv_sec * 1e9 + (double)t.tv_nsec;
 }
 

@@ -9,6 +9,8 @@
  *   const int pdplus_ndof;                  (the robot's <NAME>_NDOF)
  *   const pdplus_law pdplus_generated;      (= <name>_pdplus_linear)
  *
+ * Times are on the process CPU-time clock, interleaved (the order rotating each repeat).
+ *
  * Pinocchio's PD+ torque, tau = -kp (q - q_d) - kv (dq - dq_d) + M(q) ddq_d + C(q, dq) dq_d + g(q)
  * with the Christoffel-consistent C:
  *   - PDPLUS_HAVE_PASSIVITY_RNEA defined: pinocchio::passivityRNEA(model, data, q, dq, dq_d, ddq_d);
@@ -35,6 +37,7 @@
 #include <exception>
 #include <vector>
 
+#include "pinocchio/algorithm/joint-configuration.hpp"
 #include "pinocchio/algorithm/rnea.hpp"
 #include "pinocchio/multibody.hpp"
 #include "pinocchio/serialization.hpp"
@@ -56,14 +59,28 @@ std::vector<double> input; /* STATES x ARGS x ndof */
 
 pinocchio::Model model, model0; /* model0: gravity zero */
 pinocchio::Data *data = nullptr, *data0 = nullptr;
-Eigen::VectorXd v_plus, v_minus, zero;
+Eigen::VectorXd v_plus, v_minus, zero, neutral, config;
 
 typedef Eigen::Map<const Eigen::VectorXd> In;
 
+/* Pinocchio's configuration of one coordinate per joint: q itself (mapped, no copy), or, with
+ * a joint of nq = 2 (a URDF continuous joint: cos, sin), integrated from the neutral one */
+template <class Law> inline void at_configuration(const double *q, Law law)
+{
+    if (model.nq == model.nv) {
+        law(In(q, ndof));
+    } else {
+        pinocchio::integrate(model, neutral, In(q, ndof), config);
+        law(config);
+    }
+}
+
+/* the process CPU-time clock: time the process was not scheduled (a shared machine) is not
+ * counted */
 double now_ns()
 {
     struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
     return (double)t.tv_sec * 1e9 + (double)t.tv_nsec;
 }
 
@@ -79,16 +96,19 @@ __attribute__((noinline)) void pinocchio_pdplus(const double *q, const double *d
                                                 const double *ddq_d, const double *kp,
                                                 const double *kv, double *tau)
 {
-    const In Q(q, ndof), V(dq, ndof), VR(dq_d, ndof), AR(ddq_d, ndof);
+    const In V(dq, ndof), VR(dq_d, ndof), AR(ddq_d, ndof);
+    at_configuration(q, [&](const auto &Q) {
 #ifdef PDPLUS_HAVE_PASSIVITY_RNEA
-    Eigen::Map<Eigen::VectorXd>(tau, ndof) = pinocchio::passivityRNEA(model, *data, Q, V, VR, AR);
+        Eigen::Map<Eigen::VectorXd>(tau, ndof) =
+            pinocchio::passivityRNEA(model, *data, Q, V, VR, AR);
 #else
-    v_plus.noalias() = 0.5 * (V + VR);
-    v_minus.noalias() = 0.5 * (V - VR);
-    const Eigen::VectorXd &t_plus = pinocchio::rnea(model, *data, Q, v_plus, AR);
-    const Eigen::VectorXd &t_minus = pinocchio::rnea(model0, *data0, Q, v_minus, zero);
-    Eigen::Map<Eigen::VectorXd>(tau, ndof).noalias() = t_plus - t_minus;
+        v_plus.noalias() = 0.5 * (V + VR);
+        v_minus.noalias() = 0.5 * (V - VR);
+        const Eigen::VectorXd &t_plus = pinocchio::rnea(model, *data, Q, v_plus, AR);
+        const Eigen::VectorXd &t_minus = pinocchio::rnea(model0, *data0, Q, v_minus, zero);
+        Eigen::Map<Eigen::VectorXd>(tau, ndof).noalias() = t_plus - t_minus;
 #endif
+    });
     feedback(q, dq, q_d, dq_d, kp, kv, tau);
 }
 
@@ -97,8 +117,10 @@ __attribute__((noinline)) void pinocchio_rnea_once(const double *q, const double
                                                    const double *ddq_d, const double *kp,
                                                    const double *kv, double *tau)
 {
-    const In Q(q, ndof), V(dq, ndof), AR(ddq_d, ndof);
-    Eigen::Map<Eigen::VectorXd>(tau, ndof) = pinocchio::rnea(model, *data, Q, V, AR);
+    const In V(dq, ndof), AR(ddq_d, ndof);
+    at_configuration(q, [&](const auto &Q) {
+        Eigen::Map<Eigen::VectorXd>(tau, ndof) = pinocchio::rnea(model, *data, Q, V, AR);
+    });
     feedback(q, dq, q_d, dq_d, kp, kv, tau);
 }
 
@@ -135,7 +157,7 @@ int main(int argc, char **argv)
         return 2;
     }
     ndof = pdplus_ndof;
-    if (model.nq != ndof || model.nv != ndof) {
+    if (model.nv != ndof) {
         std::fprintf(stderr, "model has nq = %d, nv = %d; the generated code has %d joints\n",
                      (int)model.nq, (int)model.nv, ndof);
         return 2;
@@ -148,6 +170,8 @@ int main(int argc, char **argv)
     v_plus.resize(ndof);
     v_minus.resize(ndof);
     zero = Eigen::VectorXd::Zero(ndof);
+    neutral = pinocchio::neutral(model);
+    config.resize(model.nq);
 
     /* a small LCG keeps the table reproducible (as bench/handwritten/bench_driver.c);
      * q, dq, q_d, dq_d, ddq_d in [-3, 3], the gains kp, kv in [1, 100] */
