@@ -1,7 +1,12 @@
 """Cost per state of the generated Python module on a batch of states, side by side (PUMA 560).
 
+The module is the one `pdcodegen derive` ships (<name>.py: the kernel stage's recursions,
+emitted by the current checkout without the proofs, which do not change it), or --module FILE.
+
 - batch: one call of `pdplus_linear` on N states (arrays (N, n); gains (n,), shared), which the
   module evaluates with numpy, _CHUNK states per pass; target: <= 2 us per state;
+- batch of every other model kernel (`mass_matrix`, `coriolis_matrix`, `gravity`,
+  `forward_dynamics`) on the same N states;
 - loop: a Python loop of single-state calls over the same states (the single-state path: Python
   floats and `math`);
 - Pinocchio (if installed): a Python loop of Pinocchio's bindings computing the same torque,
@@ -35,6 +40,13 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
 TARGET = 2.0  # us per state, batch
+# the model kernels timed on the batch besides pdplus_linear, and their arguments
+MODEL_KERNELS = {
+    "mass_matrix": ("q",),
+    "coriolis_matrix": ("q", "dq"),
+    "gravity": ("q",),
+    "forward_dynamics": ("q", "dq", "tau"),
+}
 AGREEMENT = 1e-9  # largest relative difference to Pinocchio's torque accepted before timing
 
 
@@ -46,14 +58,17 @@ def load_module(path: Path, name: str):
 
 
 def emit_module(spec_path: Path, folder: Path) -> Path:
-    """`<name>.py` of the spec, emitted by the current checkout into `folder`."""
+    """`<name>.py` of the spec as `pdcodegen derive` writes it (pipeline.derive_controller's
+    model, kernel and emit stages; the proof stage only adds report files), into `folder`."""
     from pdcodegen.control.laws import build_control_laws
     from pdcodegen.emit import emit_code
-    from pdcodegen.model.closed_form import derive
+    from pdcodegen.kernels import build_kernels
+    from pdcodegen.model import build_model
     from pdcodegen.spec import load_spec
 
     spec = load_spec(spec_path)
-    files = emit_code(build_control_laws(derive(spec)))
+    laws = build_control_laws(build_model(spec))
+    files = emit_code(laws, kernels=build_kernels(laws))
     path = folder / f"{spec.name}.py"
     path.write_text(files[path.name], encoding="utf-8")
     return path
@@ -63,13 +78,13 @@ def pinocchio_law(spec_path: Path):
     """The PD+ torque of one state with Pinocchio's Python bindings, or None without Pinocchio."""
     try:
         import pinocchio as pin
-        from pinocchio_models import pinocchio_model
+        from bench_pinocchio import reference_model
     except ImportError:
         return None
     from pdcodegen.spec import load_spec
 
-    model = pinocchio_model(load_spec(spec_path))
-    still = pinocchio_model(load_spec(spec_path))
+    model = reference_model(load_spec(spec_path))
+    still = reference_model(load_spec(spec_path))
     still.gravity.linear = np.zeros(3)
     data, still_data = model.createData(), still.createData()
     zero = np.zeros(model.nv)
@@ -145,6 +160,13 @@ def main(argv: list[str] | None = None) -> int:
         return lambda: tuple(t / count for t in timed(run, [()]))
 
     rows = {f"batch, _CHUNK = {chunk}": batch_call(chunk) for chunk in chunks}
+    arguments = {"q": batch[0], "dq": batch[1], "tau": batch[4]}
+
+    def kernel_call(function, inputs: list):
+        return lambda: tuple(t / count for t in timed(function, [tuple(inputs)]))
+
+    for kernel, names in MODEL_KERNELS.items():
+        rows[f"batch {kernel}"] = kernel_call(getattr(m, kernel), [arguments[k] for k in names])
     rows["loop of single-state calls"] = lambda: timed(m.pdplus_linear, loop)
     if pinocchio is not None:
         rows["loop of Pinocchio (Python bindings)"] = lambda: timed(pinocchio, loop)
@@ -168,16 +190,18 @@ def main(argv: list[str] | None = None) -> int:
           f"numpy {np.__version__})")
     print(f"{'method':<40} {'wall us/state':>14} {'CPU us/state':>13} {'x loop (CPU)':>13}")
     for label in labels:
+        other = label.removeprefix("batch ") in MODEL_KERNELS  # not pdplus_linear: no loop ratio
+        times_loop = "–" if other else f"{median(loop_label, 1) / median(label, 1):.1f}"
         print(f"{label:<40} {median(label, 0):>14.3f} {median(label, 1):>13.3f} "
-              f"{median(loop_label, 1) / median(label, 1):>13.1f}")
+              f"{times_loop:>13}")
     if baseline is not None:
         ratio = statistics.median(
             a[1] / b[1] for a, b in zip(times["single state, this module"],
                                        times["single state, --baseline"], strict=True))
         print(f"single state, this module / --baseline: {ratio:.3f} (median of per-repeat "
               "CPU-time ratios)")
-    batch_median = median(labels[0], 0)
-    print(f"target: batch <= {TARGET} us per state, wall time "
+    batch_median = median(labels[0], 1)  # CPU: on a shared machine wall time counts the others
+    print(f"target: batch pdplus_linear <= {TARGET} us per state, CPU time "
           f"({'met' if batch_median <= TARGET else 'NOT met'}: {batch_median:.2f})")
     return 0
 

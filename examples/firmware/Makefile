@@ -1,8 +1,8 @@
 # Bare-metal Cortex-M4F firmware running pdcodegen's generated PD+ controller for a spec's robot
 # (default: the paper's two-link arm), emulated by QEMU's mps2-an386 machine. Targets:
 #   build (default), run    the spec's closed loop (firmware.elf); run under QEMU with a time limit
-#   probe, probe-run        stack and instructions per generated function (probe.elf; the
-#                           two-link arm only, as size.md)
+#   probe, probe-run        stack and instructions per generated function (probe.elf), for
+#                           the spec's robot
 #   size                    size_report.py: flash, RAM, stack per function, float and double
 #   analyse                 cppcheck (+ MISRA addon) and gcc -fanalyzer (STATIC_ANALYSIS.md)
 #   clean
@@ -96,7 +96,8 @@ probe-run: $(PROBE_ELF)
 	timeout $(TIMEOUT) $(QEMU) $(QEMUFLAGS) -kernel $(PROBE_ELF) 2>&1
 
 size:
-	$(PDCODEGEN_PYTHON) size_report.py --build $(BUILD)/size --write size.md
+	$(PDCODEGEN_PYTHON) size_report.py --spec $(SPEC) --build $(BUILD)/size \
+	    --write $(if $(filter twolink,$(ROBOT)),size.md,size-$(ROBOT).md)
 
 CPPCHECK_FLAGS := --enable=all --inconclusive --std=c99 --addon=misra -q \
                   --suppress=missingIncludeSystem --template='{file}:{line}: {severity}: {id}'
@@ -109,7 +110,7 @@ analyse: $(GEN)/$(ROBOT).c $(SCENARIO) | $(BUILD)/obj
 	cppcheck $(CPPCHECK_FLAGS) --suppress=unusedFunction -I$(GEN) $(GEN)/$(ROBOT).c
 	$(CC) $(ARCH) -std=c99 $(OPT) $(ANALYZER_FLAGS) -c $(GEN)/$(ROBOT).c -o $(BUILD)/obj/analysed.o
 	cppcheck $(CPPCHECK_FLAGS) -I$(GEN) -I$(dir $(SCENARIO)) -I. $(SUPPORT) main.c
-	cppcheck $(CPPCHECK_FLAGS) -I$(GEN) -I. $(SUPPORT) probe.c
+	cppcheck $(CPPCHECK_FLAGS) -I$(GEN) -I$(dir $(SCENARIO)) -I. $(SUPPORT) probe.c
 
 clean:
 	rm -rf $(BUILD)  # without BUILD=: build/, every robot's

@@ -2,7 +2,8 @@
  * What each public function of the generated code costs on the Cortex-M4F, in the precision it
  * was generated in (float or double): peak stack, including newlib's libm and libgcc's soft
  * double routines it calls, and mean instructions per call over STATES pseudo-random states.
- * Built by `make probe` and run by size_report.py, once per precision.
+ * Built by `make probe [SPEC=...]` for the spec's robot (scenario.h names it) and run by
+ * size_report.py, once per precision.
  *
  * Output, over semihosting:
  *   probe precision=<float|double>
@@ -14,11 +15,21 @@
 #include <stdint.h>
 
 #include "measure.h"
+#include "scenario.h"
 #include "text.h"
-#include "twolink.h"
 
-#define NDOF TWOLINK_NDOF
-#if TWOLINK_SINGLE_PRECISION
+#define PDC_CAT2(a, b) a##_##b
+#define PDC_CAT(a, b) PDC_CAT2(a, b)
+#define PDC_FN(f) PDC_CAT(ROBOT, f) /* PDC_FN(gravity) is <robot>_gravity */
+#define 
+/* A robot with run-time parameters takes them first: the spec's values here. */
+#if ROBOT_HAS_RUNTIME_PARAMETERS
+#define PDC_P &PDC_FN(default_params),
+#else
+#define PDC_P
+#endif
+
+#if ROBOT_SINGLE_PRECISION
 typedef float real;
 #define PRECISION "float"
 #else
@@ -68,40 +79,62 @@ static void nothing(void)
 
 static void mass_matrix(void)
 {
-    twolink_mass_matrix(in.q, out.matrix);
+    PDC_FN(mass_matrix)(PDC_P in.q, out.matrix);
 }
 
 static void coriolis_matrix(void)
 {
-    twolink_coriolis_matrix(in.q, in.dq, out.matrix);
+    PDC_FN(coriolis_matrix)(PDC_P in.q, in.dq, out.matrix);
 }
 
 static void gravity(void)
 {
-    twolink_gravity(in.q, out.vector);
+    PDC_FN(gravity)(PDC_P in.q, out.vector);
 }
 
 static void forward_dynamics(void)
 {
-    twolink_forward_dynamics(in.q, in.dq, in.tau, out.vector);
+    PDC_FN(forward_dynamics)(PDC_P in.q, in.dq, in.tau, out.vector);
 }
 
 static void pdplus_linear(void)
 {
-    twolink_pdplus_linear(in.q, in.dq, in.q_d, in.dq_d, in.ddq_d, twolink_linear_kp,
-                          twolink_linear_kv, out.vector);
+    PDC_FN(pdplus_linear)(PDC_P in.q, in.dq, in.q_d, in.dq_d, in.ddq_d, PDC_FN(linear_kp),
+                          PDC_FN(linear_kv), out.vector);
 }
 
+#if ROBOT_HAS_NONLINEAR_GAINS
 static void pdplus_nonlinear(void)
 {
-    twolink_pdplus_nonlinear(in.q, in.dq, in.q_d, in.dq_d, in.ddq_d, twolink_nonlinear_kp,
-                             twolink_nonlinear_kv, twolink_nonlinear_alpha, twolink_nonlinear_beta,
-                             out.vector);
+    PDC_FN(pdplus_nonlinear)(PDC_P in.q, in.dq, in.q_d, in.dq_d, in.ddq_d, PDC_FN(nonlinear_kp),
+                             PDC_FN(nonlinear_kv), PDC_FN(nonlinear_alpha),
+                             PDC_FN(nonlinear_beta), out.vector);
 }
+#endif
+
+/* computed torque and PD + gravity with the linear law's gains: a cost probe, not a loop */
+static void computed_torque(void)
+{
+    PDC_FN(computed_torque)(PDC_P in.q, in.dq, in.q_d, in.dq_d, in.ddq_d, PDC_FN(linear_kp),
+                            PDC_FN(linear_kv), out.vector);
+}
+
+static void pd_gravity(void)
+{
+    PDC_FN(pd_gravity)(PDC_P in.q, in.dq, in.q_d, PDC_FN(linear_kp), PDC_FN(linear_kv),
+                       out.vector);
+}
+
+#if ROBOT_HAS_TORQUE_LIMITS
+static void saturate(void)
+{
+    PDC_FN(saturate)(in.tau);
+}
+#endif
 
 static void desired_trajectory(void)
 {
-    twolink_desired_trajectory(in.t, out.vector, out.dq_d, out.ddq_d);
+    PDC_FN(desired_trajectory)(in.t, out.vector, out.dq_d, out.ddq_d);
 }
 
 struct probe {
@@ -139,13 +172,20 @@ int main(void)
 {
     static const struct probe probes[] = {
         {"nothing", nothing},
-        {"twolink_mass_matrix", mass_matrix},
-        {"twolink_coriolis_matrix", coriolis_matrix},
-        {"twolink_gravity", gravity},
-        {"twolink_forward_dynamics", forward_dynamics},
-        {"twolink_pdplus_linear", pdplus_linear},
-        {"twolink_pdplus_nonlinear", pdplus_nonlinear},
-        {"twolink_desired_trajectory", desired_trajectory},
+        {ROBOT_NAME "_mass_matrix", mass_matrix},
+        {ROBOT_NAME "_coriolis_matrix", coriolis_matrix},
+        {ROBOT_NAME "_gravity", gravity},
+        {ROBOT_NAME "_forward_dynamics", forward_dynamics},
+        {ROBOT_NAME "_pdplus_linear", pdplus_linear},
+#if ROBOT_HAS_NONLINEAR_GAINS
+        {ROBOT_NAME "_pdplus_nonlinear", pdplus_nonlinear},
+#endif
+        {ROBOT_NAME "_computed_torque", computed_torque},
+        {ROBOT_NAME "_pd_gravity", pd_gravity},
+        {ROBOT_NAME "_desired_trajectory", desired_trajectory},
+#if ROBOT_HAS_TORQUE_LIMITS
+        {ROBOT_NAME "_saturate", saturate},
+#endif
     };
     char line[160];
     char *p;

@@ -73,6 +73,7 @@ def header(spec_path: str, s: dict) -> str:
         f"#define ROBOT {name}",
         f'#define ROBOT_NAME "{name}"',
         f"#define NDOF {upper}_NDOF",
+        f"#define ROBOT_SINGLE_PRECISION {upper}_SINGLE_PRECISION",
         f"#define ROBOT_HAS_TORQUE_LIMITS {upper}_HAS_TORQUE_LIMITS",
         f"#define ROBOT_HAS_NONLINEAR_GAINS {upper}_HAS_NONLINEAR_GAINS",
         f"#define ROBOT_HAS_RUNTIME_PARAMETERS {int(s['runtime'])}",

@@ -1,8 +1,10 @@
 """Flash, RAM, stack and instructions per public function of the generated C on a Cortex-M4F.
 
-    python examples/firmware/size_report.py [--build DIR] [--write examples/firmware/size.md]
+    python examples/firmware/size_report.py [--spec SPEC] [--precision float|double]
+                                            [--build DIR] [--write examples/firmware/size.md]
 
-For float and double, the two-link code is generated with `pdcodegen derive --precision P` and
+For float and double (or the one --precision), the code of SPEC (default: the two-link arm) is
+generated with `pdcodegen derive --precision P` and
 compiled alone with the firmware's architecture flags plus FLAGS below, at -Os and -O2:
 - text and rodata per function: `arm-none-eabi-nm -S` of the object (each function has its own
   section, and the CasADi kernels are inlined into their public wrapper);
@@ -27,7 +29,6 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
 SPEC = ROOT / "derive" / "twolink.yaml"
-ROBOT = "twolink"
 ARCH = ["-mcpu=cortex-m4", "-mthumb", "-mfloat-abi=hard", "-mfpu=fpv4-sp-d16"]
 FLAGS = ["-std=c99", "-ffunction-sections", "-fdata-sections", "-fstack-usage"]
 LINK = ["-nostartfiles", "--specs=nano.specs", "-Wl,--gc-sections"]
@@ -63,9 +64,15 @@ def _run(command: list[str], **kwargs) -> str:
     return done.stdout
 
 
-def generate(precision: str, outdir: Path) -> Path:
-    _run([sys.executable, "-m", "pdcodegen", "derive", str(SPEC), "--precision", precision,
-          "-o", str(outdir)])  # fmt: skip
+def robot_name(spec: Path) -> str:
+    from pdcodegen.spec import load_spec
+
+    return load_spec(spec).name
+
+
+def generate(spec: Path, precision: str, outdir: Path) -> Path:
+    _run([sys.executable, "-m", "pdcodegen", "derive", str(spec), "--precision", precision,
+          "-o", str(outdir), "--quiet"])  # fmt: skip
     return outdir
 
 
@@ -111,10 +118,10 @@ def library_use(map_text: str) -> tuple[dict[str, int], int]:
     return flash, ram
 
 
-def measure_static(gen: Path, precision: str, optimisation: str, out: Path) -> Build:
+def measure_static(robot: str, gen: Path, precision: str, optimisation: str, out: Path) -> Build:
     out.mkdir(parents=True, exist_ok=True)
-    obj = out / f"{ROBOT}.o"
-    source = gen / ROBOT / f"{ROBOT}.c"
+    obj = out / f"{robot}.o"
+    source = gen / robot / f"{robot}.c"
     _run(["arm-none-eabi-gcc", *ARCH, optimisation, *FLAGS, "-c", str(source), "-o", str(obj)],
          cwd=out)  # fmt: skip
     build = Build(precision, optimisation)
@@ -130,7 +137,7 @@ def measure_static(gen: Path, precision: str, optimisation: str, out: Path) -> B
         elif kind in "Bb":
             build.bss += size
     frames = {}  # in source order, which is the header's
-    for line in (out / f"{ROBOT}.su").read_text().splitlines():
+    for line in (out / f"{robot}.su").read_text().splitlines():
         where, frame, _ = line.split("\t")
         frames[where.rsplit(":", 1)[-1]] = int(frame)
     build.functions = {
@@ -146,9 +153,12 @@ def measure_static(gen: Path, precision: str, optimisation: str, out: Path) -> B
     return build
 
 
-def measure_on_target(build: Build, gen: Path, out: Path, timeout: float = 120) -> None:
-    make = ["make", "-C", str(HERE), f"BUILD={out.resolve()}", f"GEN_DIR={gen.resolve()}",
-            f"OPT={build.optimisation}", f"TIMEOUT={timeout:g}"]  # fmt: skip
+def measure_on_target(
+    spec: Path, build: Build, gen: Path, out: Path, timeout: float = 600
+) -> None:
+    make = ["make", "-C", str(HERE), f"SPEC={spec.resolve()}", f"BUILD={out.resolve()}",
+            f"GEN_DIR={gen.resolve()}", f"OPT={build.optimisation}",
+            f"TIMEOUT={timeout:g}"]  # fmt: skip
     _run([*make, "probe"])
     text = _run([*make, "probe-run"], timeout=timeout + 60)
     per_tick = overhead = None
@@ -174,13 +184,23 @@ def measure_on_target(build: Build, gen: Path, out: Path, timeout: float = 120) 
         raise RuntimeError(f"the probe did not finish:\n{text[-800:]}")
 
 
+def _cells(f: Function) -> tuple[str, str]:
+    """(stack (frame), instructions) of a function; "–" where the probe does not call it."""
+    stack = "–" if f.stack is None else f"{f.stack} ({f.frame})"
+    return stack, "–" if f.instructions is None else f"{f.instructions:.0f}"
+
+
 def markdown(builds: list[Build]) -> str:
+    """One table per optimisation: a column pair per precision measured."""
     lines = []
     for optimisation in OPTIMISATIONS:
         pair = {b.precision: b for b in builds if b.optimisation == optimisation}
-        if len(pair) != len(PRECISIONS):
+        if not pair:
             continue
-        f, d = pair["float"], pair["double"]
+        f, d = pair.get("float"), pair.get("double")
+        if f is None or d is None:
+            lines += _single_markdown(optimisation, f or d)
+            continue
         lines += [
             f"### `{optimisation}`",
             "",
@@ -190,10 +210,8 @@ def markdown(builds: list[Build]) -> str:
         ]
         for name in f.functions:
             a, b = f.functions[name], d.functions[name]
-            lines.append(
-                f"| `{name}` | {a.text} | {b.text} | {a.stack} ({a.frame}) | {b.stack} ({b.frame}) "
-                f"| {a.instructions:.0f} | {b.instructions:.0f} |"
-            )
+            (sa, ia), (sb, ib) = _cells(a), _cells(b)
+            lines.append(f"| `{name}` | {a.text} | {b.text} | {sa} | {sb} | {ia} | {ib} |")
         total_f = sum(x.text for x in f.functions.values())
         total_d = sum(x.text for x in d.functions.values())
         lines += [
@@ -212,15 +230,39 @@ def markdown(builds: list[Build]) -> str:
     return "\n".join(lines)
 
 
-HEADER = """\
-# Size and cost of the generated two-link C on a Cortex-M4F
+def _single_markdown(optimisation: str, b: Build) -> list[str]:
+    """The table of one precision alone (--precision)."""
+    p = b.precision
+    lines = [
+        f"### `{optimisation}`, {p}",
+        "",
+        f"| function | text {p} | stack {p} (frame) | instructions {p} |",
+        "|---|---:|---:|---:|",
+    ]
+    for name, f in b.functions.items():
+        stack, instructions = _cells(f)
+        lines.append(f"| `{name}` | {f.text} | {stack} | {instructions} |")
+    lines += [
+        f"| all functions | {sum(x.text for x in b.functions.values())} | | |",
+        f"| gains (rodata) | {b.rodata} | | |",
+        f"| data + bss | {b.data + b.bss} | | |",
+    ]
+    for archive in sorted(b.library):
+        what = {"libm": "libm: sin, cos", "libgcc": "libgcc: soft double"}.get(archive, archive)
+        lines.append(f"| + {what} (text + rodata) | {b.library[archive]} | | |")
+    lines += [f"| + libraries' data + bss | {b.library_ram} | | |", ""]
+    return lines
 
-Written by `python examples/firmware/size_report.py --write examples/firmware/size.md`
-(`make -C examples/firmware size`). Bytes, except instructions (mean per call).
+
+HEADER = """\
+# Size and cost of the generated {robot} C on a Cortex-M4F
+
+Written by `python examples/firmware/size_report.py {arguments}`
+(`make -C examples/firmware size{make}`). Bytes, except instructions (mean per call).
 
 Compiled with GCC {gcc} and newlib (nano libc, libm):
 
-    arm-none-eabi-gcc {arch} {flags} -Os   (or -O2) -c twolink.c
+    arm-none-eabi-gcc {arch} {flags} -Os   (or -O2) -c {robot}.c
 
 *text*: the function's own code. A kernel the compiler keeps out of line (one that several
 functions share: the feed-forward Newton-Euler pass of both PD+ laws, the mass matrix that
@@ -238,24 +280,45 @@ instructions and why firmware should use `--precision float`.
 """
 
 
+def _shown(path: Path) -> str:
+    """A path as a reader of the repository types it: relative to the repository when inside."""
+    try:
+        return str(path.resolve().relative_to(ROOT))
+    except ValueError:
+        return str(path)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--spec", type=Path, default=SPEC, help="robot spec (default: twolink)")
+    parser.add_argument("--precision", choices=PRECISIONS, help="only this precision")
     parser.add_argument("--build", type=Path, default=HERE / "build" / "size")
     parser.add_argument("--write", type=Path, help="also write the tables to this Markdown file")
     args = parser.parse_args(argv)
+    robot = robot_name(args.spec)
     builds = []
-    for precision in PRECISIONS:
-        gen = generate(precision, args.build.resolve() / precision / "gen")
+    for precision in [args.precision] if args.precision else PRECISIONS:
+        gen = generate(args.spec, precision, args.build.resolve() / precision / "gen")
         for optimisation in OPTIMISATIONS:
             out = args.build.resolve() / precision / optimisation.lstrip("-")
-            build = measure_static(gen, precision, optimisation, out / "static")
-            measure_on_target(build, gen, out / "probe")
+            build = measure_static(robot, gen, precision, optimisation, out / "static")
+            measure_on_target(args.spec, build, gen, out / "probe")
             builds.append(build)
     table = markdown(builds)
     print(table)
     if args.write:
         gcc = _run(["arm-none-eabi-gcc", "-dumpversion"]).strip()
-        header = HEADER.format(arch=" ".join(ARCH), flags=" ".join(FLAGS), gcc=gcc)
+        default = args.spec.resolve() == SPEC.resolve()
+        spec_arg = "" if default else f"--spec {_shown(args.spec)} "
+        precision_arg = f"--precision {args.precision} " if args.precision else ""
+        header = HEADER.format(
+            robot=robot,
+            arguments=f"{spec_arg}{precision_arg}--write {_shown(args.write)}",
+            make="" if default else f" SPEC={_shown(args.spec)}",
+            arch=" ".join(ARCH),
+            flags=" ".join(FLAGS),
+            gcc=gcc,
+        )
         args.write.write_text(header + table, encoding="utf-8")
     return 0
 
