@@ -21,7 +21,7 @@
 #define PDC_CAT2(a, b) a##_##b
 #define PDC_CAT(a, b) PDC_CAT2(a, b)
 #define PDC_FN(f) PDC_CAT(ROBOT, f) /* PDC_FN(gravity) is <robot>_gravity */
-#define 
+
 /* A robot with run-time parameters takes them first: the spec's values here. */
 #if ROBOT_HAS_RUNTIME_PARAMETERS
 #define PDC_P &PDC_FN(default_params),
