@@ -314,7 +314,7 @@ def main(argv: list[str] | None = None) -> int:
         header = HEADER.format(
             robot=robot,
             arguments=f"{spec_arg}{precision_arg}--write {_shown(args.write)}",
-            make="" if default else f" SPEC={_shown(args.spec)}",
+            make="" if default else f" SPEC=$PWD/{_shown(args.spec)}".replace("$PWD//", "/"),
             arch=" ".join(ARCH),
             flags=" ".join(FLAGS),
             gcc=gcc,
