@@ -1,7 +1,8 @@
 """Cost per call of the generated code, side by side with what it replaces (two-link arm).
 
 - C: generated `twolink_pdplus_linear` vs the hand-written `bench/handwritten/twolink_pdplus.c`,
-  both compiled with `gcc -std=c99 -O2`, timed in one process, interleaved (bench_driver.c);
+  both compiled with `gcc -std=c99 -O2`, timed in one process, interleaved, on the process
+  CPU-time clock (bench_driver.c);
   target: generated within 10 % of hand-written.
 - Python: the generated module's `pdplus_linear` vs calling the CasADi Function it was printed
   from; target: the module at least 20x faster.
@@ -17,6 +18,7 @@ import statistics
 import subprocess
 import sys
 import tempfile
+import time
 import timeit
 from pathlib import Path
 
@@ -25,7 +27,7 @@ import numpy as np
 from pdcodegen.control.laws import build_control_laws
 from pdcodegen.emit import emit_code
 from pdcodegen.kernels import build_kernels
-from pdcodegen.model.closed_form import derive
+from pdcodegen.model import build_model
 from pdcodegen.spec import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -61,8 +63,16 @@ def bench_python(folder: Path, laws, repeats: int, number: int) -> tuple[list[fl
     ours, theirs = [], []
     slow = max(number // 20, 1)  # the CasADi call is ~30x slower: fewer calls, similar time
     for _ in range(repeats):
-        ours.append(timeit.timeit(lambda: module.pdplus_linear(*args), number=number) / number)
-        theirs.append(timeit.timeit(lambda: function(*args), number=slow) / slow)
+        # process CPU time: on a shared machine the others' share is not counted
+        ours.append(
+            timeit.Timer(lambda: module.pdplus_linear(*args), timer=time.process_time).timeit(
+                number
+            )
+            / number
+        )
+        theirs.append(
+            timeit.Timer(lambda: function(*args), timer=time.process_time).timeit(slow) / slow
+        )
     return [t * 1e6 for t in ours], [t * 1e6 for t in theirs]
 
 
@@ -73,10 +83,11 @@ def main(argv: list[str] | None = None) -> int:
                         help="C calls per repeat (default 2e6); Python makes calls/100")
     args = parser.parse_args(argv)
 
-    laws = build_control_laws(derive(load_spec(ROOT / "derive" / "twolink.yaml")))
+    # the route `pdcodegen derive` takes (model, kernel stage, emit), without the proofs
+    laws = build_control_laws(build_model(load_spec(ROOT / "derive" / "twolink.yaml")))
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
-        for name, text in emit_code(laws).items():
+        for name, text in emit_code(laws, kernels=build_kernels(laws)).items():
             (folder / name).write_text(text, encoding="utf-8")
         c_gen, c_hand, difference = bench_c(folder, args.repeats, args.calls)
         py_gen, py_casadi = bench_python(folder, laws, args.repeats, max(args.calls // 100, 20))
