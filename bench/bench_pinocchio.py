@@ -436,7 +436,7 @@ def main(argv: list[str] | None = None) -> int:
         "--generated",
         type=Path,
         metavar="DIR",
-        help="use the code in DIR/<name>/ (e.g. generated/) instead of deriving",
+        help="use the code in DIR/<name>/ (e.g. generated/) where it is there instead of deriving",
     )
     parser.add_argument(
         "--timeout",
@@ -493,9 +493,9 @@ def main(argv: list[str] | None = None) -> int:
             from pdcodegen.spec import load_spec
 
             spec = load_spec(spec_path)
-            if args.generated:
+            if args.generated and (args.generated / spec.name / f"{spec.name}.c").is_file():
                 code, how = args.generated / spec.name, f"from {args.generated}"
-            else:
+            else:  # derived: also a robot DIR does not have (a random arm)
                 print(f"generating {spec_path.name} ...", file=sys.stderr, flush=True)
                 code, how = generate_code(
                     spec_path, spec.name, tmp / "out", args.timeout, args.emit_only
