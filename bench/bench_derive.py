@@ -1,6 +1,12 @@
-"""How long `load_spec` + `derive` take for each spec in derive/ (median of a few repeats).
+"""How long each stage of `pdcodegen derive` takes for each spec in derive/ (CPU seconds, median).
 
-python bench/bench_derive.py [--repeats N] [--symbolic] [SPEC ...]
+The stages `pipeline.derive_controller` runs, in one process, SymPy's cache cleared before each
+repeat: load (the spec), model (chain and control laws), kernels (the recursions in CasADi),
+prove (every obligation) and emit (C and Python; nothing is written). Times are the process's
+CPU time (`time.process_time`), which a busy shared machine disturbs least; the total's min and
+max over the repeats show the spread.
+
+python bench/bench_derive.py [--repeats N] [--precision double|float] [SPEC ...]
 """
 
 from __future__ import annotations
@@ -12,27 +18,38 @@ from pathlib import Path
 
 from sympy.core.cache import clear_cache
 
-from pdcodegen.model.closed_form import derive
+from pdcodegen.control.laws import build_control_laws
+from pdcodegen.emit import emit_code
+from pdcodegen.kernels import build_kernels
+from pdcodegen.model import build_model
+from pdcodegen.prove.obligations import prove
 from pdcodegen.spec import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
+STAGES = ("load", "model", "kernels", "prove", "emit")
 
 
-def time_spec(path: Path, repeats: int, symbolic: bool) -> tuple[int, list[float], list[float]]:
-    """(joints, load times, derive times) in seconds, one entry per repeat."""
-    loads, derives = [], []
+def time_spec(path: Path, repeats: int, precision: str) -> tuple[int, dict[str, list[float]]]:
+    """(joints, stage -> CPU seconds per repeat)."""
+    times: dict[str, list[float]] = {stage: [] for stage in STAGES}
     ndof = 0
     for _ in range(repeats):
         clear_cache()
-        start = time.perf_counter()
+        marks = [time.process_time()]
         spec = load_spec(path)
-        loaded = time.perf_counter()
-        derive(spec, symbolic=symbolic)
-        done = time.perf_counter()
-        loads.append(loaded - start)
-        derives.append(done - loaded)
+        marks.append(time.process_time())
+        laws = build_control_laws(build_model(spec))
+        marks.append(time.process_time())
+        kernels = build_kernels(laws)
+        marks.append(time.process_time())
+        prove(laws, kernels, log=lambda *a, **k: None)
+        marks.append(time.process_time())
+        emit_code(laws, precision=precision, kernels=kernels)
+        marks.append(time.process_time())
+        for stage, start, end in zip(STAGES, marks, marks[1:], strict=False):
+            times[stage].append(end - start)
         ndof = spec.ndof
-    return ndof, loads, derives
+    return ndof, times
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -41,26 +58,19 @@ def main(argv: list[str] | None = None) -> int:
         "specs", nargs="*", type=Path, help="spec files (default: every derive/*.yaml)"
     )
     parser.add_argument("--repeats", type=int, default=3, help="runs per spec (default: 3)")
-    parser.add_argument(
-        "--symbolic",
-        action="store_true",
-        help="keep named parameters as symbols (derive(..., symbolic=True))",
-    )
+    parser.add_argument("--precision", choices=("double", "float"), default="double")
     args = parser.parse_args(argv)
     specs = args.specs or sorted((ROOT / "derive").glob("*.yaml"))
 
-    print(f"median of {args.repeats} cold runs (SymPy cache cleared), seconds")
-    print(
-        f"{'spec':<16} {'joints':>6} {'load':>8} {'derive':>8} {'total':>8} {'min':>8} {'max':>8}"
-    )
+    print(f"CPU seconds per stage, median of {args.repeats} runs (SymPy cache cleared)")
+    head = " ".join(f"{s:>8}" for s in (*STAGES, "total", "min", "max"))
+    print(f"{'spec':<20} {'joints':>6} {head}")
     for path in specs:
-        ndof, loads, derives = time_spec(path, args.repeats, args.symbolic)
-        totals = [a + b for a, b in zip(loads, derives, strict=True)]
-        print(
-            f"{path.stem:<16} {ndof:>6} {statistics.median(loads):>8.3f} "
-            f"{statistics.median(derives):>8.3f} {statistics.median(totals):>8.3f} "
-            f"{min(totals):>8.3f} {max(totals):>8.3f}"
-        )
+        ndof, times = time_spec(path, args.repeats, args.precision)
+        totals = [sum(run) for run in zip(*times.values(), strict=True)]
+        cells = [statistics.median(times[s]) for s in STAGES]
+        cells += [statistics.median(totals), min(totals), max(totals)]
+        print(f"{path.stem:<20} {ndof:>6} " + " ".join(f"{c:>8.2f}" for c in cells), flush=True)
     return 0
 
 
