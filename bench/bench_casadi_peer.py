@@ -209,7 +209,12 @@ def bench_robot(spec_path: Path, args, generator: Path, work: Path) -> Row:
         row.error = how
         return row
     model_file = work / "model.bin"
-    bp.reference_model(spec).saveToBinary(str(model_file))
+    try:
+        model = bp.reference_model(spec)
+    except SystemExit as exc:  # what the peer cannot express (friction): this row says so
+        row.error = str(exc)
+        return row
+    model.saveToBinary(str(model_file))
     peer = work / "peer"
     peer.mkdir(exist_ok=True)
     out = subprocess.run(
