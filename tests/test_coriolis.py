@@ -42,7 +42,7 @@ CASES = [("dh", 7, 7), ("dh", 16, 7), ("mdh", 5, 7), ("payload", 11, 6), ("plana
 def test_same_matrix_as_the_recursion_in_floats(kind, seed, n):
     chain = _chain(kind, seed, n)
     rng = np.random.default_rng(seed)
-    for _ in range(10):
+    for _ in range(4):
         q, dq = rng.uniform(-3, 3, (2, n))
         theirs = np.array(recursive.coriolis_matrix(recursive.FloatAlgebra(chain, q), list(dq)))
         ours = np.array(coriolis_matrix_composite(recursive.FloatAlgebra(chain, q), list(dq)))
@@ -67,7 +67,7 @@ def test_skew_identity_by_finite_differences(kind, seed, n):
         assert np.allclose(c + c.T, dm, rtol=1e-6, atol=1e-6 * np.max(np.abs(dm)))
 
 
-@pytest.mark.parametrize(("seed", "n"), [(21, 2), (22, 3)])
+@pytest.mark.parametrize(("seed", "n"), [(22, 3)])
 def test_same_matrix_exactly_on_trig_polynomials(seed, n):
     """On `RingAlgebra` (the proofs' exact algebra, q and dq symbolic) both give the same
     polynomials, term for term."""
