@@ -4,15 +4,17 @@ For each robot spec:
 - the generated code: `pdcodegen derive SPEC -o TMP --quiet` (--generated DIR: the code already
   in DIR/<name>/; --emit-only, or a derive past --timeout: the code generator alone, without
   the proofs), `<name>_pdplus_linear` compiled with gcc;
-- Pinocchio: the model built in Python from the same spec by tests/pinocchio_models.py, handed to
-  C++ with `Model.saveToBinary` (the C++ side has no robot description), torque
+- Pinocchio: the model built in Python from the same spec by tests/pinocchio_models.py (a URDF
+  spec: Pinocchio's own URDF loader, `reference_model`), handed to C++ with
+  `Model.saveToBinary` (the C++ side has no robot description), torque
   -kp (q - q_d) - kv (dq - dq_d) + M ddq_d + C(q, dq) dq_d + g with the Christoffel C: one
   `pinocchio::passivityRNEA` if the installed headers have it, else two RNEA passes
   (bench/pinocchio/pdplus_bench.cpp says how);
 - both in one binary (gcc and g++ with the same flags, -O2 -DNDEBUG, no -march), which first
   checks the two torques agree on 1024 random states (largest relative difference <= 1e-9),
-  then times them interleaved; ratio = median over repeats of generated / Pinocchio within each
-  repeat. Target: ratio <= 0.25.
+  then times them interleaved on the process CPU-time clock (CLOCK_PROCESS_CPUTIME_ID: a busy
+  shared machine's waits do not count); ratio = median over repeats of generated / Pinocchio
+  within each repeat. Target: ratio <= 0.25.
 
 python bench/bench_pinocchio.py [--repeats N] [--calls N] [--random N ...] [--generated DIR]
                                 [--timeout S] [--emit-only] [--compile-timeout S]
@@ -176,18 +178,43 @@ def bench_object(tools: Toolchain, cache: Path | None = None) -> Path:
     return obj
 
 
+def revision() -> str:
+    """Which pdcodegen ran: its checkout's commit (and whether src/ or templates/ differ)."""
+    import pdcodegen
+
+    checkout = Path(pdcodegen.__file__).resolve().parents[2]
+    try:
+        head = subprocess.run(
+            ["git", "-C", str(checkout), "rev-parse", "--short", "HEAD"],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "-C", str(checkout), "status", "--porcelain", "--", "src", "templates"],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return f"pdcodegen {pdcodegen.__version__} from {checkout}"
+    return f"commit {head}" + (" + uncommitted changes in src/ or templates/" if dirty else "")
+
+
 # the code generator without the proof stage (internal API, as bench/bench_codegen.py uses it)
 EMIT_ONLY = """\
 import sys
 from pathlib import Path
 from pdcodegen.control.laws import build_control_laws
 from pdcodegen.emit import emit_code
-from pdcodegen.model.closed_form import derive
+from pdcodegen.kernels import build_kernels
+from pdcodegen.model import build_model
 from pdcodegen.spec import load_spec
 spec = load_spec(sys.argv[1])
 folder = Path(sys.argv[2]) / spec.name
 folder.mkdir(parents=True, exist_ok=True)
-for name, text in emit_code(build_control_laws(derive(spec))).items():
+laws = build_control_laws(build_model(spec))
+for name, text in emit_code(laws, kernels=build_kernels(laws)).items():
     (folder / name).write_text(text, encoding="utf-8")
 """
 
@@ -301,6 +328,36 @@ def compile_generated(
     return objects, seconds
 
 
+def reference_model(spec):
+    """The robot's Pinocchio model: written from the spec's conventions (pinocchio_models), or,
+    for a URDF spec, Pinocchio's own URDF loader with the joints outside the spec's chain
+    locked at their neutral position. Raises SystemExit for what the peer cannot express."""
+    import numpy as np
+    import pinocchio as pin
+    from pinocchio_models import pinocchio_model, pinocchio_model_from_urdf
+
+    if any(link.has_friction for link in spec.links):
+        raise SystemExit(f"{spec.name}: joint friction has no Pinocchio algorithm to compare with")
+    values = spec.numeric_parameters
+    if spec.kinematics != "urdf":
+        model = pinocchio_model(spec)
+    else:
+        if spec.payload is not None or spec.overrides:
+            raise SystemExit(f"{spec.name}: a URDF spec with a payload or --lock is not compared")
+        model = pinocchio_model_from_urdf(Path(spec.description_file).read_text())
+        keep = [link.segment.joint for link in spec.links]
+        lock = [model.getJointId(name) for name in list(model.names)[1:] if name not in keep]
+        if lock:
+            model = pin.buildReducedModel(model, lock, pin.neutral(model))
+        if list(model.names)[1:] != keep:
+            raise SystemExit(f"{spec.name}: Pinocchio's joints {list(model.names)[1:]} != {keep}")
+        model.gravity.linear = np.array([float(g.xreplace(values)) for g in spec.gravity])
+    armature = [float(link.armature.xreplace(values)) for link in spec.links]
+    if any(armature):
+        model.armature = np.array(armature)
+    return model
+
+
 def bench_robot(
     spec_path: Path,
     objects: list[str],
@@ -311,14 +368,12 @@ def bench_robot(
     work: Path,
 ) -> Result:
     """Link the side-by-side binary (`objects`: from compile_generated) and run it."""
-    from pinocchio_models import pinocchio_model
-
     from pdcodegen.spec import load_spec
 
     spec = load_spec(spec_path)
     work.mkdir(parents=True, exist_ok=True)
     model_file = work / f"{spec.name}.bin"
-    pinocchio_model(spec).saveToBinary(str(model_file))
+    reference_model(spec).saveToBinary(str(model_file))
     binary = work / "pdplus_bench"
     lib = tools.prefix / "lib"
     link = [str(obj), *objects, "-o", str(binary), f"-L{lib}", f"-Wl,-rpath,{lib}"]
@@ -381,7 +436,7 @@ def main(argv: list[str] | None = None) -> int:
         "--generated",
         type=Path,
         metavar="DIR",
-        help="use the code in DIR/<name>/ (e.g. generated/) instead of deriving",
+        help="use the code in DIR/<name>/ (e.g. generated/) where it is there instead of deriving",
     )
     parser.add_argument(
         "--timeout",
@@ -438,9 +493,9 @@ def main(argv: list[str] | None = None) -> int:
             from pdcodegen.spec import load_spec
 
             spec = load_spec(spec_path)
-            if args.generated:
+            if args.generated and (args.generated / spec.name / f"{spec.name}.c").is_file():
                 code, how = args.generated / spec.name, f"from {args.generated}"
-            else:
+            else:  # derived: also a robot DIR does not have (a random arm)
                 print(f"generating {spec_path.name} ...", file=sys.stderr, flush=True)
                 code, how = generate_code(
                     spec_path, spec.name, tmp / "out", args.timeout, args.emit_only

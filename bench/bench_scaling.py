@@ -10,7 +10,8 @@ planar arm with 12 revolute links (seed 12). Per robot:
 - C lines: lines of the generated <name>.c + <name>.h; gcc s: seconds to compile <name>.c
   (gcc -O2, --compile-timeout);
 - C ns/call: `<name>_pdplus_linear`, gcc -O2 -DNDEBUG (no -march), timed in a small C driver
-  over a table of 1024 random states (as bench/handwritten/bench_driver.c), median of repeats;
+  over a table of 1024 random states (as bench/handwritten/bench_driver.c), process CPU time,
+  median of repeats;
 - with --pinocchio: Pinocchio C++'s exact PD+ torque in the same binary as the generated law,
   interleaved, and the ratio generated / Pinocchio (bench/bench_pinocchio.py).
 
@@ -51,10 +52,10 @@ extern const pdplus_law pdplus_generated;
 
 #define STATES 1024
 
-static double now_ns(void)
+static double now_ns(void) /* process CPU time: a busy shared machine's waits do not count */
 {
     struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
     return (double)t.tv_sec * 1e9 + (double)t.tv_nsec;
 }
 
@@ -150,29 +151,6 @@ def robots(sizes: list[int], planar_links: int) -> list[tuple[str, str]]:
     return specs
 
 
-def _revision() -> str:
-    """Which pdcodegen ran: its checkout's commit (and whether src/ or templates/ differ)."""
-    import pdcodegen
-
-    checkout = Path(pdcodegen.__file__).resolve().parents[2]
-    try:
-        head = subprocess.run(
-            ["git", "-C", str(checkout), "rev-parse", "--short", "HEAD"],
-            capture_output=True,
-            text=True,
-            check=True,
-        ).stdout.strip()
-        dirty = subprocess.run(
-            ["git", "-C", str(checkout), "status", "--porcelain", "--", "src", "templates"],
-            capture_output=True,
-            text=True,
-            check=True,
-        ).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return f"pdcodegen {pdcodegen.__version__} from {checkout}"
-    return f"commit {head}" + (" + uncommitted changes in src/ or templates/" if dirty else "")
-
-
 def _cell(value: float | None, digits: int, timeout: bool = False) -> str:
     if value is None:
         return "timeout" if timeout else "–"
@@ -237,7 +215,7 @@ def main(argv: list[str] | None = None) -> int:
         tools = bp.find_toolchain()
         obj = bp.bench_object(tools)
     print(
-        f"`pdcodegen derive` and the generated C by number of joints ({_revision()}; "
+        f"`pdcodegen derive` and the generated C by number of joints ({bp.revision()}; "
         f"{bp._compiler('gcc')}, {' '.join(bp.CFLAGS)}, no -march). Robots: "
         "tests/random_arms.py, `random_dh_arm(seed=n, n)` and "
         f"`random_planar_arm(seed={args.planar_links}, {args.planar_links})`; joints R revolute, "
