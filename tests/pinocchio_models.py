@@ -197,13 +197,28 @@ KERNEL_ARGUMENTS = {
 }
 
 
-def relative_residual(ours, theirs, floor: float = 1e-6) -> float:
+def relative_residual(ours, theirs, floor: float = 1e-6, scale=None) -> float:
     """Largest norm-wise relative difference over the states (rows of the leading axis), with
-    `floor` as the scale where the reference is (near) zero."""
+    `floor` as the scale where the reference is (near) zero; `scale` (per state) replaces the
+    reference's norm where the result is a sum whose terms may cancel."""
     ours = np.asarray(ours).reshape(len(ours), -1)
     theirs = np.asarray(theirs).reshape(len(theirs), -1)
-    scale = np.maximum(np.linalg.norm(theirs, axis=1), floor)
-    return float(np.max(np.linalg.norm(ours - theirs, axis=1) / scale))
+    size = np.linalg.norm(theirs, axis=1) if scale is None else np.asarray(scale)
+    return float(np.max(np.linalg.norm(ours - theirs, axis=1) / np.maximum(size, floor)))
+
+
+def _term_scales(x: dict[str, np.ndarray], theirs: dict) -> dict[str, np.ndarray]:
+    """Per state, the size of the terms a law's torque sums where the model multiplies the
+    feedback (computed torque: |M| |a| + |C dq| + |G|, a = ddq_d - Kv de - Kp e): a relative
+    error of the model (a URDF's decimal angles) is amplified by the gains there, not in |tau|."""
+    m, c, g = theirs["mass_matrix"], theirs["coriolis_matrix"], theirs["gravity"]
+    count = len(x["q"])
+    m, c = m.reshape(count, len(g[0]), -1), c.reshape(count, len(g[0]), -1)
+    a = x["ddq_d"] - x["kv"] * (x["dq"] - x["dq_d"]) - x["kp"] * (x["q"] - x["q_d"])
+    norm = np.linalg.norm
+    terms = (norm(m, axis=(1, 2)) * norm(a, axis=1)
+             + norm(np.einsum("kij,kj->ki", c, x["dq"]), axis=1) + norm(g, axis=1))  # fmt: skip
+    return {"computed_torque": terms}
 
 
 def worst_residuals(module, c_functions, x: dict[str, np.ndarray], theirs: dict) -> dict:
@@ -211,14 +226,16 @@ def worst_residuals(module, c_functions, x: dict[str, np.ndarray], theirs: dict)
     at a time) largest relative residual against `theirs` (`pinocchio_reference`)."""
     n, count = x["q"].shape[1], len(x["q"])
     worst = {}
+    scales = _term_scales(x, theirs)
     for function, keys in KERNEL_ARGUMENTS.items():
         batch = np.asarray(getattr(module, function)(*[x[k] for k in keys]))
         sizes = [n * n] if function.endswith("_matrix") else [n]
         compiled = np.array(
             [c_functions.call(function, [x[k][s] for k in keys], sizes)[0] for s in range(count)]
         )
+        scale = scales.get(function)
         worst[function] = (
-            relative_residual(batch, theirs[function]),
-            relative_residual(compiled, theirs[function]),
+            relative_residual(batch, theirs[function], scale=scale),
+            relative_residual(compiled, theirs[function], scale=scale),
         )
     return worst
