@@ -459,7 +459,7 @@ TRICKY_NAMES = [
 
 
 def _reserved_pool() -> list[str]:
-    from pdcodegen.spec import names as reserved
+    from pdcodegen import identifiers as reserved
 
     tables = (reserved.GENERATED_ARGUMENTS, reserved.C_KEYWORDS, reserved.C_MACROS,
               reserved.PYTHON_KEYWORDS, reserved.PYTHON_BUILTINS, reserved.C_HEADERS,

@@ -92,7 +92,7 @@ def test_a_model_with_joints_beyond_the_chain_is_refused(tmp_path):
 def test_mujoco_is_told_the_spec_drives_and_gravity(tmp_path):
     path = tmp_path / "arm.xml"
     path.write_text(ARM_MJCF)
-    from pdcodegen.spec.reader import mjcf_spec
+    from pdcodegen.spec import mjcf_spec
 
     spec = mjcf_spec(str(path), ARM_MJCF.encode())
     model, qpos, dof, _ = mujoco_model(spec)

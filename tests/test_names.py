@@ -1,4 +1,4 @@
-"""spec/names.py: no name a spec gives can break the generated code.
+"""identifiers.py (and spec/names.py): no name a spec gives can break the generated code.
 
 Every entry of the reserved tables is refused where it would clash (exit 2, one line naming the
 file, the field and the clash), every tricky name that is allowed derives, compiles (gcc, and
@@ -30,7 +30,8 @@ import sympy as sp
 from pdcodegen.cli import main
 from pdcodegen.errors import SpecError
 from pdcodegen.spec import load_spec
-from pdcodegen.spec import names as reserved
+from pdcodegen import identifiers as reserved
+from pdcodegen.spec.names import JOINT_SYMBOL_PREFIXES
 
 _PARAM_RE = re.compile(r"[A-Za-z][A-Za-z0-9_]*")
 _ROBOT_RE = re.compile(r"[a-z][a-z0-9_]*")
@@ -129,7 +130,7 @@ def test_refused_names_exit_2_with_one_line_naming_the_clash(tmp_path):
 def test_parameters_named_like_the_derivations_symbols_are_refused(tmp_path):
     """q_d1 would be the desired position's SymPy symbol itself (an internal error once)."""
     spec = tmp_path / "spec.yaml"
-    for prefix in reserved.JOINT_SYMBOL_PREFIXES:
+    for prefix in JOINT_SYMBOL_PREFIXES:
         spec.write_text(_spec([f"{prefix}1"]))
         with pytest.raises(SpecError) as caught:
             load_spec(spec)

@@ -861,7 +861,7 @@ def test_cad_round_off_is_taken_as_zero_and_said_so(derivations, case):
 def test_a_yaml_spec_keeps_refusing_numbers_below_the_magnitude_limit(tmp_path):
     """The flush is for URDF numbers (written by programs); a person's 1e-31 in a spec is
     still refused, not guessed."""
-    from pdcodegen.spec.reader import parse_spec
+    from pdcodegen.spec import parse_spec
 
     text = (ROOT / "derive" / "onelink.yaml").read_text()
     with pytest.raises(SpecError, match="at least 1e-30"):

@@ -39,7 +39,7 @@ def _positive_rate(text: str) -> float:
 
 
 def _lock_pair(text: str) -> tuple[str, str]:
-    from .spec.reader import lock_option
+    from .spec import lock_option
 
     try:
         return lock_option(text)

@@ -39,8 +39,9 @@ from .errors import PdcodegenError, SpecError
 from .model import build_model
 from .model.recursive import FloatAlgebra, crba, passivity_rnea
 from .safe_text import check_free_text, visible
-from .spec import reader, urdf
+from .spec import load_spec, parse_spec, urdf
 from .spec.limits import UNLIMITED_TORQUE
+from .spec.names import MAX_NAME, ROBOT_NAME
 
 RATE_HZ = 1000  # the firmware loop the gains are sized for (simulation.rate_hz)
 BANDWIDTH = 10.0  # rad/s: target natural frequency of each joint's error dynamics
@@ -308,7 +309,7 @@ def init_spec(
         raise SpecError(where, "", "MJCF (.xml) input is not supported yet; give a .urdf")
     if suffix != ".urdf":
         raise SpecError(where, "", f"expected a .urdf file, got {visible(suffix or 'no suffix')}")
-    robot = reader.load_spec(urdf_path, base=base, tip=tip)
+    robot = load_spec(urdf_path, base=base, tip=tip)
     data = urdf_path.read_bytes()
     # every <dynamics> value as the file gives it: the spec writes them out for the user to
     # check (the reader's default takes none of them, urdf.Dynamics)
@@ -355,7 +356,7 @@ def init_spec(
         over = [i + 1 for i in range(n) if feedforward[i] > 0.8 * limit[i]]
 
     name = urdf.c_identifier(chain_ends.robot) or urdf.c_identifier(urdf_path.stem) or "robot"
-    if not reader._NAME_RE.fullmatch(name) or len(name) > reader.MAX_NAME:
+    if not ROBOT_NAME.fullmatch(name) or len(name) > MAX_NAME:
         name = "robot"
     description = f"{chain_ends.robot} from {urdf_path.name}, written by pdcodegen init"
     if check_free_text(description):
@@ -494,7 +495,7 @@ def _check_round_trip(text: str, urdf_path: Path, spec_path, robot) -> None:
     """The written spec must read back as this robot: anything else is our bug."""
     where = Path(spec_path) if spec_path is not None else Path.cwd() / f"{urdf_path.stem}.yaml"
     try:
-        back = reader.parse_spec(text, str(where))
+        back = parse_spec(text, str(where))
     except SpecError as exc:
         raise RuntimeError(f"init wrote a spec the reader refuses: {exc}") from None
     if back.ndof != robot.ndof:

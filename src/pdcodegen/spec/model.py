@@ -1,0 +1,275 @@
+"""The data model of a validated spec: RobotSpec and its parts, plain frozen data.
+
+Every value is exact SymPy (a YAML `0.12` is 3/25) and may hold the spec's parameters; the
+reader (`reader`, `sections`, `urdf_overlay`) builds these and nothing else changes them.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass, field
+
+import sympy as sp
+
+from ..control.gain_shapes import GAIN_SHAPES, GainShape
+from ..errors import SpecError
+from .urdf import Segment
+
+KINEMATICS = ("planar", "dh", "mdh")  # and "urdf", from a `urdf:` section or a .urdf file
+JOINT_TYPES = ("revolute", "prismatic")
+KV_ARGUMENTS = ("de", "e")  # eq. (29) uses de; eq. (28) prints B_v(e)
+CLAIM_KINDS = ("settling", "convergence", "saturation")
+
+TIME = sp.Symbol("t", real=True)
+# the variables of a gain shape written in a spec: k(x) = K * factor(x, a), a = alpha or beta
+SHAPE_X = sp.Symbol("x", real=True)
+SHAPE_A = sp.Symbol("a", positive=True)
+
+
+@dataclass(frozen=True)
+class LinkSpec:
+    """One joint and the link it moves, base to tip. Planar or DH fields, never both."""
+
+    name: str
+    joint: str  # revolute | prismatic
+    mass: sp.Expr
+    # planar: link frame = previous frame . Tx(previous length) . Rz(offset) . (Rz(q) | Tx(q))
+    length: sp.Expr | None = None
+    offset: sp.Expr | None = None
+    com_distance: sp.Expr | None = None
+    com_angle: sp.Expr | None = None
+    inertia_zz: sp.Expr | None = None
+    # standard DH: T = Rz(theta + q?) . Tz(d + q?) . Tx(a) . Rx(alpha)
+    a: sp.Expr | None = None
+    alpha: sp.Expr | None = None
+    d: sp.Expr | None = None
+    theta: sp.Expr | None = None
+    com: tuple[sp.Expr, sp.Expr, sp.Expr] | None = None
+    inertia: sp.Matrix | None = None  # centroidal, in the link frame
+    # modified DH (Craig) reads the same four fields: T = Rx(alpha) Tx(a) Rz(theta + q?) Tz(d + q?)
+    # URDF: the joint's fixed origins, axis and the links it moves (`urdf.Segment`)
+    segment: Segment | None = None
+    # the drive, per joint: reflected rotor inertia (adds to M_ii) and friction
+    # F_i(dq_i) = viscous dq_i + coulomb tanh(dq_i / coulomb_velocity)
+    armature: sp.Expr = sp.Integer(0)
+    viscous: sp.Expr = sp.Integer(0)
+    coulomb: sp.Expr = sp.Integer(0)
+    coulomb_velocity: sp.Expr = sp.Rational(1, 100)
+
+    @property
+    def has_friction(self) -> bool:
+        return self.viscous != 0 or self.coulomb != 0
+
+
+@dataclass(frozen=True)
+class PayloadSpec:
+    """A rigid payload or tool fixed to the last body (`payload:`): its mass, its COM in the
+    tip frame and its inertia about the COM in that frame; values may hold parameters."""
+
+    mass: sp.Expr
+    com: tuple[sp.Expr, sp.Expr, sp.Expr]
+    inertia: sp.Matrix
+    link: str | None = None  # URDF: the link whose frame com and inertia are given in
+
+
+@dataclass(frozen=True)
+class GainSpec:
+    """Per-joint gains of one control law; shapes name entries of `GAIN_SHAPES`."""
+
+    kp: tuple[sp.Expr, ...]
+    kv: tuple[sp.Expr, ...]
+    kp_shape: str = "constant"
+    kv_shape: str = "constant"
+    alpha: tuple[sp.Expr, ...] | None = None
+    beta: tuple[sp.Expr, ...] | None = None
+    kv_argument: str = "de"
+
+
+@dataclass(frozen=True)
+class ReferenceSpec:
+    """A printed reference model to compare the derivation with (matrices of expressions)."""
+
+    source: str
+    tolerance: sp.Expr
+    mass_matrix: sp.Matrix | None
+    coriolis_matrix: sp.Matrix | None
+    gravity_vector: sp.Matrix | None
+    symbolic: bool  # True when it is written in the spec's parameter symbols (e.g. eq. 22-24)
+
+
+@dataclass(frozen=True)
+class ClaimSpec:
+    """A printed claim about the closed loop, checked against simulation by `pdcodegen report`."""
+
+    controller: str
+    source: str
+    text: str
+    kind: str  # settling (needs settling_time) | convergence | saturation
+    joint: int | None = None  # 1-based
+    settling_time: sp.Expr | None = None  # seconds, as stated ("about ...")
+
+
+@dataclass(frozen=True)
+class SimulationSpec:
+    t_final: sp.Expr
+    q0: tuple[sp.Expr, ...]
+    dq0: tuple[sp.Expr, ...]
+    rate_hz: sp.Expr
+    claims: tuple[ClaimSpec, ...] = ()
+
+
+@dataclass(frozen=True)
+class AdaptiveSpec:
+    """Default gains of the Slotine-Li adaptive law: dq_r = dq_d - Lambda e, s = dq - dq_r,
+    tau = Y theta^ - K_D s, theta^' = -Gamma Y^T s (Lambda, K_D per joint, Gamma = gamma I)."""
+
+    lam: tuple[sp.Expr, ...]
+    kd: tuple[sp.Expr, ...]
+    gamma: sp.Expr
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """A validated robot spec: the one input object of the derivation stage."""
+
+    path: str
+    source_text: str
+    name: str
+    description: str
+    kinematics: str
+    gravity: tuple[sp.Expr, sp.Expr, sp.Expr]
+    parameters: dict[sp.Symbol, sp.Expr | None]
+    links: tuple[LinkSpec, ...]
+    controllers: dict[str, GainSpec] = field(default_factory=dict)
+    trajectory: tuple[sp.Expr, ...] | None = None  # q_d(t), one per joint
+    simulation: SimulationSpec | None = None
+    torque_limits: tuple[sp.Expr, ...] | None = None
+    references: tuple[ReferenceSpec, ...] = ()
+    gain_shapes: dict[str, GainShape] = field(default_factory=dict)  # defined in the spec
+    # check the paper's printed statements (eq. 16-18, Lemma 1 as printed, ...): for its arms
+    paper_findings: bool = False
+    # the PD+ laws add the friction at the desired velocity, F(dq_d), to their feed-forward
+    friction_feedforward: bool = True
+    # other files the robot was read from (a URDF): (file name, sha256 of its bytes)
+    inputs: tuple[tuple[str, str], ...] = ()
+    # the URDF or MJCF file the chain was read from (an outside simulator builds its plant from it)
+    description_file: str | None = None
+    # how the input was interpreted where a reader should know (URDF angles taken as exact ...)
+    notes: tuple[str, ...] = ()
+    # values that are allowed but usually a mistake (gravity pointing up, a 3,000 kg link): the
+    # CLI prints them on stderr (not with --quiet)
+    warnings: tuple[str, ...] = ()
+    # parameters the generated code takes at run time (`runtime:`), in the spec's order, and
+    # those of them the admissible set keeps >= 0 (they set a mass, an inertia or a drive)
+    runtime: tuple[sp.Symbol, ...] = ()
+    runtime_nonnegative: frozenset = frozenset()
+    # the adaptive law's default gains (controller.adaptive), when the spec asks for that law
+    adaptive: AdaptiveSpec | None = None
+    # generate <name>_regressor and <name>_parameters (`regressor: true`; implied by adaptive)
+    regressor: bool = False
+    # what the controllers believe the run-time parameters are in simulations (a payload the
+    # controller does not know): {symbol: value}; the plant keeps the spec's values
+    believed: dict = field(default_factory=dict)
+    # a payload or tool fixed to the last body (`payload:`)
+    payload: PayloadSpec | None = None
+    # what changed the robot besides the files (`--lock` on the command line): in the
+    # fingerprint, so a cache never mistakes one for another
+    overrides: tuple[str, ...] = ()
+
+    def gain_shape(self, name: str) -> GainShape:
+        """A shape defined in the spec's `gain_shapes`, else a registered one."""
+        return self.gain_shapes.get(name) or GAIN_SHAPES[name]
+
+    @property
+    def ndof(self) -> int:
+        return len(self.links)
+
+    @property
+    def sha256(self) -> str:
+        """Of the spec's own text (what `sha256sum spec.yaml` prints)."""
+        return hashlib.sha256(self.source_text.encode()).hexdigest()
+
+    @property
+    def fingerprint(self) -> str:
+        """Of everything the robot was read from: the spec's text and its URDF, if any (what
+        a cache must key on: an edited URDF is a different robot)."""
+        if not self.inputs and not self.overrides:
+            return self.sha256
+        text = self.sha256 + "".join(f"\0{name}\0{digest}" for name, digest in self.inputs)
+        text += "".join(f"\1{override}" for override in self.overrides)
+        return hashlib.sha256(text.encode()).hexdigest()
+
+    @property
+    def has_friction(self) -> bool:
+        return any(link.has_friction for link in self.links)
+
+    @property
+    def has_armature(self) -> bool:
+        return any(link.armature != 0 for link in self.links)
+
+    @property
+    def numeric_parameters(self) -> dict[sp.Symbol, sp.Expr]:
+        return {s: v for s, v in self.parameters.items() if v is not None}
+
+    @property
+    def model_parameters(self) -> dict[sp.Symbol, sp.Expr]:
+        """The values put into the model: every numeric parameter but the run-time ones,
+        which stay symbols (inputs of the generated code)."""
+        return {s: v for s, v in self.numeric_parameters.items() if s not in self.runtime}
+
+    @property
+    def runtime_ranges(self) -> list[tuple[sp.Symbol, sp.Expr, str]]:
+        """(symbol, the spec's value, valid range in words) of each run-time parameter: what
+        the generated header documents and the proofs cover."""
+        nonnegative = ">= 0 (it sets a mass, a principal inertia or a drive)"
+        ranges = {True: nonnegative, False: "any finite value"}
+        chosen = self.runtime_nonnegative
+        return [(s, self.parameters[s], ranges[s in chosen]) for s in self.runtime]
+
+    @property
+    def runtime_defaults(self) -> dict[sp.Symbol, sp.Expr]:
+        """The spec's values of the run-time parameters (the generated code's defaults)."""
+        return {s: self.parameters[s] for s in self.runtime}
+
+    @property
+    def free_parameters(self) -> tuple[sp.Symbol, ...]:
+        return tuple(s for s, v in self.parameters.items() if v is None)
+
+    def require_simulation(self, controller: str) -> None:
+        """Raise one SpecError listing every field `simulate --controller CONTROLLER` needs
+        and the spec lacks (not one per run)."""
+        needed = {
+            "simulation": "t_final",
+            "trajectory": "q_d",
+            f"controller.{controller}": "its gains",
+        }
+        missing = [
+            f"{key} ({what})"
+            for key, what in needed.items()
+            if (key == "simulation" and self.simulation is None)
+            or (key == "trajectory" and self.trajectory is None)
+            or (key.startswith("controller.") and not self._has_controller(controller))
+        ]
+        if missing:
+            fields = ", ".join(k.split(" ")[0] for k in missing)
+            raise SpecError(
+                self.path,
+                fields,
+                f"missing: `simulate --controller {controller}` needs {', '.join(missing)} "
+                "(see docs/spec-format.md)",
+            )
+
+    def _has_controller(self, controller: str) -> bool:
+        if controller == "adaptive":
+            return self.adaptive is not None
+        return controller in self.controllers
+
+    def require_values(self, purpose: str) -> None:
+        """Raise a SpecError naming the first parameter left symbolic (null): `purpose` needs it."""
+        for symbol in self.free_parameters:
+            raise SpecError(
+                self.path,
+                f"parameters.{symbol.name}",
+                f"has no value (null), but {purpose} needs a number "
+                "(`pdcodegen prove` works with symbolic parameters)",
+            )
