@@ -28,11 +28,10 @@ def _both_plants(spec, controller: str, tmp_path):
     laws = build_control_laws(build_model(spec))
     code = closed_loop.build_generated(laws, tmp_path / spec.name)
     gains = closed_loop.spec_gains(laws, controller)
-    values = spec.numeric_parameters
-    sim = spec.simulation
-    t_final = float(sim.t_final.xreplace(values))
-    rate = float(sim.rate_hz.xreplace(values))
-    x0 = np.array([float(v.xreplace(values)) for v in sim.q0 + sim.dq0])
+    sim = spec.resolved.simulation
+    t_final = float(sim.t_final)
+    rate = float(sim.rate_hz)
+    x0 = np.array([float(v) for v in sim.q0 + sim.dq0])
     steps, _ = closed_loop._time_grid(t_final, rate)
     saturate = spec.torque_limits is not None
     lines: list[str] = []

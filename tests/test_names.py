@@ -27,10 +27,10 @@ import numpy as np
 import pytest
 import sympy as sp
 
+from pdcodegen import identifiers as reserved
 from pdcodegen.cli import main
 from pdcodegen.errors import SpecError
 from pdcodegen.spec import load_spec
-from pdcodegen import identifiers as reserved
 from pdcodegen.spec.names import JOINT_SYMBOL_PREFIXES
 
 _PARAM_RE = re.compile(r"[A-Za-z][A-Za-z0-9_]*")

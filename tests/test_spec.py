@@ -4,6 +4,7 @@ parse exactly (rational numbers, angle units, parameters, symbolic parameters, b
 from __future__ import annotations
 
 import copy
+import dataclasses
 import re
 import subprocess
 import sys
@@ -600,3 +601,80 @@ def test_a_urdf_joint_without_effort_is_unlimited_and_the_others_keep_theirs(tmp
     (warning,) = spec.warnings
     assert "joint 'j2' has no <limit effort>" in warning and "keep their limits" in warning
 
+
+
+# every section that holds values, each naming a parameter: `resolved` must put them all in
+RESOLVED = {
+    **PLANAR,
+    "name": "resolved_arm",
+    "parameters": {**PLANAR["parameters"], "k": 12, "T": 4, "mp": 0.2, "l1": 0.3},
+    "runtime": ["mp"],
+    "torque_limits": ["2*k", 5],
+    "controller": {
+        "linear": {"kp": ["k", 3], "kv": ["k/4", 1]},
+        "nonlinear": {"kp": [1, "k"], "kv": [1, 1], "alpha": ["k", 1], "beta": [1, "T"]},
+        "adaptive": {"lambda": ["k/2", 1], "kd": [1, "T"], "gamma": "k/4"},
+    },
+    "trajectory": {"q_d": ["l1*sin(t)", "T deg"]},
+    "simulation": {"t_final": "T", "rate_hz": "100*k", "q0": ["l1", 0], "dq0": [0, "k/6"]},
+    "payload": {"mass": "mp", "com": ["l1", 0, 0]},
+}
+
+
+def test_resolved_puts_every_parameter_value_in_once():
+    spec = parse_spec(yaml.safe_dump(RESOLVED), "resolved.yaml")
+    r = spec.resolved
+    assert r is spec.resolved  # computed once per spec
+    q = sp.Rational
+    assert r.gravity == (0, -q(49, 5), 0)
+    assert r.torque_limits == (24, 5)
+    assert r.controllers["linear"].kp == (12, 3) and r.controllers["linear"].kv == (3, 1)
+    nonlinear = r.controllers["nonlinear"]
+    assert nonlinear.kp == (1, 12) and nonlinear.alpha == (12, 1) and nonlinear.beta == (1, 4)
+    assert nonlinear.kp_shape == spec.controllers["nonlinear"].kp_shape  # names kept
+    assert (r.adaptive.lam, r.adaptive.kd, r.adaptive.gamma) == ((6, 1), (1, 4), 3)
+    assert r.trajectory == (q(3, 10) * sp.sin(sp.Symbol("t", real=True)), sp.pi / 45)
+    sim = r.simulation
+    assert (sim.t_final, sim.rate_hz, sim.q0, sim.dq0) == (4, 1200, (q(3, 10), 0), (0, 2))
+    assert r.links[1].mass == 2 and r.links[1].com_angle == -sp.pi / 6
+    assert r.links[1].name == "fore" and r.links[1].joint == "revolute"
+    # a run-time parameter at the spec's value (the generated code's default)
+    assert r.payload.mass == q(1, 5) and r.payload.com == (q(3, 10), 0, 0)
+    # exact numbers, as the spec's own values are; the spec itself keeps its symbols
+    assert all(isinstance(x, sp.Rational) for x in (*sim.q0, *r.torque_limits, r.adaptive.gamma))
+    assert spec.controllers["linear"].kp[0] == sp.Symbol("k", real=True)
+    assert spec.links[1].mass == sp.Symbol("m2", real=True)
+    # a spec built again (dataclasses.replace) is resolved again, from its own values
+    parameters = {**spec.parameters, sp.Symbol("k", real=True): sp.Integer(2)}
+    other = dataclasses.replace(spec, parameters=parameters)
+    assert other.resolved.torque_limits == (4, 5) and spec.resolved.torque_limits == (24, 5)
+
+
+def test_resolved_keeps_a_null_parameter_symbolic():
+    tree = _set(RESOLVED, ("parameters", "k"), None)
+    spec = parse_spec(yaml.safe_dump(tree), "resolved.yaml")
+    k = sp.Symbol("k", real=True)
+    assert spec.resolved.controllers["linear"].kp == (k, 3)
+    assert spec.resolved.simulation.t_final == 4  # the fields without k are numbers
+    with pytest.raises(TypeError):
+        float(spec.resolved.torque_limits[0])
+
+
+def test_a_gain_of_a_null_parameter_is_named_when_simulating():
+    from pdcodegen.control.laws import build_control_laws
+    from pdcodegen.model import build_model
+    from pdcodegen.simulate.closed_loop import spec_gains
+
+    tree = _set(RESOLVED, ("parameters", "k"), None)
+    del tree["runtime"], tree["payload"], tree["controller"]["adaptive"]
+    spec = parse_spec(yaml.safe_dump(tree), "resolved.yaml")
+    laws = build_control_laws(build_model(spec, symbolic=True))
+    with pytest.raises(SpecError) as caught:
+        spec_gains(laws, "linear")
+    assert caught.value.field == "controller.linear.kp[0]"
+    assert str(caught.value) == (
+        "resolved.yaml: controller.linear.kp[0]: needs a numeric value to simulate, got k"
+    )
+    numeric = parse_spec(yaml.safe_dump(RESOLVED), "resolved.yaml")
+    gains = spec_gains(build_control_laws(build_model(numeric)), "nonlinear")
+    assert gains.kp == (1.0, 12.0) and gains.beta == (1.0, 4.0)

@@ -166,8 +166,9 @@ def closest_standard(ident) -> np.ndarray:
     return theta
 
 
-def _value(spec, expr) -> float:
-    return float(sp.N(sp.sympify(expr).xreplace(spec.numeric_parameters), 30))
+def _value(expr) -> float:
+    """A value of `spec.resolved` (every parameter has one: identification requires it)."""
+    return float(sp.N(expr, 30))
 
 
 def _float(x: float) -> float:
@@ -286,17 +287,16 @@ def _close(new, old) -> bool:
 
 def _link_values(spec, link) -> dict:
     """The spec's own values of a link's inertial fields (floats), to compare with."""
-    v = lambda x: _value(spec, x)  # noqa: E731
-    out = {"mass": v(link.mass)}
+    out = {"mass": _value(link.mass)}
     if spec.kinematics == "planar":
-        out["com"] = _cartesian((v(link.com_distance), v(link.com_angle)))
-        out["angle"] = v(link.com_angle)
-        out["inertia"] = v(link.inertia_zz)
+        out["com"] = _cartesian((_value(link.com_distance), _value(link.com_angle)))
+        out["angle"] = _value(link.com_angle)
+        out["inertia"] = _value(link.inertia_zz)
     else:
-        out["com"] = tuple(v(x) for x in link.com)
-        out["inertia"] = tuple(v(link.inertia[i, j]) for i, j in _MAPPING)
+        out["com"] = tuple(_value(x) for x in link.com)
+        out["inertia"] = tuple(_value(link.inertia[i, j]) for i, j in _MAPPING)
     for key in ("armature", "viscous", "coulomb"):
-        out[key] = v(getattr(link, key))
+        out[key] = _value(getattr(link, key))
     return out
 
 
@@ -330,8 +330,8 @@ def _fields(spec, link, body: _Body, old: dict) -> dict:
         return {"mass": _float(body.mass), "com": (_float(distance), _float(angle)),
                 "inertia": _float(max(izz, 0.0))}  # fmt: skip
     if spec.kinematics == "dh":
-        theta, alpha = _value(spec, link.theta), _value(spec, link.alpha)
-        a, d = _value(spec, link.a), _value(spec, link.d)
+        theta, alpha = _value(link.theta), _value(link.alpha)
+        a, d = _value(link.a), _value(link.d)
         rotation = _rot_z(theta) @ _rot_x(alpha)
         shift = _rot_z(theta) @ np.array([a, 0.0, d])
         com = rotation.T @ (body.com - shift)
@@ -381,12 +381,12 @@ def _lengths(ident):
             for x in (*joint.translation, *body.com):
                 yield abs(chain.value(x))
         return
-    for link in spec.links:
+    for link in spec.resolved.links:
         fields = [link.length, link.com_distance] if spec.kinematics == "planar" else [
             link.a, link.d, *link.com]  # fmt: skip
         for x in fields:
             if x is not None:
-                yield abs(_value(spec, x))
+                yield abs(_value(x))
 
 
 def identified_spec(ident, target: str | Path) -> IdentifiedSpec:
@@ -472,7 +472,7 @@ def _urdf_overlay(ident, theta: np.ndarray, scale: dict, target: Path):
     joints = tree.get("joints") or {}
     frames = urdf_body_frames(spec)
     changed, kept, adjusted = [], [], []
-    for i, link in enumerate(spec.links):
+    for i, link in enumerate(spec.resolved.links):
         joint = link.segment.joint
         where = f"joints.{joint}"
         body = _Body(ident, i, theta, scale)
@@ -491,7 +491,7 @@ def _urdf_overlay(ident, theta: np.ndarray, scale: dict, target: Path):
             fields["inertia"] = {k: _float(tensor[a, b]) for k, (a, b) in
                                  zip(_KEYS, _MAPPING, strict=True)}  # fmt: skip
             changed.append(f"{where}.mass, com, inertia")
-        old = {key: _value(spec, getattr(link, key)) for key in ("armature", "viscous", "coulomb")}
+        old = {key: _value(getattr(link, key)) for key in ("armature", "viscous", "coulomb")}
         for key, value in _drives(ident, body, theta, i).items():
             if _close(value, old[key]):
                 kept.append(f"{where}.{key}")
@@ -514,7 +514,7 @@ def _link_fields(ident, theta: np.ndarray, scale: dict):
     # link's fields changes no other (a valid spec has string keys and plain values only)
     tree = json.loads(json.dumps(yaml.safe_load(spec.source_text)))
     changed, kept, adjusted = [], [], []
-    for i, link in enumerate(spec.links):
+    for i, link in enumerate(spec.resolved.links):
         node = tree["links"][i]
         body = _Body(ident, i, theta, scale)
         old = _link_values(spec, link)

@@ -31,10 +31,6 @@ class MismatchResult:
     metrics: dict
 
 
-def _float(value) -> float:
-    return float(value)
-
-
 def run_mismatch(laws, module, log=print) -> MismatchResult:
     """Linear PD+ (believed model) and adaptive PD+ (estimate from the believed model) on the
     true plant; `module` is the robot's generated Python module."""
@@ -50,19 +46,18 @@ def run_mismatch(laws, module, log=print) -> MismatchResult:
             "controller does not know)",
         )
     n = spec.ndof
-    values = spec.numeric_parameters
-    true = {s.name: _float(v) for s, v in spec.runtime_defaults.items()}
+    true = {s.name: float(v) for s, v in spec.runtime_defaults.items()}
     believed = dict(true)
-    believed.update({s.name: _float(v) for s, v in spec.believed.items()})
-    sim = spec.simulation
-    t_final = _float(sim.t_final.xreplace(values))
-    x0 = np.array([_float(v.xreplace(values)) for v in sim.q0 + sim.dq0])
+    believed.update({s.name: float(v) for s, v in spec.believed.items()})
+    sim = spec.resolved.simulation
+    t_final = float(sim.t_final)
+    x0 = np.array([float(v) for v in sim.q0 + sim.dq0])
     gains = spec_gains(laws, "linear")  # the scenario compares with linear PD+
     kp, kv = np.array(gains.kp), np.array(gains.kv)
-    a = spec.adaptive
-    lam = np.array([_float(v.xreplace(values)) for v in a.lam])
-    kd = np.array([_float(v.xreplace(values)) for v in a.kd])
-    gamma = _float(a.gamma.xreplace(values))
+    a = spec.resolved.adaptive
+    lam = np.array([float(v) for v in a.lam])
+    kd = np.array([float(v) for v in a.kd])
+    gamma = float(a.gamma)
     theta_true = np.asarray(module.parameters(**true))
     theta0 = np.asarray(module.parameters(**believed))
     t_eval = np.linspace(0.0, t_final, int(round(t_final * 100)) + 1)

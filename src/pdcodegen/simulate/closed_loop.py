@@ -129,7 +129,7 @@ def _float(value, where: str, spec_path: str) -> float:
 
 def spec_gains(laws: ControlLaws, controller: str) -> Gains:
     spec = laws.spec
-    g = spec.controllers.get(controller)
+    g = spec.resolved.controllers.get(controller)
     if g is None:
         raise SpecError(
             spec.path,
@@ -138,14 +138,11 @@ def spec_gains(laws: ControlLaws, controller: str) -> Gains:
         )
     n = spec.ndof
     where = f"controller.{controller}"
-    values = spec.numeric_parameters
 
     def vec(v, key):
         if v is None:
             return (1.0,) * n  # alpha/beta are unused by the linear law
-        return tuple(
-            _float(x.xreplace(values), f"{where}.{key}[{i}]", spec.path) for i, x in enumerate(v)
-        )
+        return tuple(_float(x, f"{where}.{key}[{i}]", spec.path) for i, x in enumerate(v))
 
     return Gains(
         kp=vec(g.kp, "kp"),
@@ -698,14 +695,11 @@ def simulate(
             spec.path, "trajectory", "missing: simulate needs the desired trajectory q_d(t)"
         )
     gains = spec_gains(laws, controller)
-    sim = spec.simulation
-    values = spec.numeric_parameters
-    t_final = _float(sim.t_final.xreplace(values), "simulation.t_final", spec.path)
+    sim = spec.resolved.simulation
+    t_final = _float(sim.t_final, "simulation.t_final", spec.path)
     if rate_hz is None:
-        rate_hz = _float(sim.rate_hz.xreplace(values), "simulation.rate_hz", spec.path)
-    x0 = np.array(
-        [_float(v.xreplace(values), "simulation.q0", spec.path) for v in sim.q0 + sim.dq0]
-    )
+        rate_hz = _float(sim.rate_hz, "simulation.rate_hz", spec.path)
+    x0 = np.array([_float(v, "simulation.q0", spec.path) for v in sim.q0 + sim.dq0])
     from ..spec.limits import simulation_steps_problem  # also when --rate overrides the spec
 
     problem = simulation_steps_problem(t_final, rate_hz)
@@ -713,10 +707,10 @@ def simulate(
         raise PdcodegenError(f"{visible(spec.path)}: simulation: {problem}")
     steps, grid = _time_grid(t_final, rate_hz)
     limits = None
-    if spec.torque_limits is not None:
+    if spec.resolved.torque_limits is not None:
         limits = tuple(
-            _float(v.xreplace(values), f"torque_limits[{i}]", spec.path)
-            for i, v in enumerate(spec.torque_limits)
+            _float(v, f"torque_limits[{i}]", spec.path)
+            for i, v in enumerate(spec.resolved.torque_limits)
         )
     saturate = bool(saturation and limits is not None)
     if cache is True:

@@ -23,7 +23,6 @@ import math
 from pathlib import Path
 
 import numpy as np
-import sympy as sp
 
 from ..errors import PdcodegenError
 from ..safe_text import visible
@@ -95,22 +94,17 @@ def mujoco_model(spec):
         )
     qpos = np.array([model.jnt_qposadr[j] for j in ids])
     dof = np.array([model.jnt_dofadr[j] for j in ids])
-    values = spec.numeric_parameters
-    model.opt.gravity[:] = [float(g.xreplace(values)) for g in spec.gravity]
-    for i, link in enumerate(spec.links):
-        model.dof_armature[dof[i]] = _number(link.armature, values)
-        model.dof_damping[dof[i]] = _number(link.viscous, values)
-        model.dof_frictionloss[dof[i]] = _number(link.coulomb, values)
+    model.opt.gravity[:] = [float(g) for g in spec.resolved.gravity]
+    for i, link in enumerate(spec.resolved.links):
+        model.dof_armature[dof[i]] = float(link.armature)
+        model.dof_damping[dof[i]] = float(link.viscous)
+        model.dof_frictionloss[dof[i]] = float(link.coulomb)
     model.opt.disableflags |= int(
         mujoco.mjtDisableBit.mjDSBL_CONTACT
         | mujoco.mjtDisableBit.mjDSBL_LIMIT
         | mujoco.mjtDisableBit.mjDSBL_ACTUATION
     )
     return model, qpos, dof, ids
-
-
-def _number(expr, values) -> float:
-    return float(sp.sympify(expr).xreplace(values))
 
 
 def simulate_mujoco(code, spec, controller: str, gains, x0, steps: int, rate_hz: float, log,

@@ -386,8 +386,9 @@ class Reader:
                 f"got {show(tok.string)} in {show(text)}",
             )
 
-    def resolve(self, value: sp.Expr) -> sp.Expr:
-        """`value` with every parameter that has a value replaced by it."""
+    def resolve(self, value: sp.Expr | sp.MatrixBase) -> sp.Expr:
+        """`value` with every parameter that has a value replaced by it: what the range checks
+        of the fields being read see (the spec's `resolved` gives the same to later stages)."""
         return value.xreplace(self.values) if self.values else value
 
     def number(self, node: Any, where: str, **kw) -> sp.Expr:

@@ -6,8 +6,11 @@ reader (`reader`, `sections`, `urdf_overlay`) builds these and nothing else chan
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import hashlib
 from dataclasses import dataclass, field
+from typing import Any
 
 import sympy as sp
 
@@ -55,10 +58,6 @@ class LinkSpec:
     viscous: sp.Expr = sp.Integer(0)
     coulomb: sp.Expr = sp.Integer(0)
     coulomb_velocity: sp.Expr = sp.Rational(1, 100)
-
-    @property
-    def has_friction(self) -> bool:
-        return self.viscous != 0 or self.coulomb != 0
 
 
 @dataclass(frozen=True)
@@ -126,6 +125,46 @@ class AdaptiveSpec:
     lam: tuple[sp.Expr, ...]
     kd: tuple[sp.Expr, ...]
     gamma: sp.Expr
+
+
+@dataclass(frozen=True)
+class ResolvedSpec:
+    """The spec's values with every parameter that has a value put in (a run-time parameter at
+    the spec's value, the generated code's default): what the simulation and the
+    identification read as numbers, so none of them substitutes parameters itself. Exact
+    (`float()` of an entry is the number); an entry that holds a parameter left null (`prove`
+    works with those) stays an expression, and `float()` of it fails: the reader of that field
+    says which one needs a value. The fields are the RobotSpec's of the same names, resolved."""
+
+    gravity: tuple[sp.Expr, sp.Expr, sp.Expr]
+    links: tuple[LinkSpec, ...]
+    controllers: dict[str, GainSpec]
+    trajectory: tuple[sp.Expr, ...] | None  # q_d(t), still of t
+    simulation: SimulationSpec | None
+    torque_limits: tuple[sp.Expr, ...] | None
+    adaptive: AdaptiveSpec | None
+    payload: PayloadSpec | None
+
+
+# the parts of a spec that hold values (a URDF `Segment` holds none: a URDF takes no parameters)
+_SECTIONS = (LinkSpec, GainSpec, SimulationSpec, ClaimSpec, AdaptiveSpec, PayloadSpec)
+
+
+def _substituted(value: Any, values: dict) -> Any:
+    """`value` (an expression, a matrix, a tuple or mapping of them, or a part of the spec) with
+    `values` put in; names, text, flags and the URDF's segments as they are."""
+    if isinstance(value, sp.Basic | sp.MatrixBase):
+        return value.xreplace(values) if values else value
+    if isinstance(value, tuple):
+        return tuple(_substituted(v, values) for v in value)
+    if isinstance(value, dict):
+        return {k: _substituted(v, values) for k, v in value.items()}
+    if isinstance(value, _SECTIONS):
+        fields_ = dataclasses.fields(value)
+        return dataclasses.replace(
+            value, **{f.name: _substituted(getattr(value, f.name), values) for f in fields_}
+        )
+    return value
 
 
 @dataclass(frozen=True)
@@ -200,16 +239,29 @@ class RobotSpec:
         return hashlib.sha256(text.encode()).hexdigest()
 
     @property
-    def has_friction(self) -> bool:
-        return any(link.has_friction for link in self.links)
-
-    @property
     def has_armature(self) -> bool:
         return any(link.armature != 0 for link in self.links)
 
     @property
     def numeric_parameters(self) -> dict[sp.Symbol, sp.Expr]:
+        """Every parameter that has a value, run-time ones at the spec's value: what
+        `resolved` puts in (and what an expression derived from the spec's symbols needs)."""
         return {s: v for s, v in self.parameters.items() if v is not None}
+
+    @functools.cached_property
+    def resolved(self) -> ResolvedSpec:
+        """The spec's values with the parameters' put in, built once (`ResolvedSpec`)."""
+        values = self.numeric_parameters
+        return ResolvedSpec(
+            gravity=_substituted(self.gravity, values),
+            links=_substituted(self.links, values),
+            controllers=_substituted(self.controllers, values),
+            trajectory=_substituted(self.trajectory, values),
+            simulation=_substituted(self.simulation, values),
+            torque_limits=_substituted(self.torque_limits, values),
+            adaptive=_substituted(self.adaptive, values),
+            payload=_substituted(self.payload, values),
+        )
 
     @property
     def model_parameters(self) -> dict[sp.Symbol, sp.Expr]:

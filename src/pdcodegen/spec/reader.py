@@ -209,7 +209,7 @@ def _parse_spec(text: str, path: str, lock: dict[str, str] | None = None) -> Rob
         r, tree.get("runtime"), parameters, links, gravity, regressor, payload
     )
     believed = read_believed(r, tree.get("simulation"), runtime, nonnegative)
-    warnings = model_warnings(path, kinematics, gravity, links, r.values)
+    warnings = model_warnings(r, kinematics, gravity, links)
     if from_urdf and "torque_limits" not in tree:
         warnings = urdf_effort_warnings(chain) + warnings
 

@@ -34,10 +34,11 @@ from .model import (
 from .names import JOINT_SYMBOL, MAX_NAME, PARAMETER_NAME
 
 
-def model_warnings(path: str, kinematics: str, gravity, links, values: dict) -> list[str]:
+def model_warnings(r: Reader, kinematics: str, gravity, links) -> list[str]:
     """Allowed values that are usually a mistake (printed as warnings, not errors)."""
+    path = r.path
     out = []
-    g = [sp.sympify(x).xreplace(values) for x in gravity]
+    g = [r.resolve(sp.sympify(x)) for x in gravity]
     if kinematics != "planar" and all(x.is_number for x in g):
         gx, gy, gz = (float(x) for x in g)
         if gz > 0 and gz >= max(abs(gx), abs(gy)):
@@ -46,7 +47,7 @@ def model_warnings(path: str, kinematics: str, gravity, links, values: dict) -> 
                 "the acceleration of free fall, [0, 0, -9.81] in a z-up base frame"
             )
     for i, link in enumerate(links):
-        mass = sp.sympify(link.mass).xreplace(values)
+        mass = r.resolve(sp.sympify(link.mass))
         if mass.is_number and float(mass) > limits.SUSPICIOUS_LINK_MASS:
             where = (
                 f"the body of joint '{visible(link.segment.joint)[:40]}'"
@@ -355,7 +356,7 @@ def read_inertia_tensor(r: Reader, node: Any, where: str) -> sp.Matrix:
                         f"inertia tensor must be symmetric: [{i}][{j}] = {tensor[i, j]} but "
                         f"[{j}][{i}] = {tensor[j, i]}",
                     )
-    tensor_values = tensor.xreplace(r.values) if r.values else tensor
+    tensor_values = r.resolve(tensor)
     if all(v.is_number for v in tensor_values):
         # Sylvester's criterion for semi-definiteness needs all principal minors, not leading ones
         for rows in ((0,), (1,), (2,), (0, 1), (0, 2), (1, 2), (0, 1, 2)):
@@ -538,7 +539,7 @@ def _per_joint(
 
 def _check_simulation_steps(r: Reader, t_final: sp.Expr, rate_hz: sp.Expr) -> None:
     """Memory and time of `simulate` grow with t_final * rate_hz (limits.MAX_SIMULATION_STEPS)."""
-    t_value, rate_value = t_final.xreplace(r.values), rate_hz.xreplace(r.values)
+    t_value, rate_value = r.resolve(t_final), r.resolve(rate_hz)
     if not (t_value.is_number and rate_value.is_number):
         return  # a symbolic parameter: `simulate` asks for its value
     if float(rate_value) > limits.MAX_RATE_HZ:

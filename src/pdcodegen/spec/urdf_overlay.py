@@ -257,7 +257,8 @@ def file_spec(path: str, data: bytes, chain, gravity, kind: str, overrides) -> R
         raise SpecError(
             path, where, f"{problem}; write a spec with another name: and {section}: {{file: ...}}"
         )
-    links, efforts = urdf_links(Reader(path, {}), chain, None, "joints")
+    r = Reader(path, {})
+    links, efforts = urdf_links(r, chain, None, "joints")
     description = f"from the {kind} {Path(path).name}, {chain.base} to {chain.tip}"
     if check_free_text(description):
         description = f"from a {kind} file"
@@ -274,7 +275,7 @@ def file_spec(path: str, data: bytes, chain, gravity, kind: str, overrides) -> R
         notes=chain.notes,
         description_file=path,
         overrides=overrides,
-        warnings=tuple(model_warnings(path, "urdf", gravity, links, {})),
+        warnings=tuple(model_warnings(r, "urdf", gravity, links)),
     )
 
 
