@@ -678,3 +678,21 @@ def test_a_gain_of_a_null_parameter_is_named_when_simulating():
     numeric = parse_spec(yaml.safe_dump(RESOLVED), "resolved.yaml")
     gains = spec_gains(build_control_laws(build_model(numeric)), "nonlinear")
     assert gains.kp == (1.0, 12.0) and gains.beta == (1.0, 4.0)
+
+
+def test_the_spec_stage_imports_no_later_stage():
+    """spec/ reads only the package's base modules (errors, files, safe_text, identifiers,
+    mujoco_import), never control, model, kernels, prove, emit or simulate: every `from ..X`
+    of every module, also those inside functions."""
+    import ast
+
+    base = {"errors", "files", "safe_text", "identifiers", "mujoco_import"}
+    folder = ROOT / "src" / "pdcodegen" / "spec"
+    found = {}
+    for path in sorted(folder.glob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ImportFrom) and node.level >= 2:
+                found.setdefault(path.name, set()).add((node.module or "").split(".")[0])
+            if isinstance(node, ast.Import):
+                assert not any(a.name.startswith("pdcodegen") for a in node.names), path.name
+    assert found and all(modules <= base for modules in found.values()), found

@@ -14,8 +14,8 @@ from typing import Any
 
 import sympy as sp
 
-from ..control.gain_shapes import GAIN_SHAPES, GainShape
 from ..errors import SpecError
+from .gain_shapes import GAIN_SHAPES, GainShape
 from .urdf import Segment
 
 KINEMATICS = ("planar", "dh", "mdh")  # and "urdf", from a `urdf:` section or a .urdf file

@@ -12,12 +12,12 @@ import hashlib
 import io
 from pathlib import Path
 
-from ..control.gain_shapes import GAIN_SHAPES
 from ..errors import SpecError
 from ..files import InputFileError, read_input
 from ..identifiers import robot_clash
 from . import limits
 from .expressions import Reader, expression_budget
+from .gain_shapes import GAIN_SHAPES
 from .model import KINEMATICS, RobotSpec
 from .names import ROBOT_NAME
 from .sections import (

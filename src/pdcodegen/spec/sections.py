@@ -12,11 +12,11 @@ from typing import Any
 
 import sympy as sp
 
-from ..control.gain_shapes import GAIN_SHAPES, GainShape
 from ..identifiers import runtime_clash
 from ..safe_text import visible
 from . import limits, urdf
 from .expressions import FUNCTIONS, RESERVED_NAMES, Reader, kind_of, show
+from .gain_shapes import GAIN_SHAPES, GainShape
 from .model import (
     CLAIM_KINDS,
     JOINT_TYPES,
