@@ -618,6 +618,7 @@ RESOLVED = {
     "trajectory": {"q_d": ["l1*sin(t)", "T deg"]},
     "simulation": {"t_final": "T", "rate_hz": "100*k", "q0": ["l1", 0], "dq0": [0, "k/6"]},
     "payload": {"mass": "mp", "com": ["l1", 0, 0]},
+    "reference": {"source": "a printed G", "gravity_vector": ["k*cos(q1)", "l1"]},
 }
 
 
@@ -640,6 +641,9 @@ def test_resolved_puts_every_parameter_value_in_once():
     assert r.links[1].name == "fore" and r.links[1].joint == "revolute"
     # a run-time parameter at the spec's value (the generated code's default)
     assert r.payload.mass == q(1, 5) and r.payload.com == (q(3, 10), 0, 0)
+    q1 = sp.Symbol("q1", real=True)
+    assert list(r.references[0].gravity_vector) == [12 * sp.cos(q1), q(3, 10)]
+    assert r.references[0].source == "a printed G" and r.references[0].mass_matrix is None
     # exact numbers, as the spec's own values are; the spec itself keeps its symbols
     assert all(isinstance(x, sp.Rational) for x in (*sim.q0, *r.torque_limits, r.adaptive.gamma))
     assert spec.controllers["linear"].kp[0] == sp.Symbol("k", real=True)

@@ -144,10 +144,13 @@ class ResolvedSpec:
     torque_limits: tuple[sp.Expr, ...] | None
     adaptive: AdaptiveSpec | None
     payload: PayloadSpec | None
+    references: tuple[ReferenceSpec, ...]  # printed in numbers: compare those (`symbolic`: not)
 
 
 # the parts of a spec that hold values (a URDF `Segment` holds none: a URDF takes no parameters)
-_SECTIONS = (LinkSpec, GainSpec, SimulationSpec, ClaimSpec, AdaptiveSpec, PayloadSpec)
+_SECTIONS = (
+    LinkSpec, GainSpec, SimulationSpec, ClaimSpec, AdaptiveSpec, PayloadSpec, ReferenceSpec,
+)  # fmt: skip
 
 
 def _substituted(value: Any, values: dict) -> Any:
@@ -261,6 +264,7 @@ class RobotSpec:
             torque_limits=_substituted(self.torque_limits, values),
             adaptive=_substituted(self.adaptive, values),
             payload=_substituted(self.payload, values),
+            references=_substituted(self.references, values),
         )
 
     @property
