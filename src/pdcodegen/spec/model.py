@@ -147,6 +147,11 @@ class ResolvedSpec:
     references: tuple[ReferenceSpec, ...]  # printed in numbers: compare those (`symbolic`: not)
 
 
+def parameter_values(parameters: dict[sp.Symbol, sp.Expr | None]) -> dict[sp.Symbol, sp.Expr]:
+    """{symbol: value} of the parameters that have one (a null parameter stays a symbol)."""
+    return {s: v for s, v in parameters.items() if v is not None}
+
+
 # the parts of a spec that hold values (a URDF `Segment` holds none: a URDF takes no parameters)
 _SECTIONS = (
     LinkSpec, GainSpec, SimulationSpec, ClaimSpec, AdaptiveSpec, PayloadSpec, ReferenceSpec,
@@ -249,7 +254,7 @@ class RobotSpec:
     def numeric_parameters(self) -> dict[sp.Symbol, sp.Expr]:
         """Every parameter that has a value, run-time ones at the spec's value: what
         `resolved` puts in (and what an expression derived from the spec's symbols needs)."""
-        return {s: v for s, v in self.parameters.items() if v is not None}
+        return parameter_values(self.parameters)
 
     @functools.cached_property
     def resolved(self) -> ResolvedSpec:

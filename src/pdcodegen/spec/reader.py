@@ -18,7 +18,7 @@ from ..identifiers import robot_clash
 from . import limits
 from .expressions import Reader, expression_budget
 from .gain_shapes import GAIN_SHAPES
-from .model import KINEMATICS, RobotSpec
+from .model import KINEMATICS, RobotSpec, parameter_values
 from .names import ROBOT_NAME
 from .sections import (
     model_warnings,
@@ -150,7 +150,7 @@ def _parse_spec(text: str, path: str, lock: dict[str, str] | None = None) -> Rob
     description = bootstrap.free_text(tree.get("description", ""), "description")
 
     parameters, symbols = read_parameters(tree.get("parameters", {}) or {}, path)
-    r = Reader(path, symbols, {s: v for s, v in parameters.items() if v is not None})
+    r = Reader(path, symbols, parameter_values(parameters))
 
     inputs: tuple[tuple[str, str], ...] = ()
     notes: tuple[str, ...] = ()
