@@ -15,6 +15,7 @@ from .model import (
     LinkSpec,
     PayloadSpec,
     ReferenceSpec,
+    ResolvedSpec,
     RobotSpec,
     SimulationSpec,
 )
@@ -33,6 +34,7 @@ __all__ = [
     "LinkSpec",
     "PayloadSpec",
     "ReferenceSpec",
+    "ResolvedSpec",
     "RobotSpec",
     "SimulationSpec",
     "load_spec",
