@@ -1,9 +1,10 @@
-"""The gain shapes of the nonlinear PD+ law, as the control and proof stages import them.
+"""The gain shapes of the laws, eq. (7)-(8), (28)-(29): the spec's table, used by the laws.
 
-Defined in `spec.gain_shapes`: a spec names shapes and defines its own, and the spec stage
-imports no later stage. This module keeps the old import path until its importers read
-`spec.gain_shapes` directly.
+A shape is data a spec may name (or define: `gain_shapes:`), so the table lives with the spec
+(`spec.gain_shapes`, which imports no later stage); the laws read it from here.
 """
+
+from __future__ import annotations
 
 from ..spec.gain_shapes import GAIN_SHAPES, GainShape
 

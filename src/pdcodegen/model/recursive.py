@@ -1,4 +1,4 @@
-"""Recursive rigid-body algorithms on a `Chain` (Featherstone's spatial recursions, body frames).
+"""Recursive rigid-body algorithms on a `Chain` (Featherstone's spatial recursions).
 
 - `crba`: M(q) by the composite-rigid-body algorithm;
 - `passivity_rnea`: M(q) a_r + C(q, dq) v_r + G(q) by a Newton-Euler pass with a reference
@@ -7,11 +7,14 @@
   B(v) v_r = 1/2 [v x* (I v_r) + v_r x* (I v) - I (v x v_r)] (as Pinocchio's passivityRNEA and
   computeCoriolisMatrix). With v_r = dq it is the ordinary RNEA; note C(q, dq) dq_d is *not*
   RNEA(q, dq, ddq_d)'s velocity product, which is C(q, dq) dq.
-- `coriolis_matrix`: C(q, dq) column by column, C e_j = passivity_rnea(dq, e_j, 0) without G;
-- `forward_dynamics`: M^-1 (tau - C dq - G) by an LDL^T factorisation of the CRBA matrix.
+- `coriolis_matrix`: C(q, dq), whose column j is passivity_rnea(dq, e_j, 0) without G, by
+  composite inertias in base coordinates;
+- `gravity`: G(q), the pass at rest;
+- `ldl_solve`: x with M x = b by an LDL^T factorisation (the forward dynamics of the kernels).
 
 The algorithms are written once, over an `Algebra`: CasADi SX for the generated kernels, exact
-ring elements (`trigpoly.TrigRing`) for the proofs, floats for tests. Only +, -, * (and / in
+ring elements (`trigpoly.TrigRing`) for the proofs, floats (`FloatAlgebra`) for `init_spec` and
+the tests. Only +, -, * (and / in
 the LDL^T solve) are used, and exact 0, 1, -1 stay Python ints, so structural zeros of a chain
 (axes, DH angles of 0 or 90 degrees) cost no operation in any algebra.
 
@@ -22,12 +25,21 @@ about its frame origin is (m, h = m c, I_o).
 
 from __future__ import annotations
 
+import enum
 from dataclasses import dataclass
 from numbers import Integral
 
 import sympy as sp
 
 from .chain import Chain
+
+
+class Frames(enum.StrEnum):
+    """The coordinates a recursion works in: each body's own, or the base's (cheaper when the
+    axes are parallel). A str, so callers may still pass "body" / "world"."""
+
+    BODY = "body"
+    WORLD = "world"
 
 # --- scalar arithmetic that skips exact zeros and ones ------------------------------------------
 
@@ -101,9 +113,6 @@ def mat_vec(m, x):
 
 def mat_t_vec(m, x):
     return [dot([m[r][c] for r in range(3)], x) for c in range(3)]
-
-
-ZERO3 = (0, 0, 0)
 
 
 # --- algebras ----------------------------------------------------------------------------------
@@ -295,11 +304,8 @@ def _motion_cross_force(w, v, n, f):
 # --- the algorithms ----------------------------------------------------------------------------
 
 
-FRAMES = ("body", "world")  # where a recursion expresses its spatial vectors
-
-
 def passivity_rnea(
-    alg: Algebra, dq=None, dq_r=None, ddq_r=None, gravity: bool = True, frames: str = "body"
+    alg: Algebra, dq=None, dq_r=None, ddq_r=None, gravity: bool = True, frames: Frames = Frames.BODY
 ) -> list:
     """M(q) ddq_r + C(q, dq) dq_r (+ G(q)), C Christoffel-consistent; None means zero.
 
@@ -308,7 +314,7 @@ def passivity_rnea(
     or base coordinates (`passivity_rnea_world`, cheaper for long chains with parallel axes);
     the two are the same function of their inputs.
     """
-    run = passivity_rnea_world if frames == "world" else passivity_rnea_body
+    run = passivity_rnea_world if frames == Frames.WORLD else passivity_rnea_body
     tau = run(alg, dq, dq_r, ddq_r, gravity)
     if ddq_r is None or not alg.chain.has_armature:
         return tau
@@ -429,11 +435,11 @@ def _add_bodies(a: _Body, b: _Body) -> _Body:
     )
 
 
-def crba(alg: Algebra, frames: str = "body") -> list[list]:
+def crba(alg: Algebra, frames: Frames = Frames.BODY) -> list[list]:
     """M(q) by the composite-rigid-body algorithm; symmetric by construction (one object per
     pair (i, j)). `frames` as for `passivity_rnea`. The joints' armature is added to the
     diagonal."""
-    mass = crba_world(alg) if frames == "world" else crba_body(alg)
+    mass = crba_world(alg) if frames == Frames.WORLD else crba_body(alg)
     for i, a in enumerate(alg.chain.armature):
         if a != 0:
             mass[i][i] = alg.settle([add(mass[i][i], alg.number(a))])[0]
@@ -687,7 +693,7 @@ def _apply_columns(columns, x):
     return out
 
 
-def gravity(alg: Algebra, frames: str = "body") -> list:
+def gravity(alg: Algebra, frames: Frames = Frames.BODY) -> list:
     """G(q): the joint torques that hold the chain at rest against gravity."""
     return passivity_rnea(alg, gravity=True, frames=frames)
 
@@ -722,9 +728,3 @@ def ldl_solve(m: list[list], b: list, divide=None) -> list:
         for k in range(i + 1, n):
             x[i] = sub(x[i], mul(lower[k][i], x[k]))
     return x
-
-
-def forward_dynamics(alg: Algebra, dq, tau, frames: str = "body") -> list:
-    """ddq = M(q)^-1 (tau - C(q, dq) dq - G(q)): CRBA, one RNEA pass, LDL^T."""
-    bias = passivity_rnea(alg, dq=dq, dq_r=dq, gravity=True, frames=frames)
-    return ldl_solve(crba(alg, frames), [sub(t, b) for t, b in zip(tau, bias, strict=True)])

@@ -432,21 +432,22 @@ def _read_gains(
     )
 
 
+# the laws whose gains a spec may give: section -> whether it has shapes and alpha, beta
+GAIN_SECTIONS = {"linear": False, "nonlinear": True, "computed_torque": False, "pd_gravity": False}
+
+
 def read_controller(
     r: Reader, node: Any, n: int, shapes: tuple[str, ...]
 ) -> tuple[dict[str, GainSpec], bool]:
     """The gains of each law, and whether the laws feed friction forward (default: yes)."""
     node = r.mapping(
-        node, "controller", set(), {"linear", "nonlinear", "friction_feedforward", "adaptive"}
+        node, "controller", set(), {*GAIN_SECTIONS, "friction_feedforward", "adaptive"}
     )
     friction_feedforward = r.flag(node, "friction_feedforward", default=True, where="controller")
     out: dict[str, GainSpec] = {}
-    if "linear" in node:
-        out["linear"] = _read_gains(r, node["linear"], "controller.linear", n, False, shapes)
-    if "nonlinear" in node:
-        out["nonlinear"] = _read_gains(
-            r, node["nonlinear"], "controller.nonlinear", n, True, shapes
-        )
+    for section, shaped in GAIN_SECTIONS.items():
+        if section in node:
+            out[section] = _read_gains(r, node[section], f"controller.{section}", n, shaped, shapes)
     return out, friction_feedforward
 
 
