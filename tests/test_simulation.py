@@ -444,3 +444,35 @@ def test_every_panel_of_a_seven_joint_figure_labels_its_time_axis(monkeypatch):
     for ax in visible:
         assert ax.get_xlabel() == "time [s]"
         assert any(label.get_visible() for label in ax.get_xticklabels())
+
+
+def test_the_saturation_claim_reads_gains_that_name_parameters():
+    """The bound kp1_i + kv1_i of the saturation claim comes from the resolved gains: a gain
+    written as a parameter's name was float() of an expression once (an internal error)."""
+    from types import SimpleNamespace
+
+    from pdcodegen.model import build_model
+    from pdcodegen.spec import parse_spec
+
+    text = """\
+name: named_gains
+kinematics: planar
+gravity: [0, -9.81, 0]
+parameters: {k1: 30, b2: 10}
+links:
+  - {joint: revolute, length: 1, mass: 1, com: {distance: 0.5}, inertia: 0.12}
+  - {joint: revolute, length: 1, mass: 2, com: {distance: 0.6}, inertia: 0.25}
+controller:
+  nonlinear: {kp: [k1, 25], kv: [20, b2], alpha: [1, 1], beta: [1, 1]}
+trajectory: {q_d: ["sin(t)", "cos(t)"]}
+simulation:
+  t_final: 1
+  claims:
+    - {kind: saturation, controller: nonlinear, source: a paper, text: bounded feedback}
+"""
+    spec = parse_spec(text, "named_gains.yaml")
+    laws = build_control_laws(build_model(spec))
+    joint = {"peak_feedback_torque": 1.0, "peak_torque": 2.0}
+    run = SimpleNamespace(metrics={"joints": [joint, joint]})
+    (row,) = evaluate_claims(spec, laws, {"nonlinear": run})
+    assert "kp1_i + kv1_i = 50, 35 N·m" in row["measured"], row["measured"]

@@ -97,7 +97,7 @@ def _saturation_claim(claim, results: dict[str, SimulationResult], laws) -> dict
         and nonlinear.kv_shape.name == "inverse_abs"
         and "nonlinear" in results
     ):
-        gains = laws.spec.controllers["nonlinear"]
+        gains = laws.spec.resolved.controllers["nonlinear"]
         bounds = [float(kp + kv) for kp, kv in zip(gains.kp, gains.kv, strict=True)]
         parts.append(
             "nonlinear feedback is bounded whatever the error: |τ_fb,i| < kp1_i + kv1_i = "
