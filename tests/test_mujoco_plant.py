@@ -27,11 +27,10 @@ ROOT = Path(__file__).resolve().parents[1]
 def _both_plants(spec, controller: str, tmp_path):
     laws = build_control_laws(build_model(spec))
     code = closed_loop.build_generated(laws, tmp_path / spec.name)
-    values = spec.numeric_parameters
-    sim = spec.simulation
-    t_final = float(sim.t_final.xreplace(values))
-    rate = float(sim.rate_hz.xreplace(values))
-    x0 = np.array([float(v.xreplace(values)) for v in sim.q0 + sim.dq0])
+    sim = spec.resolved.simulation
+    t_final = float(sim.t_final)
+    rate = float(sim.rate_hz)
+    x0 = np.array([float(v) for v in sim.q0 + sim.dq0])
     mass_diagonal = lambda: np.diag(code.module.mass_matrix(x0[: spec.ndof]))  # noqa: E731
     gains = closed_loop.spec_gains(laws, controller, mass_diagonal)
     steps, _ = closed_loop._time_grid(t_final, rate)
@@ -93,7 +92,7 @@ def test_a_model_with_joints_beyond_the_chain_is_refused(tmp_path):
 def test_mujoco_is_told_the_spec_drives_and_gravity(tmp_path):
     path = tmp_path / "arm.xml"
     path.write_text(ARM_MJCF)
-    from pdcodegen.spec.reader import mjcf_spec
+    from pdcodegen.spec import mjcf_spec
 
     spec = mjcf_spec(str(path), ARM_MJCF.encode())
     model, qpos, dof, _ = mujoco_model(spec)

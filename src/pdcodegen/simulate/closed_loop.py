@@ -224,23 +224,20 @@ def spec_gains(laws: ControlLaws, controller: str, mass_diagonal=None) -> Gains:
     that need it (computed torque's kp_i / M_ii(q0)); the generated mass_matrix evaluates it."""
     spec = laws.spec
     law = laws.law(controller)
-    g = spec.controllers.get(controller)
+    g = spec.resolved.controllers.get(controller)
     n = spec.ndof
-    values = spec.numeric_parameters
 
     def vec(v, where):
         if v is None:
             return (1.0,) * n  # alpha/beta of a shape without a parameter: unused
-        return tuple(
-            _float(x.xreplace(values), f"{where}[{i}]", spec.path) for i, x in enumerate(v)
-        )
+        return tuple(_float(x, f"{where}[{i}]", spec.path) for i, x in enumerate(v))
 
     if g is not None:
         where = f"controller.{controller}"
         return Gains(law, {a: vec(getattr(g, a, None), f"{where}.{a}") for a in law.gain_arguments})
     # the built-in default gains are derived from linear PD+'s (control/computed_torque.py,
     # control/pd_gravity.py): the comparison runs each law at the stiffness PD+ is given
-    base = spec.controllers.get(pdplus.LINEAR)
+    base = spec.resolved.controllers.get(pdplus.LINEAR)
     if law.default_gains is None or base is None:
         also = (
             f", or controller.{pdplus.LINEAR}'s for its defaults ({law.default_gains_text})"
@@ -824,14 +821,11 @@ def simulate(
         raise SpecError(
             spec.path, "trajectory", "missing: simulate needs the desired trajectory q_d(t)"
         )
-    sim = spec.simulation
-    values = spec.numeric_parameters
-    t_final = _float(sim.t_final.xreplace(values), "simulation.t_final", spec.path)
+    sim = spec.resolved.simulation
+    t_final = _float(sim.t_final, "simulation.t_final", spec.path)
     if rate_hz is None:
-        rate_hz = _float(sim.rate_hz.xreplace(values), "simulation.rate_hz", spec.path)
-    x0 = np.array(
-        [_float(v.xreplace(values), "simulation.q0", spec.path) for v in sim.q0 + sim.dq0]
-    )
+        rate_hz = _float(sim.rate_hz, "simulation.rate_hz", spec.path)
+    x0 = np.array([_float(v, "simulation.q0", spec.path) for v in sim.q0 + sim.dq0])
     n = spec.ndof
     from ..spec.limits import simulation_steps_problem  # also when --rate overrides the spec
 
@@ -840,10 +834,10 @@ def simulate(
         raise PdcodegenError(f"{visible(spec.path)}: simulation: {problem}")
     steps, grid = _time_grid(t_final, rate_hz)
     limits = None
-    if spec.torque_limits is not None:
+    if spec.resolved.torque_limits is not None:
         limits = tuple(
-            _float(v.xreplace(values), f"torque_limits[{i}]", spec.path)
-            for i, v in enumerate(spec.torque_limits)
+            _float(v, f"torque_limits[{i}]", spec.path)
+            for i, v in enumerate(spec.resolved.torque_limits)
         )
     saturate = bool(saturation and limits is not None)
     if cache is True:
