@@ -702,15 +702,9 @@ def test_the_spec_stage_imports_no_later_stage():
     assert found and all(modules <= base for modules in found.values()), found
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="emit reads the written gains and torque limits, not spec.resolved: "
-    "control/{pdplus,computed_torque,pd_gravity}.py gains=ctx.spec.resolved.controllers.get(..), "
-    "emit/c_backend.py and emit/python_backend.py limits = spec.resolved.torque_limits",
-)
 def test_gains_and_torque_limits_may_name_parameters(tmp_path):
-    """A field may name a parameter (docs/spec-format.md): the generated defaults are its value.
-    Today derive stops with an internal error (float() of the parameter's symbol)."""
+    """A field may name a parameter (docs/spec-format.md): the generated defaults are its value
+    (it was an internal error: float() of the parameter's symbol)."""
     tree = _set(PLANAR, ("parameters", "k1"), 30)
     tree["controller"] = {"linear": {"kp": ["k1", 25], "kv": [20, "2*m2"]}}
     tree["torque_limits"] = ["k1", 5]

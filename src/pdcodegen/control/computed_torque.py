@@ -67,7 +67,7 @@ def build(ctx: LawContext) -> ControlLaw:
         kv_argument="de",
         kp_matrix=kp,
         kv_matrix=kv,
-        gains=ctx.spec.controllers.get(NAME),
+        gains=ctx.spec.resolved.controllers.get(NAME),
         default_gains=default_gains,
         default_gains_text="the linear PD+ gains over M_ii at the start, kp_i / M_ii(q0), "
         f"kv_i / M_ii(q0), to {SIGNIFICANT} significant digits: the same stiffness and damping "

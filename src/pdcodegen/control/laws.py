@@ -182,8 +182,7 @@ def desired_trajectory(model: RobotModel) -> DesiredTrajectory | None:
     spec = model.spec
     if spec.trajectory is None:
         return None
-    values = {} if model.symbolic else spec.numeric_parameters
-    q_d = sp.Matrix([expr.xreplace(values) for expr in spec.trajectory])
+    q_d = sp.Matrix(spec.trajectory if model.symbolic else spec.resolved.trajectory)
     dq_d = q_d.diff(TIME)
     return DesiredTrajectory(q_d=q_d, dq_d=dq_d, ddq_d=dq_d.diff(TIME))
 

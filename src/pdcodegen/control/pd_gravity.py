@@ -52,7 +52,7 @@ def build(ctx: LawContext) -> ControlLaw:
         kv_argument="dq",
         kp_matrix=kp,
         kv_matrix=kv,
-        gains=ctx.spec.controllers.get(NAME),
+        gains=ctx.spec.resolved.controllers.get(NAME),
         tracking=False,
         default_gains=default_gains,
         default_gains_text="the linear PD+ gains (the same units and meaning)",

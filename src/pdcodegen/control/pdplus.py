@@ -119,11 +119,11 @@ def lyapunov(laws, law: ControlLaw, gains: dict) -> Lyapunov:
 
 def linear(ctx: LawContext) -> ControlLaw:
     constant = GAIN_SHAPES["constant"]
-    return build(ctx, LINEAR, constant, constant, "de", ctx.spec.controllers.get(LINEAR))
+    return build(ctx, LINEAR, constant, constant, "de", ctx.spec.resolved.controllers.get(LINEAR))
 
 
 def nonlinear(ctx: LawContext) -> ControlLaw:
-    gains = ctx.spec.controllers.get(NONLINEAR)
+    gains = ctx.spec.resolved.controllers.get(NONLINEAR)
     kp_shape, kv_shape, kv_argument = (
         (gains.kp_shape, gains.kv_shape, gains.kv_argument) if gains else DEFAULT_SHAPES
     )

@@ -93,7 +93,7 @@ def _constant_arrays(laws: ControlLaws, prefix: str, real: str) -> list[dict]:
                         "values": [c_literal(v, real) for v in values],
                     }
                 )
-    limits = laws.spec.torque_limits
+    limits = laws.spec.resolved.torque_limits
     if limits is not None:
         arrays.append(
             {

@@ -323,7 +323,7 @@ def _gains(law) -> str | None:
 def emit_python(laws: ControlLaws, kernels: tuple[Kernel, ...]) -> dict[str, str]:
     """`<name>.py`: importable with only numpy; same functions as the C API, snake_case."""
     spec = laws.spec
-    limits = spec.torque_limits
+    limits = spec.resolved.torque_limits
     runtime = tuple((s.name, float(v)) for s, v in spec.runtime_defaults.items())
     functions = [_function_data(k, runtime) for k in kernels]
     # import only the math functions the bodies call: the module is a product, lint-clean

@@ -31,12 +31,12 @@ import sympy as sp
 
 from ..control.law import ControlLaw, InverseDynamicsTerm
 from ..control.laws import ControlLaws
+from ..identifiers import GENERATED_ARGUMENTS
 from ..model import recursive
 from ..model.algebras import SXAlgebra
 from ..model.chain import Chain
 from ..model.recursive import Frames
 from ..spec import TIME
-from ..spec import names as reserved
 from . import catalogue
 from .ports import (
     ARGUMENT_DOCS,
@@ -469,9 +469,9 @@ def runtime_port(laws: ControlLaws) -> Port:
 
 def _make_kernel(name, doc, ins, outs, steps=(), buffers=(), params=False, claim=None) -> Kernel:
     # the spec's names are checked against this table: a name it lacks could clash unseen
-    unlisted = sorted({p.name for p, _ in (*ins, *outs)} - reserved.GENERATED_ARGUMENTS)
+    unlisted = sorted({p.name for p, _ in (*ins, *outs)} - GENERATED_ARGUMENTS)
     if unlisted:
-        raise AssertionError(f"{name}: arguments missing from spec.names: {unlisted}")
+        raise AssertionError(f"{name}: arguments missing from GENERATED_ARGUMENTS: {unlisted}")
     if params:  # each call of a composed kernel passes the parameters on
         steps = [Step(s.kernel, ("p", *s.inputs), s.outputs) for s in steps]
     return Kernel(

@@ -337,7 +337,8 @@ def saturation(laws: ControlLaws) -> Finding:
         over = [
             i + 1
             for i in range(dyn.ndof)
-            if law.gains.kp[i] * p.value + law.gains.kv[i] * v.value > dyn.spec.torque_limits[i]
+            if law.gains.kp[i] * p.value + law.gains.kv[i] * v.value
+            > dyn.spec.resolved.torque_limits[i]
         ]
         limits = (
             f" The feedback bound exceeds the spec's torque limit at joints {over}."

@@ -9,8 +9,6 @@ from __future__ import annotations
 
 import re
 
-from ..identifiers import GENERATED_ARGUMENTS  # noqa: F401 - read here by emit.casadi_kernels
-
 # names become C and Python identifiers and file names: matched whole (re.fullmatch, so a
 # trailing newline is no match), and short enough for any file system
 MAX_NAME = 64
