@@ -190,7 +190,7 @@ def test_the_import_check_sees_a_function_level_import(tmp_path):
 # --- no string switches on the PD+ laws' names ------------------------------------------------
 
 # where the two names may appear: the laws' own module and the spec's keys that select them
-NAMED_HERE = {"control/pdplus.py", "spec/reader.py"}
+NAMED_HERE = {"control/pdplus.py", "spec/sections.py"}
 
 
 def test_the_pdplus_names_are_spelled_only_where_the_laws_are_defined():
