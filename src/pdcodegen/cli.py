@@ -179,8 +179,8 @@ def cmd_simulate(args) -> int:
     laws = build_control_laws(model)
     check_controller(laws, args.controller)  # the choices are the spec's laws (exit 2 if not)
     law = None if args.controller == ADAPTIVE else laws.law(args.controller)
-    if law is None or args.controller in spec.controllers or law.default_gains is None:
-        spec.require_simulation(args.controller)  # every missing field at once, before any work
+    defaults_from = law.default_gains_from if law is not None and law.default_gains else None
+    spec.require_simulation(args.controller, defaults_from)  # every missing field, before work
     mujoco = args.plant == "mujoco"
     if mujoco and (args.controller == ADAPTIVE or args.path == "python"):
         raise PdcodegenError(

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import sympy as sp
 
+from . import pdplus
 from .gain_shapes import GAIN_SHAPES
 from .law import ControlLaw, InverseDynamicsTerm, LawContext, LawTexts
 
@@ -69,6 +70,7 @@ def build(ctx: LawContext) -> ControlLaw:
         kv_matrix=kv,
         gains=ctx.spec.resolved.controllers.get(NAME),
         default_gains=default_gains,
+        default_gains_from=pdplus.LINEAR,
         default_gains_text="the linear PD+ gains over M_ii at the start, kp_i / M_ii(q0), "
         f"kv_i / M_ii(q0), to {SIGNIFICANT} significant digits: the same stiffness and damping "
         "per joint at q0",

@@ -119,8 +119,10 @@ class ControlLaw:
     kv_matrix: sp.Matrix
     gains: GainSpec | None  # the spec's values, if it gives them
     tracking: bool = True  # False: proven for a constant q_d only (regulation)
-    # gains to simulate with when the spec gives none: laws -> {argument: per-joint floats}
+    # gains to simulate with when the spec gives none: (the spec's gains of the law named
+    # `default_gains_from`, {argument: per-joint floats}; the diagonal of M(q0)) -> its gains
     default_gains: Callable | None = None
+    default_gains_from: str | None = None
     default_gains_text: str = ""  # how the report says where the default gains come from
     # (laws, law, gains) -> the `Lyapunov` function a simulation records, or None where the law's
     # theory gives none (computed torque; PD + gravity along a moving q_d)

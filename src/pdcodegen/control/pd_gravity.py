@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import sympy as sp
 
+from . import pdplus
 from .gain_shapes import GAIN_SHAPES
 from .law import ControlLaw, InverseDynamicsTerm, LawContext, LawTexts, Lyapunov
 
@@ -55,6 +56,7 @@ def build(ctx: LawContext) -> ControlLaw:
         gains=ctx.spec.resolved.controllers.get(NAME),
         tracking=False,
         default_gains=default_gains,
+        default_gains_from=pdplus.LINEAR,
         default_gains_text="the linear PD+ gains (the same units and meaning)",
         lyapunov=lyapunov,
     )

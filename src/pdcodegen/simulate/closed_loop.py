@@ -214,7 +214,7 @@ def gains_available(laws: ControlLaws, controller: str) -> bool:
     law = laws.law(controller)
     if controller in spec.controllers:
         return True
-    return law.default_gains is not None and pdplus.LINEAR in spec.controllers
+    return law.default_gains is not None and law.default_gains_from in spec.controllers
 
 
 def spec_gains(laws: ControlLaws, controller: str, mass_diagonal=None) -> Gains:
@@ -235,12 +235,13 @@ def spec_gains(laws: ControlLaws, controller: str, mass_diagonal=None) -> Gains:
     if g is not None:
         where = f"controller.{controller}"
         return Gains(law, {a: vec(getattr(g, a, None), f"{where}.{a}") for a in law.gain_arguments})
-    # the built-in default gains are derived from linear PD+'s (control/computed_torque.py,
-    # control/pd_gravity.py): the comparison runs each law at the stiffness PD+ is given
-    base = spec.resolved.controllers.get(pdplus.LINEAR)
+    # a law's default gains derive from another law's spec gains (computed torque's and PD +
+    # gravity's from linear PD+'s): the comparison runs each law at the stiffness PD+ is given
+    source = law.default_gains_from
+    base = spec.resolved.controllers.get(source) if source is not None else None
     if law.default_gains is None or base is None:
         also = (
-            f", or controller.{pdplus.LINEAR}'s for its defaults ({law.default_gains_text})"
+            f", or controller.{source}'s for its defaults ({law.default_gains_text})"
             if law.default_gains is not None
             else ""
         )
@@ -249,7 +250,7 @@ def spec_gains(laws: ControlLaws, controller: str, mass_diagonal=None) -> Gains:
             f"controller.{controller}",
             f"missing: `simulate --controller {controller}` needs these gains{also}",
         )
-    where = f"controller.{pdplus.LINEAR}"
+    where = f"controller.{source}"
     linear = {a: vec(getattr(base, a), f"{where}.{a}") for a in ("kp", "kv")}
     if mass_diagonal is None:
         raise SimulationError(f"the default gains of {law.name} need M(q0): no mass_diagonal")

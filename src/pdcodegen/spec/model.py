@@ -296,20 +296,27 @@ class RobotSpec:
     def free_parameters(self) -> tuple[sp.Symbol, ...]:
         return tuple(s for s, v in self.parameters.items() if v is None)
 
-    def require_simulation(self, controller: str) -> None:
+    def require_simulation(self, controller: str, defaults_from: str | None = None) -> None:
         """Raise one SpecError listing every field `simulate --controller CONTROLLER` needs
-        and the spec lacks (not one per run)."""
+        and the spec lacks (not one per run). `defaults_from`: the controller whose gains give
+        this one's defaults (then either section will do)."""
+        gains = f"controller.{controller}"
         needed = {
             "simulation": "t_final",
             "trajectory": "q_d",
-            f"controller.{controller}": "its gains",
+            gains: "its gains"
+            + (f", or controller.{defaults_from} for its defaults" if defaults_from else ""),
         }
         missing = [
             f"{key} ({what})"
             for key, what in needed.items()
             if (key == "simulation" and self.simulation is None)
             or (key == "trajectory" and self.trajectory is None)
-            or (key.startswith("controller.") and not self._has_controller(controller))
+            or (
+                key == gains
+                and not self._has_controller(controller)
+                and not (defaults_from and self._has_controller(defaults_from))
+            )
         ]
         if missing:
             fields = ", ".join(k.split(" ")[0] for k in missing)
