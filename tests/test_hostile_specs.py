@@ -3,7 +3,10 @@
 Each vector below would run its author's code if pasted unescaped into the generated Python
 (docstrings, `#` preamble), the generated C (comments) or a report. Every command that reads a
 spec is run on each; the marker file must never appear, the generated C must still compile
-warning-free and the Python must still import.
+warning-free and the Python must still import. The commands run in this process (the console
+script's `main`, `spec_mutator.run_cli`, in the vector's folder), where a payload that ran would
+write the marker as surely as in a child, without a new interpreter's imports per command; the
+generated module itself runs as a script in a real process.
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ from pathlib import Path
 import pytest
 import yaml
 from emit_helpers import compile_object
+from spec_mutator import run_cli
 
 ROOT = Path(__file__).resolve().parents[1]
 ONELINK = yaml.safe_load((ROOT / "derive" / "onelink.yaml").read_text())
@@ -92,14 +96,15 @@ def _run(*args, cwd: Path) -> subprocess.CompletedProcess:
     "vector",
     ["python-docstring", "shape-docstring", "c-comment", "c-trigraph", "file-name", "markdown"],
 )
-def test_spec_text_never_runs(tmp_path, vector):
+def test_spec_text_never_runs(tmp_path, monkeypatch, vector):
     marker = tmp_path / "PWNED"
     filename, tree = _vectors(marker)[vector]
     spec = tmp_path / filename
     spec.write_text(yaml.safe_dump(tree, width=1000))
+    monkeypatch.chdir(tmp_path)  # the file-name vector's payload writes into the current folder
 
-    done = _run("derive", spec, "-o", tmp_path / "gen", "--quiet", cwd=tmp_path)
-    assert done.returncode == 0, done.stderr
+    status, err, _ = run_cli(["derive", str(spec), "-o", str(tmp_path / "gen"), "--quiet"])
+    assert status == 0, err
     folder = tmp_path / "gen" / "onelink"
     source = (folder / "onelink.py").read_text()
     ast.parse(source)  # still valid Python
@@ -111,24 +116,18 @@ def test_spec_text_never_runs(tmp_path, vector):
     proof = (folder / "proof.md").read_text()
     assert "<script>" not in proof and "-->" not in proof.split("-->", 1)[1]
 
-    for command in (
-        ("prove", spec, "-o", tmp_path / "out", "--quiet"),
-        ("simulate", spec, "--controller", "linear", "-o", tmp_path / "out", "--quiet"),
-    ):
-        done = _run(*command, cwd=tmp_path)
-        assert done.returncode == 0, done.stderr
+    commands = [
+        ["prove", str(spec), "-o", str(tmp_path / "out"), "--quiet"],
+        ["simulate", str(spec), "--controller", "linear", "-o", str(tmp_path / "out"), "--quiet"],
+    ]
     if vector == "shape-docstring":
-        done = _run(
-            "simulate",
-            spec,
-            "--controller",
-            "nonlinear",
-            "-o",
-            tmp_path / "out",
-            "--quiet",
-            cwd=tmp_path,
-        )
-        assert done.returncode == 0, done.stderr
+        commands.append(
+            ["simulate", str(spec), "--controller", "nonlinear", "-o", str(tmp_path / "out"),
+             "--quiet"]
+        )  # fmt: skip
+    for command in commands:
+        status, err, _ = run_cli(command)
+        assert status == 0, f"{command[0]}: {err}"
     assert not marker.exists()
 
 
