@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 import yaml
 from random_urdf import random_urdf
+from spec_mutator import run_cli
 
 from pdcodegen.init_spec import MAX_H_KV, RATE_HZ, init_spec
 from pdcodegen.model import build_model
@@ -113,7 +114,10 @@ def _q_d(spec_tree: dict, t: np.ndarray) -> np.ndarray:
     "source",
     ["ur5e", "random"],
 )
-def test_init_then_simulate_converges_with_no_edit(tmp_path, source):
+def test_init_then_simulate_converges_with_no_edit(tmp_path, monkeypatch, source):
+    # simulate runs in this process (the console script's main); the nonlinear run takes the
+    # linear run's generated code and compiled C from a cache of this test's own
+    monkeypatch.setenv("PDCODEGEN_CACHE_DIR", str(tmp_path / "cache"))
     folder = tmp_path / "robot"
     folder.mkdir()
     if source == "ur5e":
@@ -125,11 +129,11 @@ def test_init_then_simulate_converges_with_no_edit(tmp_path, source):
     tree = yaml.safe_load((folder / "arm.yaml").read_text())
     assert tree["urdf"]["file"] == "arm.urdf"  # relative to the spec's folder
     for controller in ("linear", "nonlinear"):
-        done = _run(
+        status, err, _ = run_cli([
             "simulate", str(folder / "arm.yaml"), "--controller", controller,
-            "-o", str(tmp_path / "out"), "--no-cache", "--quiet",
-        )  # fmt: skip
-        assert done.returncode == 0, done.stderr
+            "-o", str(tmp_path / "out"), "--quiet",
+        ])  # fmt: skip
+        assert status == 0, err
         metrics = json.loads(
             (tmp_path / "out" / tree["name"] / controller / "metrics.json").read_text()
         )
