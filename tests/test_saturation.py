@@ -9,9 +9,6 @@ solve_ivp (continuous) or a plain RK4 with the torque held over each step (sampl
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +17,7 @@ import pytest
 import sympy as sp
 from pinocchio_models import pinocchio_model
 from scipy.integrate import solve_ivp
+from spec_mutator import run_cli
 
 from pdcodegen.control.laws import build_control_laws
 from pdcodegen.model import build_model
@@ -294,21 +292,18 @@ def test_report_lists_every_excess_and_is_about_this_robot(spec, runs):
     assert "Torque limits 30, 15, 30, 0.5" in text and "applied" in text
 
 
-def test_cli_prints_excesses_and_writes_the_applied_torque(tmp_path):
-    env = {**os.environ, "PDCODEGEN_CACHE_DIR": str(tmp_path / "cache")}
+def test_cli_prints_excesses_and_writes_the_applied_torque(tmp_path, monkeypatch):
+    # in this process (the console script's main); the second run takes the first's generated
+    # code and compiled C from a cache of the test's own
+    monkeypatch.setenv("PDCODEGEN_CACHE_DIR", str(tmp_path / "cache"))
     outputs = {}
     for flag in ((), ("--no-saturation",)):
         out = tmp_path / ("sat" if not flag else "nosat")
-        done = subprocess.run(
-            [sys.executable, "-m", "pdcodegen", "simulate", str(SCARA), "--controller", "linear"]
-            + ["-o", str(out), *flag],
-            capture_output=True,
-            text=True,
-            timeout=600,
-            env=env,
+        status, err, _ = run_cli(
+            ["simulate", str(SCARA), "--controller", "linear", "-o", str(out), *flag]
         )
-        assert done.returncode == 0, done.stderr
-        outputs[flag] = (done.stderr, out / "scara" / "linear")
+        assert status == 0, err
+        outputs[flag] = (err, out / "scara" / "linear")
     stderr, folder = outputs[()]
     metrics = json.loads((folder / "metrics.json").read_text())
     for x in metrics["torque_excesses"]:
