@@ -14,6 +14,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from pinocchio_models import pinocchio_configuration, pinocchio_model, pinocchio_model_from_urdf
+from spec_mutator import run_cli
 
 from pdcodegen.model import build_model
 from pdcodegen.mujoco_import import offscreen_backend
@@ -85,24 +86,19 @@ class _Run:
 
 
 @needs_renderer
-def test_simulate_writes_the_animation_unless_told_not_to(tmp_path):
-    import os
-    import subprocess
-    import sys
-
+def test_simulate_writes_the_animation_unless_told_not_to(tmp_path, monkeypatch):
+    # in this process (the console script's main), which imported MuJoCo offscreen (conftest)
     spec = tmp_path / "onelink.yaml"
     spec.write_text(
         (ROOT / "derive" / "onelink.yaml").read_text().replace("t_final: 20", "t_final: 2")
     )
-    env = {k: v for k, v in os.environ.items() if k != "PDCODEGEN_NO_RENDER"}
-    command = [sys.executable, "-m", "pdcodegen", "simulate", str(spec), "--controller", "linear"]
-    done = subprocess.run([*command, "-o", str(tmp_path / "a"), "--no-cache"],
-                          capture_output=True, text=True, timeout=600, env=env)  # fmt: skip
-    assert done.returncode == 0, done.stderr
+    monkeypatch.delenv("PDCODEGEN_NO_RENDER", raising=False)
+    command = ["simulate", str(spec), "--controller", "linear"]
+    status, err, _ = run_cli([*command, "-o", str(tmp_path / "a"), "--no-cache"])
+    assert status == 0, err
     folder = tmp_path / "a" / "onelink" / "linear"
     assert (folder / "animation.gif").stat().st_size > 1000
     assert (folder / "filmstrip.png").stat().st_size > 1000
-    done = subprocess.run([*command, "-o", str(tmp_path / "b"), "--no-cache", "--no-render"],
-                          capture_output=True, text=True, timeout=600, env=env)  # fmt: skip
-    assert done.returncode == 0, done.stderr
+    status, err, _ = run_cli([*command, "-o", str(tmp_path / "b"), "--no-cache", "--no-render"])
+    assert status == 0, err
     assert not (tmp_path / "b" / "onelink" / "linear" / "animation.gif").exists()
