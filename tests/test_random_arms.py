@@ -10,8 +10,6 @@ direction; and a planar chain), so nothing here was tuned to a robot the tests k
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -22,6 +20,7 @@ from pinocchio_models import (
     worst_residuals,
 )
 from random_arms import random_dh_arm, random_planar_arm
+from spec_mutator import run_cli
 
 from pdcodegen.spec import load_spec
 
@@ -42,12 +41,9 @@ def arms(tmp_path_factory):
             text = (random_dh_arm if kind == "dh" else random_planar_arm)(seed, n)
             spec_path = root / "arm.yaml"
             spec_path.write_text(text)
-            done = subprocess.run(
-                [sys.executable, "-m", "pdcodegen", "derive", str(spec_path), "-o", str(root),
-                 "--quiet"],
-                capture_output=True, text=True, timeout=180,
-            )  # fmt: skip
-            assert done.returncode == 0, done.stderr
+            # the console script's main, in this process (spec_mutator.run_cli)
+            status, err, _ = run_cli(["derive", str(spec_path), "-o", str(root), "--quiet"])
+            assert status == 0, err
             spec = load_spec(spec_path)
             folder = root / spec.name
             cache[kind, n, seed] = (spec, folder, json.loads((folder / "proof.json").read_text()))
