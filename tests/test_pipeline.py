@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from spec_mutator import run_cli
 
 from pdcodegen import pipeline
 from pdcodegen.errors import PdcodegenError
@@ -50,13 +51,13 @@ def test_derive_writes_the_contract_files(tmp_path):
 
 def test_float_precision_changes_only_the_c(tmp_path):
     spec = str(ROOT / "derive" / "twolink.yaml")
-    assert _run("derive", spec, "-o", str(tmp_path / "d"), "--quiet").returncode == 0
-    assert (
-        _run(
-            "derive", spec, "-o", str(tmp_path / "f"), "--quiet", "--precision", "float"
-        ).returncode
-        == 0
+    # the console script's main in this process: the process itself is tested above
+    status, err, _ = run_cli(["derive", spec, "-o", str(tmp_path / "d"), "--quiet"])
+    assert status == 0, err
+    status, err, _ = run_cli(
+        ["derive", spec, "-o", str(tmp_path / "f"), "--quiet", "--precision", "float"]
     )
+    assert status == 0, err
     double, single = tmp_path / "d" / "twolink", tmp_path / "f" / "twolink"
     assert (double / "twolink.py").read_bytes() == (single / "twolink.py").read_bytes()
     assert "float" in (single / "twolink.h").read_text()
@@ -77,7 +78,8 @@ def test_a_symbolic_parameter_is_bad_input_for_code_generation(tmp_path):
     assert "sym.yaml: parameters.m:" in done.stderr
     assert [p.name for p in (tmp_path / "out" / "symarm").iterdir()] == ["keep.txt"]
     # the symbolic form is still provable
-    assert _run("prove", str(spec), "-o", str(tmp_path / "proof"), "--quiet").returncode == 0
+    status, err, _ = run_cli(["prove", str(spec), "-o", str(tmp_path / "proof"), "--quiet"])
+    assert status == 0, err
 
 
 def test_a_failure_after_the_proofs_leaves_earlier_output_untouched(tmp_path, monkeypatch):
