@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import json
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from spec_mutator import run_cli
 
 from pdcodegen.control.laws import build_control_laws
 from pdcodegen.model.closed_form import derive
@@ -44,12 +44,10 @@ def _private_cache(tmp_path_factory, monkeypatch):
 
 
 def _simulate_cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "pdcodegen", "simulate", *args],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
+    """`pdcodegen simulate ARGS` by the console script's main in this process (no interpreter
+    start, the shared imports), answered as a finished process (returncode, stderr)."""
+    status, err, _ = run_cli(["simulate", *args])
+    return subprocess.CompletedProcess(["pdcodegen", "simulate", *args], status, "", err)
 
 
 def _onelink_variant(tmp_path, name: str, old: str = "", new: str = ""):
@@ -60,11 +58,8 @@ def _onelink_variant(tmp_path, name: str, old: str = "", new: str = ""):
 
 
 @pytest.fixture(scope="module")
-def laws():
-    return {
-        name: build_control_laws(derive(load_spec(ROOT / "derive" / f"{name}.yaml")))
-        for name in ("onelink", "twolink")
-    }
+def laws(derived):
+    return {name: build_control_laws(derived(name)) for name in ("onelink", "twolink")}
 
 
 @pytest.fixture(scope="module")
