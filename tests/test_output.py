@@ -3,6 +3,7 @@ atomic (the old or the new result at every instant, also under kill -9 and concu
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import subprocess
@@ -11,6 +12,7 @@ import textwrap
 from pathlib import Path
 
 import pytest
+from spec_mutator import run_cli
 
 from pdcodegen.errors import PdcodegenError
 from pdcodegen.output import MANIFEST, check_replaceable, recover, write_result
@@ -20,13 +22,12 @@ ONELINK = ROOT / "derive" / "onelink.yaml"
 
 
 def _run(*args, cwd=None) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "pdcodegen", *map(str, args)],
-        capture_output=True,
-        text=True,
-        timeout=300,
-        cwd=cwd,
-    )
+    """`pdcodegen ARGS` by the console script's main in this process (in `cwd`), answered as a
+    finished process; kill -9, concurrent runs and resource limits below use real processes."""
+    argv = [str(a) for a in args]
+    with contextlib.chdir(cwd or os.getcwd()):
+        status, err, _ = run_cli(argv)
+    return subprocess.CompletedProcess(["pdcodegen", *argv], status, "", err)
 
 
 def _one_clean_line(done: subprocess.CompletedProcess) -> None:
