@@ -17,6 +17,7 @@ from __future__ import annotations
 import ctypes
 import importlib.util
 import subprocess
+import sys
 from pathlib import Path
 
 import mujoco
@@ -115,13 +116,15 @@ PANDA_LIKE = """<mujoco model="panda">
 
 
 def _derive(xml: str, folder: Path, stem: str) -> tuple[Path, str]:
-    """`pdcodegen derive stem.xml` (the console script's main, in this process); the folder of
-    its output and the robot name."""
+    """`pdcodegen derive stem.xml` as a process; the folder of its output and the robot name."""
     path = folder / f"{stem}.xml"
     path.write_text(xml)
     out = folder / "out"
-    status, err, _ = run_cli(["derive", str(path), "-o", str(out)])
-    assert status == 0, err
+    done = subprocess.run(
+        [sys.executable, "-m", "pdcodegen", "derive", str(path), "-o", str(out)],
+        capture_output=True, text=True, timeout=900,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
     (robot,) = [p for p in out.iterdir() if p.is_dir()]
     return robot, robot.name
 
@@ -343,10 +346,13 @@ def test_fingers_past_the_tip_are_held_and_merged(tmp_path):
     with load_only():
         status, err, _ = run_cli(["derive", str(path), "-o", str(tmp_path / "x")])
     assert status == 2 and "tip" in err, err  # two fingers part ways: the tip must be named
-    status, err, _ = run_cli(["derive", str(path), "--tip", "hand", "-o", str(tmp_path / "out")])
-    assert status == 0, err
+    done = subprocess.run(
+        [sys.executable, "-m", "pdcodegen", "derive", str(path), "--tip", "hand", "-o",
+         str(tmp_path / "out")], capture_output=True, text=True, timeout=900,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
     folder = tmp_path / "out" / "panda"
-    said = err  # the console says what was merged, as proof.md does
+    said = done.stderr  # the console says what was merged, as proof.md does
     assert "<joint name='finger_joint2'> held at 0.01" in said  # its range excludes 0
     assert said.count("merged into the last body") == 2 and "0.015 kg" in said
     assert "finger" in (folder / "proof.md").read_text()
