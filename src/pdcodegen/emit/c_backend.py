@@ -30,6 +30,9 @@ def _declaration(port: Port, real: str, macro: str, output: bool, prefix: str = 
         other = macro.removesuffix("NDOF") + port.size_macro  # <NAME>_NTHETA
         size = f"{macro} * {other}" if port.matrix else other
         return f"{'' if output else 'const '}{real} {port.name}[{size}]"
+    if port.fixed_rows is not None or port.fixed_cols is not None:  # T[4 * 4], J[6 * NDOF]
+        size = f"{port.fixed_rows or macro} * {port.fixed_cols or macro}"
+        return f"{'' if output else 'const '}{real} {port.name}[{size}]"
     size = f"{macro} * {macro}" if port.matrix else macro
     return f"{'' if output else 'const '}{real} {port.name}[{size}]"
 

@@ -37,7 +37,7 @@ from ..model.chain import Chain
 from ..model.recursive import Frames
 from ..spec import TIME
 from ..spec import names as reserved
-from . import catalogue
+from . import catalogue, kinematics
 from .ports import (
     ARGUMENT_DOCS,
     Algorithm,
@@ -237,6 +237,7 @@ def build_kernels(laws: ControlLaws) -> KernelSet:
                 claim=claims["friction"],
             )
         )
+    kernels += _kinematics_kernels(b, part, feedforward_kernel, friction, claims)
     # the laws' shared terms: a law whose inverse-dynamics term is exactly one of these calls
     # that kernel in C and adds its feedback in a tail kernel
     shared = {
@@ -262,6 +263,57 @@ def build_kernels(laws: ControlLaws) -> KernelSet:
             )
         )
     return KernelSet(tuple(kernels), algorithms)
+
+
+def _kinematics_kernels(b: _Builder, part, feedforward_kernel: Kernel, friction, claims) -> list:
+    """forward_kinematics(q) -> T, jacobian(q) -> J (`kinematics`: the tip frame, base
+    coordinates) and inverse_dynamics(q, dq, ddq) -> tau = M ddq + C dq + G (+ F(dq)): the
+    feed-forward pass at dq_d = dq, ddq_d = ddq, which in C calls the feed-forward kernel where
+    that computes the same sum (no friction, or friction fed forward)."""
+    laws, n = b.laws, b.n
+    chain = laws.model.chain
+    rotation, origin, columns = kinematics.tip_pose(b.alg)
+    t_port = Port("T", 16, 4, 4, "the tip frame's pose in the base frame, 4 x 4 homogeneous "
+                  "[R p; 0 0 0 1], row-major", matrix=True, fixed_rows=4, fixed_cols=4)
+    j_port = Port("J", 6 * n, 6, n, "geometric Jacobian, 6 x n, row-major: rows 0-2 the tip "
+                  "origin's linear velocity, rows 3-5 the angular velocity, base frame",
+                  matrix=True, fixed_rows=6)  # fmt: skip
+    ddq = ca.SX.sym("ddq", n)
+    ddq_port = vector_port("ddq", n, "joint accelerations")
+    column = b.column["dq"]
+    tau = part("feedforward", {"dq": column, "dq_d": column, "ddq_d": [ddq[i] for i in range(n)]})
+    if chain.has_friction:
+        tau = [sx(v) + f for v, f in zip(tau, friction, strict=True)]
+    shared = not chain.has_friction or laws.friction_feedforward
+    tau_port = b.port("tau")
+    return [
+        b.kernel(
+            "forward_kinematics",
+            "Forward kinematics: the tip frame's pose T in the base frame.",
+            [b.port("q")],
+            [(t_port, dense(kinematics.homogeneous(rotation, origin)))],
+            claim=claims["forward_kinematics"],
+        ),
+        b.kernel(
+            "jacobian",
+            "Geometric Jacobian J(q) of the tip frame in the base frame: (v; w) = J dq, v the "
+            "velocity of the tip frame's origin, w its angular velocity.",
+            [b.port("q")],
+            [(j_port, dense(kinematics.jacobian_rows(columns)))],
+            claim=claims["jacobian"],
+        ),
+        b.kernel(
+            "inverse_dynamics",
+            "Inverse dynamics tau = M(q) ddq + C(q, dq) dq + G(q)"
+            + (" + F(dq)" if chain.has_friction else "")
+            + ": one Newton-Euler pass.",
+            [b.port("q"), b.port("dq"), (ddq_port, ddq)],
+            [(tau_port[0], dense(tau))],
+            steps=(Step(feedforward_kernel, ("q", "dq", "dq", "ddq"), ("tau",)),) if shared
+            else (),
+            claim=claims["inverse_dynamics"],
+        ),
+    ]
 
 
 def _pdplus_term(laws: ControlLaws):

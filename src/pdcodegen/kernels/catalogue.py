@@ -92,6 +92,10 @@ ENERGY = (
     "an independent evaluation of the energy-based model (forward kinematics, COM Jacobians, "
     "automatic differentiation; no CRBA or Newton-Euler)"
 )
+KINEMATICS = (
+    "an independent evaluation of the product of the joint transforms (Rodrigues' formula in "
+    "CasADi; not the kernels' recursion)"
+)
 _FRICTION_REFERENCE = (
     "the friction model F_i(dq_i) = viscous_i dq_i + coulomb_i tanh(dq_i / coulomb_velocity_i) "
     "evaluated in NumPy from the spec's drive values (no generated code)"
@@ -100,10 +104,11 @@ LAW_MEASURE = "|error of tau_j| / the size of the feedback and feed-forward term
 
 
 def model_claims(friction: bool, armature: bool) -> dict[str, KernelClaim]:
-    """The claims of mass_matrix, coriolis_matrix, gravity, forward_dynamics and friction for a
-    robot with (or without) joint friction."""
+    """The claims of mass_matrix, coriolis_matrix, gravity, forward_dynamics, the kinematics,
+    inverse_dynamics and friction for a robot with (or without) joint friction."""
     del armature  # M includes it whatever its value: the claim text is the same
     f_minus = " - F(dq)" if friction else ""
+    f_plus = " + F(dq)" if friction else ""
     return {
         "mass_matrix": KernelClaim(
             id="kernel-mass_matrix",
@@ -160,6 +165,55 @@ def model_claims(friction: bool, armature: bool) -> dict[str, KernelClaim]:
             reference=ENERGY,
             parts=("mass_matrix", "bias"),
             solve=True,
+        ),
+        "forward_kinematics": KernelClaim(
+            id="kernel-forward_kinematics",
+            claim="the generated forward_kinematics computes the tip frame's pose T(q) in the "
+            "base frame",
+            claim_latex=r"$\mathtt{forward\_kinematics}(q) = \prod_i P_i\,"
+            r"\mathrm{Rot}(a_i, q_i)\;T_{\mathrm{tip}}$",
+            equation="the chain's joint transforms",
+            how="The kernel's frame recursion, run on exact trig polynomials with the chain's "
+            "exact constants, equals the product of the joint transforms (placement, then "
+            "Rodrigues' rotation about the axis or a slide along it) and the tip transform, in "
+            "normal form.",
+            measure="|error of T_ij| / 1 for the rotation, / the chain's reach (sum of its "
+            "translations and slides) for the position",
+            reference=KINEMATICS,
+            parts=("forward_kinematics",),
+        ),
+        "jacobian": KernelClaim(
+            id="kernel-jacobian",
+            claim="the generated jacobian is the geometric Jacobian of the tip frame in the "
+            "base frame: the derivative of forward_kinematics",
+            claim_latex=r"$J_v = \partial p/\partial q,\ "
+            r"[J_{\omega,j}]_\times = (\partial R/\partial q_j) R^T$",
+            equation="the derivative of the forward kinematics",
+            how="The kernel's columns (z_i x (p - o_i); z_i), run on exact trig polynomials, "
+            "equal the exact derivative of the product of the joint transforms: its position's "
+            "partial derivatives (rows 1-3) and the axial vector of (dR/dq_j) R^T (rows 4-6), "
+            "in normal form.",
+            measure="|error of J_ij| / the chain's reach (linear rows) or 1 (angular rows)",
+            reference=KINEMATICS + "; differentiated by CasADi's automatic differentiation",
+            parts=("jacobian",),
+        ),
+        "inverse_dynamics": KernelClaim(
+            id="kernel-inverse_dynamics",
+            claim="the generated inverse_dynamics computes M(q) ddq + C(q, dq) dq + G(q)"
+            f"{f_plus}",
+            claim_latex=r"$\tau = M\ddot q + C\dot q + G"
+            + (r" + F(\dot q)" if friction else "")
+            + "$",
+            equation="eq. (1)",
+            how="The feed-forward Newton-Euler pass, run on exact trig polynomials with "
+            "symbolic reference velocity and acceleration, equals the closed form "
+            "M a + C(q, dq) w + G, in normal form, so also at w = dq, a = ddq."
+            + (" The friction F(dq) is added as the friction kernel computes it."
+               if friction else ""),  # fmt: skip
+            measure="|error of tau_j| / the size of the terms of M ddq + C dq + G"
+            + (" + F(dq)" if friction else ""),
+            reference=ENERGY,
+            parts=("feedforward",),
         ),
         "friction": KernelClaim(
             id="kernel-friction",

@@ -37,6 +37,9 @@ class Port:
     matrix: bool = False  # rows x cols, even when n = 1
     runtime: bool = False  # the run-time parameters: a struct in C, keyword arguments in Python
     size_macro: str | None = None  # C: the size's macro suffix when it is not n (NTHETA)
+    # a matrix's rows or columns when they are a fixed number, not n (T: 4 x 4, J: 6 x n)
+    fixed_rows: int | None = None
+    fixed_cols: int | None = None
 
 
 @dataclass(frozen=True)

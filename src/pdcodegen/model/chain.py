@@ -26,6 +26,11 @@ The spec's `payload` joins the last body, given in the frame the last link's COM
 (URDF: `payload.link`'s frame), merged exactly when the total mass is a number and otherwise
 kept as an attached part (`Body.attached`), so every quantity stays polynomial.
 
+The tip frame, whose pose the generated forward kinematics report (`Chain.tip`, in the last
+joint's moving frame): planar Tx(L_n), the end of the last link; dh the last link's fixed part
+Rz(theta) Tz(d) Tx(a) Rx(alpha) (DH frame n); mdh frame n itself; urdf (and MJCF) the frame of
+the chain's tip link (`urdf.tip`, `--tip`), through the fixed joints after the last moving one.
+
 Each joint also carries its drive: the motor's reflected inertia (`armature`, added to M_ii)
 and friction F_i(dq_i) = viscous dq_i + coulomb tanh(dq_i / coulomb_velocity).
 
@@ -195,6 +200,9 @@ class Chain:
     # spec's values of them (what numeric evaluations of the chain use)
     runtime: tuple[sp.Symbol, ...] = ()
     runtime_defaults: dict = field(default_factory=dict)
+    # the tip frame in the last joint's moving frame (rotation, translation): what the
+    # convention fixes after the last joint (`tip_transform`); the forward kinematics report it
+    tip: tuple[sp.Matrix, Vector3] = (sp.eye(3), (sp.Integer(0),) * 3)
 
     @property
     def ndof(self) -> int:
@@ -368,12 +376,16 @@ class _UrdfFrames:
         z_angle = sp.Integer(0) if cos_a == 1 else None  # then phi = 0 too
         return placement, translation, z_angle, body
 
+    def link_frame(self, link: str) -> tuple[sp.Matrix, sp.Matrix]:
+        """The URDF frame of `link`, a link of the last body, in that body's frame F_n:
+        (rotation, translation)."""
+        rotation, translation = self.origins(self.parts[link])
+        return self.matrix(self.frame.T * rotation), self.matrix(self.frame.T * translation)
+
     def in_body_frame(self, link: str, com, inertia) -> tuple:
         """A COM and a centroidal tensor given in the URDF frame of `link`, a link of the last
         body, in that body's frame F_n (they may hold parameters: only the frames settle)."""
-        rotation, translation = self.origins(self.parts[link])
-        turn = self.matrix(self.frame.T * rotation)
-        offset = self.matrix(self.frame.T * translation)
+        turn, offset = self.link_frame(link)
         com = (turn * sp.Matrix(com) + offset).applyfunc(_expand)
         return tuple(com), (turn * inertia * turn.T).applyfunc(_expand)
 
@@ -536,6 +548,7 @@ def build_chain(spec: RobotSpec, symbolic: bool = False) -> Chain:
             z_angle = put(link.theta) if sp.sympify(put(link.alpha)) == 0 else None
     return Chain(
         name=spec.name,
+        tip=_tip(spec, urdf, placement),
         joints=tuple(joints),
         bodies=tuple(bodies),
         gravity=tuple(put(g) for g in spec.gravity),
@@ -543,6 +556,18 @@ def build_chain(spec: RobotSpec, symbolic: bool = False) -> Chain:
         runtime=() if symbolic else spec.runtime,
         runtime_defaults={} if symbolic else spec.runtime_defaults,
     )
+
+
+def _tip(spec: RobotSpec, urdf: _UrdfFrames | None, after: sp.Matrix) -> tuple:
+    """The tip frame in the last joint's moving frame: the last link's fixed part `after`
+    (planar, DH; the identity for MDH), or the URDF tip link's frame in body frame F_n."""
+    if urdf is not None:
+        link = spec.links[-1].segment.tip if spec.links[-1].segment is not None else None
+        rotation, translation = urdf.link_frame(link) if link in urdf.parts else (
+            urdf.matrix(urdf.frame.T), (0, 0, 0))
+        return rotation, tuple(sp.sympify(x) for x in translation)
+    after = sp.Matrix(after)
+    return after[:3, :3].applyfunc(_expand), tuple(_expand(x) for x in after[:3, 3])
 
 
 def _with_payload(spec: RobotSpec, body: Body, put, urdf: _UrdfFrames | None, after) -> Body:

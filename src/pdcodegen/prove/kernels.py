@@ -32,7 +32,7 @@ import sympy as sp
 from sympy.polys.rings import PolyElement
 
 from ..control.laws import ControlLaws
-from ..kernels import PARTS, Algorithm
+from ..kernels import PARTS, Algorithm, kinematics
 from ..model import SizeBudgetExceeded
 from ..model.algebras import RingAlgebra
 from ..model.chain import Chain
@@ -55,12 +55,24 @@ STATED_BOUNDS = (1e-12, TOLERANCE)
 DIAGONAL_FLOOR = 1e-12
 
 
+# the exact results of the kinematics (`kinematics_exact`): they need no closed form of the
+# dynamics, so they have a budget and a reason for skipping of their own
+KINEMATIC_RESULTS = frozenset({"forward_kinematics", "jacobian"})
+
+
 @dataclass(frozen=True)
 class ExactCheck:
     """Per kernel: True (identical), a residual text (differs), or why it was not done."""
 
     results: dict[str, bool | str]
-    skipped: str | None = None  # the reason no exact check was made
+    skipped: str | None = None  # the reason no exact check of the dynamics was made
+    kinematics_skipped: str | None = None  # the reason none of the kinematics was made
+
+    def skipped_for(self, parts) -> str | None:
+        """Why the exact check of these parts was not made (None: it was)."""
+        if parts and set(parts) <= KINEMATIC_RESULTS:
+            return self.kinematics_skipped
+        return self.skipped
 
 
 def exact_checks(laws: ControlLaws, algorithms: dict | None = None) -> ExactCheck:
@@ -70,10 +82,12 @@ def exact_checks(laws: ControlLaws, algorithms: dict | None = None) -> ExactChec
     (`model.factored`), evaluated the same way as in the kernel: this checks the factoring."""
     algorithms = algorithms or {}
     model = laws.model
+    kinematic, kinematics_skipped = kinematics_exact(model.chain)
     try:
         dyn = model.proof_closed_form()
     except SizeBudgetExceeded as exc:
-        return ExactCheck({}, skipped=f"the closed form outgrew its term budget ({exc})")
+        return ExactCheck(kinematic, f"the closed form outgrew its term budget ({exc})",
+                          kinematics_skipped)  # fmt: skip
     sym = laws.symbols
     tv = dyn.variables
     extra = [*sym.dq_d, *sym.ddq_d]
@@ -130,8 +144,87 @@ def exact_checks(laws: ControlLaws, algorithms: dict | None = None) -> ExactChec
                     ours = [e for row in ours for e in row]
                 results[part.name] = compare(ours, [ring(e) for e in part.reference(laws)])
     except SizeBudgetExceeded as exc:  # or WorkBudgetExceeded
-        return ExactCheck(results, skipped=f"the exact recursion outgrew its term budget ({exc})")
-    return ExactCheck(results)
+        return ExactCheck(
+            {**results, **kinematic},
+            skipped=f"the exact recursion outgrew its term budget ({exc})",
+            kinematics_skipped=kinematics_skipped,
+        )
+    return ExactCheck({**results, **kinematic}, kinematics_skipped=kinematics_skipped)
+
+
+def kinematics_exact(chain: Chain) -> tuple[dict[str, bool | str], str | None]:
+    """The kernels' tip-frame recursion (`kernels.kinematics`) on exact trig polynomials against
+    the product of the joint transforms (Rodrigues' formula for every axis) and the tip
+    transform, and its Jacobian columns against that product's exact derivative: dp/dq_j and
+    the axial vector of (dR/dq_j) R^T. (results, None), or ({}, why not)."""
+    from ..model.kinematics import chain_inputs, variables_of
+
+    tip_rotation, tip_translation = chain.tip
+    tr = TrigRing(variables_of(chain), [*chain_inputs(chain), *tip_rotation, *tip_translation])
+    n = chain.ndof
+
+    def same(ours, theirs) -> bool | str:
+        for k, (a, b) in enumerate(zip(ours, theirs, strict=True)):
+            d = tr.reduce(_ring(a, tr) - _ring(b, tr))
+            if d != 0 and tr.reduce(tr.element(tr.expr(d))) != 0:  # sqrt(3)**2 = 3, as above
+                return f"entry {k + 1} differs by {sp.sstr(tr.expr(d))[:400]}"
+        return True
+
+    try:
+        with work_budget(EXACT_OPERATIONS):
+            rotation, origin, columns = kinematics.tip_pose(RingAlgebra(chain, tr))
+            reference = _ring_tip(chain, tr)
+            pose = kinematics.homogeneous(rotation, origin)
+            results: dict[str, bool | str] = {
+                "forward_kinematics": same(pose, [e for row in reference for e in row])
+            }
+            r_ref = [row[:3] for row in reference[:3]]
+            p_ref = [row[3] for row in reference[:3]]
+            derivative = []
+            for j in range(n):
+                d_rotation = [[tr.diff(e, j) for e in row] for row in r_ref]
+                w = [[sum((tr.product(d_rotation[a][k], r_ref[b][k]) for k in range(3)),
+                          tr.zero) for b in range(3)] for a in range(3)]  # fmt: skip
+                derivative.append(([tr.diff(x, j) for x in p_ref], [w[2][1], w[0][2], w[1][0]]))
+            results["jacobian"] = same(
+                kinematics.jacobian_rows(columns), kinematics.jacobian_rows(derivative)
+            )
+    except SizeBudgetExceeded as exc:  # or WorkBudgetExceeded
+        return {}, f"the exact kinematics outgrew its term budget ({exc})"
+    return results, None
+
+
+def _ring_tip(chain: Chain, tr: TrigRing) -> list:
+    """The tip frame as the product of the 4 x 4 joint transforms, exact ring elements."""
+    tv = tr.variables
+    one, zero, el = tr.one, tr.zero, tr.element
+
+    def transform(rotation, translation) -> list:
+        return [[*rotation[r], translation[r]] for r in range(3)] + [[zero, zero, zero, one]]
+
+    def times(a, b) -> list:
+        return [[sum((tr.product(a[r][k], b[k][c]) for k in range(4)), zero) for c in range(4)]
+                for r in range(4)]  # fmt: skip
+
+    frame = transform([[one if r == c else zero for c in range(3)] for r in range(3)], [zero] * 3)
+    for i, joint in enumerate(chain.joints):
+        axis = [el(a) for a in joint.axis]
+        frame = times(frame, transform(
+            [[el(joint.rotation[r, c]) for c in range(3)] for r in range(3)],
+            [el(x) for x in joint.translation]))  # fmt: skip
+        if joint.revolute:
+            c, s = tr.gen(tv.c(i)), tr.gen(tv.s(i))
+            skew = [[zero, -axis[2], axis[1]], [axis[2], zero, -axis[0]], [-axis[1], axis[0], zero]]
+            rotation = [[(c if r == k else zero) + s * skew[r][k] + (one - c) * axis[r] * axis[k]
+                         for k in range(3)] for r in range(3)]  # fmt: skip
+            motion = transform(rotation, [zero] * 3)
+        else:
+            motion = transform([[one if r == k else zero for k in range(3)] for r in range(3)],
+                               [a * tr.gen(tv.q[i]) for a in axis])  # fmt: skip
+        frame = times(frame, motion)
+    tip_rotation, tip_translation = chain.tip
+    return times(frame, transform([[el(tip_rotation[r, c]) for c in range(3)] for r in range(3)],
+                                  [el(x) for x in tip_translation]))  # fmt: skip
 
 
 def _ring(value, tr: TrigRing):
@@ -183,6 +276,28 @@ class EnergyModel:
                 # the size of this part's terms of G_j = -sum m g . Jv[:, j] (Cauchy-Schwarz)
                 g_norm = float(np.linalg.norm(np.asarray(gravity)))
                 gravity_terms += abs(m) * g_norm * ca.sqrt(ca.sum1(jv * jv)).T
+        # the tip frame and its derivative: J_v = dp/dq, [J_w e_j]x = (dR/dq_j) R^T
+        tip_rotation, tip_translation = chain.tip
+        tip = ca.SX.eye(4)
+        for r in range(3):
+            for c in range(3):
+                tip[r, c] = chain.value(tip_rotation[r, c])
+            tip[r, 3] = chain.value(tip_translation[r])
+        tip = frame @ tip
+        rotation, position = tip[:3, :3], tip[:3, 3]
+        angular = ca.SX.zeros(3, n)
+        for j in range(n):
+            w = ca.jacobian(ca.vec(rotation), q[j]).reshape((3, 3)) @ rotation.T
+            angular[:, j] = ca.vertcat(w[2, 1], w[0, 2], w[1, 0])
+        jacobian = ca.vertcat(ca.jacobian(position, q), angular)
+        self.tip = ca.Function("T", [q], [ca.vec(tip.T)])
+        self.jacobian = ca.Function("J", [q], [ca.vec(jacobian.T)])
+        # the size of the position's terms: every translation and slide of the chain
+        slides = [ca.fabs(q[i]) for i, j in enumerate(chain.joints) if not j.revolute]
+        lengths = [_norm(j.translation, chain) for j in chain.joints] + [
+            _norm(tip_translation, chain)
+        ]
+        self.reach = ca.Function("reach", [q], [sum(slides, ca.SX(sum(lengths)))])
         # the rotors' reflected inertia: constant, on the diagonal (no Christoffel symbol)
         mass += ca.diag(ca.DM([chain.value(a) for a in chain.armature]))
         dm = [ca.jacobian(mass[:, j], q) for j in range(n)]  # dm[j][i, k] = d m_ij / d q_k
@@ -276,6 +391,10 @@ class Scales:
             + self.gravity_terms
         )
         return value, size
+
+
+def _norm(vector, chain: Chain) -> float:
+    return float(np.linalg.norm([chain.value(x) for x in vector]))
 
 
 def _times(matrices: np.ndarray, vectors: np.ndarray) -> np.ndarray:
@@ -397,6 +516,12 @@ def numeric_checks(laws: ControlLaws, kernels) -> NumericCheck:
     )
     if chain.has_friction:
         out["friction"] = backward_error(kernel("friction", "dq"), friction, friction_size)
+    out.update(_kinematics_residuals(energy, x, kernel))
+    # inverse dynamics at ddq = the seeded ddq_d: M ddq + C dq + G (+ F(dq))
+    tau, tau_size = at.inverse_dynamics(x["ddq_d"], x["dq"])
+    out["inverse_dynamics"] = backward_error(
+        kernel("inverse_dynamics", "q", "dq", "ddq_d"), tau + friction, tau_size + friction_size
+    )
     evaluate = _Evaluator(laws, x)
     for k in kernels:
         law = k.claim.law if k.claim is not None else None
@@ -421,6 +546,27 @@ def numeric_checks(laws: ControlLaws, kernels) -> NumericCheck:
         ours = kernel(k.name, *law.arguments)
         out[k.name] = backward_error(ours, feedback + reference, size)
     return NumericCheck(states=len(x["q"]), residuals=out)
+
+
+def _kinematics_residuals(energy: EnergyModel, x: dict, kernel) -> dict[str, float]:
+    """forward_kinematics and jacobian against the energy model's product of the joint
+    transforms and its derivative: rotation entries and angular rows in units of 1, positions
+    and linear rows in units of the chain's reach."""
+    q = x["q"]
+    count, n = q.shape
+    reach = _batch(energy.reach, [q])  # (count, 1)
+    pose_size = np.ones((count, 4, 4))
+    pose_size[:, :3, 3] = reach
+    jacobian_size = np.ones((count, 6, n))
+    jacobian_size[:, :3, :] = reach[:, :, None]
+    return {
+        "forward_kinematics": backward_error(
+            kernel("forward_kinematics", "q"), _batch(energy.tip, [q]), pose_size
+        ),
+        "jacobian": backward_error(
+            kernel("jacobian", "q"), _batch(energy.jacobian, [q]), jacobian_size
+        ),
+    }
 
 
 class _Evaluator:

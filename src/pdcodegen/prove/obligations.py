@@ -142,6 +142,9 @@ def prove(
         kernel("mass_matrix"),
         kernel("gravity"),
         kernel("forward_dynamics"),
+        kernel("forward_kinematics"),
+        kernel("jacobian"),
+        kernel("inverse_dynamics"),
     ]
     for law in laws.laws:
         checks += [kernel(law.function), *law_proofs.checks(proofs, law, 0)]
@@ -386,14 +389,14 @@ class _Evidence:
                 detail=claim.how + " " + measured,
                 **fields,
             )
-        if isinstance(verdict, str) and exact.skipped is None:
+        if isinstance(verdict, str) and exact.skipped_for(claim.parts) is None:
             return Obligation(
                 method=EXACT, status=REFUTED, residual=verdict, detail=claim.how, **fields
             )
         return Obligation(
             method=sampled(numeric.states),
             status=NOT_PROVEN,
-            detail=f"Not checked exactly: {exact.skipped}. " + measured,
+            detail=f"Not checked exactly: {exact.skipped_for(claim.parts)}. " + measured,
             **fields,
         )
 
@@ -405,15 +408,15 @@ class _Evidence:
         )
         if verdict is True:
             return Obligation(method=EXACT, status=PROVEN, detail=claim.how + unused, **fields)
-        if isinstance(verdict, str) and exact.skipped is None:
+        if isinstance(verdict, str) and exact.skipped_for(claim.parts) is None:
             return Obligation(
                 method=EXACT, status=REFUTED, residual=verdict, detail=claim.how, **fields
             )
         return Obligation(
             method=BUDGET,
             status=NOT_PROVEN,
-            detail=f"Not checked exactly: {exact.skipped}; with symbolic parameters there is "
-            "no code to sample either.",
+            detail=f"Not checked exactly: {exact.skipped_for(claim.parts)}; with symbolic "
+            "parameters there is no code to sample either.",
             **fields,
         )
 
@@ -424,7 +427,7 @@ def _exact_verdict(claim: KernelClaim, exact, n: int):
         # printed from a SymPy expression itself (friction): exact whatever the size of the
         # closed form, which it does not use
         return True
-    if exact.skipped is not None or not claim.parts:  # no part: nothing exact to cite
+    if exact.skipped_for(claim.parts) is not None or not claim.parts:  # no part: nothing to cite
         return None
     parts = [exact.results.get(name) for name in claim.parts]
     bad = next((p for p in parts if p is not True), None)

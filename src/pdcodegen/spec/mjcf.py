@@ -36,7 +36,7 @@ import sympy as sp
 from ..errors import SpecError
 from ..safe_text import visible
 from . import limits, urdf
-from .urdf import Inertial, Origin, Part, Segment, UrdfChain
+from .urdf import Inertial, Origin, Part, Segment, UrdfChain, with_tip
 
 MAX_ELEMENTS = 20_000  # a Menagerie arm with its gripper has a few hundred
 # elements that make MuJoCo open other files or load code: never followed
@@ -491,6 +491,7 @@ def read_mjcf(
         pending = [_shift(offset)]
     name = bytes(model.names).split(b"\0", 1)[0].decode("utf-8", "replace")  # <mujoco model>
     chain_record = UrdfChain(
-        path, name, m.names[b_base], m.names[b_tip], tuple(segments), tuple(notes)
+        path, name, m.names[b_base], m.names[b_tip], with_tip(segments, m.names[b_tip]),
+        tuple(notes),
     )
     return chain_record, tuple(float(g) for g in model.opt.gravity)

@@ -25,7 +25,7 @@ GENERATED_ARGUMENTS = frozenset(
     {
         "q", "dq", "tau", "q_d", "dq_d", "ddq_d", "kp", "kv", "alpha", "beta", "t",
         "p", "p_values", "M", "C", "G", "F", "b", "ff", "ddq", "Y", "theta", "dq_r", "ddq_r",
-        "theta_hat", "lam", "kd", "gamma", "dtheta_hat",
+        "theta_hat", "lam", "kd", "gamma", "dtheta_hat", "T", "J",
     }
 )  # fmt: skip
 # the generated bodies' own variables: w0 (intermediates), t0 (batch temporaries), p0 ...

@@ -117,6 +117,15 @@ class Segment:
     friction: sp.Expr | None  # <dynamics friction>: Coulomb friction, N m (N)
     parts: tuple[Part, ...]
     armature: sp.Expr | None = None  # a rotor's reflected inertia (MJCF's armature)
+    # the last segment's: the chain's tip link (one of `parts`), whose frame the generated
+    # forward kinematics and Jacobian report (`with_tip`)
+    tip: str | None = None
+
+
+def with_tip(segments, tip: str) -> tuple[Segment, ...]:
+    """The segments with the chain's tip link recorded on the last one."""
+    segments = tuple(segments)
+    return (*segments[:-1], dataclasses.replace(segments[-1], tip=tip))
 
 
 @dataclass(frozen=True)
@@ -356,7 +365,7 @@ def read_urdf(
     if flushed:
         notes.append(_flush_note(flushed))
     segments = _taken_dynamics(path, segments, dynamics, notes)
-    return UrdfChain(path, root.get("name", ""), base, tip, tuple(segments), tuple(notes))
+    return UrdfChain(path, root.get("name", ""), base, tip, with_tip(segments, tip), tuple(notes))
 
 
 def _shown(value: sp.Expr) -> str:
