@@ -247,7 +247,8 @@ def test_every_feature_combination_imports_and_compiles(combo, tmp_path_factory)
     runtime, estimation, drives = combo[0], combo[1], combo[2]
     module = _import(here / "double" / f"{name}.py", f"matrix_{here.name}")
     called = _call_every_function(module)
-    expected = {"mass_matrix", "coriolis_matrix", "gravity", "forward_dynamics", "pdplus_linear",
+    expected = {"mass_matrix", "coriolis_matrix", "gravity", "forward_dynamics",
+                "forward_kinematics", "jacobian", "inverse_dynamics", "pdplus_linear",
                 "pdplus_nonlinear", "computed_torque", "pd_gravity", "desired_trajectory",
                 "closed_loop_rhs"}  # fmt: skip
     expected |= {"regressor", "parameters"} if estimation != "none" else set()

@@ -44,8 +44,8 @@ def _rotation(axis: list, c, s) -> list:
     versine = sub(1, c)
     return [
         [
-            add(add(c if r == col else 0, mul(s, skew[r][col])), mul(versine, mul(axis[r], axis[col])))
-            for col in range(3)
+            add(add(c if r == k else 0, mul(s, skew[r][k])), mul(versine, mul(axis[r], axis[k])))
+            for k in range(3)
         ]
         for r in range(3)
     ]
