@@ -22,8 +22,8 @@ from random_urdf import random_urdf
 
 from pdcodegen.control.laws import build_control_laws
 from pdcodegen.emit import emit_code
-from pdcodegen.kernels import build_kernels
 from pdcodegen.kernels import build as kernel_build
+from pdcodegen.kernels import build_kernels
 from pdcodegen.model import build_model
 from pdcodegen.prove.obligations import prove
 from pdcodegen.spec import load_spec
@@ -135,8 +135,9 @@ def _compare(spec, oracle: Oracle, tmp_path, check_c: bool = True) -> dict[str, 
     span = np.where(laws.model.chain.revolute, np.pi, 0.3)
     q = rng.uniform(-span, span, (STATES, n))
     dq, ddq = rng.uniform(-2, 2, (STATES, n)), rng.uniform(-5, 5, (STATES, n))
-    poses, jacobians, taus = map(np.array, zip(*(oracle(*s) for s in zip(q, dq, ddq)), strict=True))
-    taus = taus + np.array([_drives(laws.model.chain, a, b) for a, b in zip(dq, ddq, strict=True)])
+    states = [oracle(q[k], dq[k], ddq[k]) for k in range(STATES)]
+    poses, jacobians, taus = (np.array([s[i] for s in states]) for i in range(3))
+    taus = taus + np.array([_drives(laws.model.chain, dq[k], ddq[k]) for k in range(STATES)])
     ours = {
         "T": np.asarray(module.forward_kinematics(q)),
         "J": np.asarray(module.jacobian(q)),

@@ -59,8 +59,9 @@ def tip_pose(alg: Algebra) -> tuple[list, list, list]:
     joints = []  # (revolute, axis in the base frame, frame origin in the base frame)
     for i, joint in enumerate(chain.joints):
         placement = [[alg.number(joint.rotation[r, c]) for c in range(3)] for r in range(3)]
-        origin = alg.settle(add3(origin, mat_vec(rotation, [alg.number(x)
-                                                            for x in joint.translation])))
+        origin = alg.settle(
+            add3(origin, mat_vec(rotation, [alg.number(x) for x in joint.translation]))
+        )
         rotation = alg.settle_matrix(_product(rotation, placement))
         axis = [alg.number(a) for a in joint.axis]
         z = alg.settle(mat_vec(rotation, axis))
@@ -92,6 +93,4 @@ def homogeneous(rotation: list, origin: list) -> list:
 
 def jacobian_rows(columns: list) -> list:
     """The 6 x n Jacobian of `tip_pose`'s columns as a flat row-major list."""
-    return [
-        (linear if r < 3 else angular)[r % 3] for r in range(6) for linear, angular in columns
-    ]
+    return [(linear if r < 3 else angular)[r % 3] for r in range(6) for linear, angular in columns]
