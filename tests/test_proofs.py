@@ -713,8 +713,9 @@ def test_rounding_noise_where_c_dq_vanishes_is_not_a_refutation(tmp_path, monkey
 
 @pytest.mark.parametrize(
     "kernel",
-    ["mass_matrix", "coriolis_matrix", "gravity", "forward_dynamics", "pdplus_linear",
-     "pdplus_nonlinear", "computed_torque", "pd_gravity"],
+    ["mass_matrix", "coriolis_matrix", "gravity", "forward_dynamics", "forward_kinematics",
+     "jacobian", "inverse_dynamics", "pdplus_linear", "pdplus_nonlinear", "computed_torque",
+     "pd_gravity"],
 )  # fmt: skip
 def test_a_relative_error_of_1e_6_is_still_refuted(tmp_path, monkeypatch, kernel):
     """A false refutation is as wrong as a false proof, and so is a missed one: a kernel 1e-6
