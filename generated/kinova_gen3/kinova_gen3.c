@@ -1552,6 +1552,180 @@ static void kinova_gen3_solve_kernel(const double *M, const double *tau, const d
   ddq[6] = w49;
 }
 
+static void kinova_gen3_forward_kinematics_kernel(const double *q, double *T)
+{
+  const double w0 = cos(q[0]);
+  const double w1 = cos(q[1]);
+  const double w2 = w0 * w1;
+  const double w3 = sin(q[2]);
+  const double w4 = sin(q[0]);
+  const double w5 = cos(q[2]);
+  const double w6 = (w2 * w3) - (w4 * w5);
+  const double w7 = sin(q[4]);
+  const double w8 = (w2 * w5) + (w4 * w3);
+  const double w9 = cos(q[3]);
+  const double w10 = sin(q[1]);
+  const double w11 = w0 * w10;
+  const double w12 = sin(q[3]);
+  const double w13 = (w8 * w9) - (w11 * w12);
+  const double w14 = cos(q[4]);
+  const double w15 = (w6 * w7) - (w13 * w14);
+  const double w16 = cos(q[5]);
+  const double w17 = (w8 * w12) + (w11 * w9);
+  const double w18 = sin(q[5]);
+  const double w19 = (w15 * w16) + (w17 * w18);
+  const double w20 = cos(q[6]);
+  const double w21 = (w13 * w7) + (w6 * w14);
+  const double w22 = sin(q[6]);
+  const double w23 = (w15 * w18) - (w17 * w16);
+  const double w24 = ((((-0.01275) * w6) - (((-0.01175) * w4) + ((-0.42076) * w11))) - ((-0.31436) * w17)) + ((-0.0003501) * w21);
+  const double w25 = w4 * w1;
+  const double w26 = (w25 * w3) + (w0 * w5);
+  const double w27 = (w0 * w3) - (w25 * w5);
+  const double w28 = w4 * w10;
+  const double w29 = (w27 * w9) + (w28 * w12);
+  const double w30 = (w26 * w14) - (w29 * w7);
+  const double w31 = (w27 * w12) - (w28 * w9);
+  const double w32 = (w29 * w14) + (w26 * w7);
+  const double w33 = (w31 * w18) - (w32 * w16);
+  const double w34 = (w32 * w18) + (w31 * w16);
+  const double w35 = (((((-0.01175) * w0) - ((-0.42076) * w28)) + ((-0.01275) * w26)) + ((-0.31436) * w31)) + ((-0.0003501) * w30);
+  const double w36 = w10 * w5;
+  const double w37 = (w36 * w12) - (w1 * w9);
+  const double w38 = (w36 * w9) + (w1 * w12);
+  const double w39 = w10 * w3;
+  const double w40 = (w38 * w14) - (w39 * w7);
+  const double w41 = (w37 * w18) - (w40 * w16);
+  const double w42 = (w38 * w7) + (w39 * w14);
+  const double w43 = (w40 * w18) + (w37 * w16);
+  const double w44 = (((0.28481 - ((-0.42076) * w1)) - ((-0.01275) * w39)) + ((-0.31436) * w37)) - ((-0.0003501) * w42);
+  T[0] = -((w19 * w20) + (w21 * w22));
+  T[1] = (w21 * w20) - (w19 * w22);
+  T[2] = -w23;
+  T[3] = w24 + ((-0.167455) * w23);
+  T[4] = -((w30 * w22) - (w33 * w20));
+  T[5] = (w33 * w22) + (w30 * w20);
+  T[6] = -w34;
+  T[7] = w35 + ((-0.167455) * w34);
+  T[8] = (w41 * w20) + (w42 * w22);
+  T[9] = (w41 * w22) - (w42 * w20);
+  T[10] = -w43;
+  T[11] = w44 + ((-0.167455) * w43);
+  T[12] = 0.0;
+  T[13] = 0.0;
+  T[14] = 0.0;
+  T[15] = 1.0;
+}
+
+static void kinova_gen3_jacobian_kernel(const double *q, double *J)
+{
+  const double w0 = cos(q[0]);
+  const double w1 = (-0.01175) * w0;
+  const double w2 = sin(q[0]);
+  const double w3 = sin(q[1]);
+  const double w4 = w2 * w3;
+  const double w5 = w1 - ((-0.42076) * w4);
+  const double w6 = cos(q[1]);
+  const double w7 = w2 * w6;
+  const double w8 = sin(q[2]);
+  const double w9 = cos(q[2]);
+  const double w10 = (w7 * w8) + (w0 * w9);
+  const double w11 = w5 + ((-0.01275) * w10);
+  const double w12 = (w0 * w8) - (w7 * w9);
+  const double w13 = sin(q[3]);
+  const double w14 = cos(q[3]);
+  const double w15 = (w12 * w13) - (w4 * w14);
+  const double w16 = w11 + ((-0.31436) * w15);
+  const double w17 = cos(q[4]);
+  const double w18 = (w12 * w14) + (w4 * w13);
+  const double w19 = sin(q[4]);
+  const double w20 = (w10 * w17) - (w18 * w19);
+  const double w21 = sin(q[5]);
+  const double w22 = cos(q[5]);
+  const double w23 = (((w18 * w17) + (w10 * w19)) * w21) + (w15 * w22);
+  const double w24 = (-0.167455) * w23;
+  const double w25 = (w16 + ((-0.0003501) * w20)) + w24;
+  const double w26 = 0.28481 - ((-0.42076) * w6);
+  const double w27 = w3 * w8;
+  const double w28 = w26 - ((-0.01275) * w27);
+  const double w29 = w3 * w9;
+  const double w30 = (w29 * w13) - (w6 * w14);
+  const double w31 = w28 + ((-0.31436) * w30);
+  const double w32 = (w29 * w14) + (w6 * w13);
+  const double w33 = (w32 * w19) + (w27 * w17);
+  const double w34 = (((w32 * w17) - (w27 * w19)) * w21) + (w30 * w22);
+  const double w35 = (-0.167455) * w34;
+  const double w36 = (w31 - ((-0.0003501) * w33)) + w35;
+  const double w37 = w36 - 0.28481;
+  const double w38 = w25 - w1;
+  const double w39 = w36 - w26;
+  const double w40 = w25 - w5;
+  const double w41 = w36 - w28;
+  const double w42 = w25 - w11;
+  const double w43 = w36 - w31;
+  const double w44 = w25 - w16;
+  const double w45 = w0 * w6;
+  const double w46 = (w45 * w8) - (w2 * w9);
+  const double w47 = (-0.01175) * w2;
+  const double w48 = w0 * w3;
+  const double w49 = w47 + ((-0.42076) * w48);
+  const double w50 = ((-0.01275) * w46) - w49;
+  const double w51 = (w45 * w9) + (w2 * w8);
+  const double w52 = (w51 * w13) + (w48 * w14);
+  const double w53 = w50 - ((-0.31436) * w52);
+  const double w54 = (w51 * w14) - (w48 * w13);
+  const double w55 = (w54 * w19) + (w46 * w17);
+  const double w56 = (((w46 * w19) - (w54 * w17)) * w21) - (w52 * w22);
+  const double w57 = (-0.167455) * w56;
+  const double w58 = (w53 + ((-0.0003501) * w55)) + w57;
+  const double w59 = w58 + w47;
+  const double w60 = w58 + w49;
+  const double w61 = w58 - w50;
+  const double w62 = w58 - w53;
+  J[0] = -w25;
+  J[1] = w0 * w37;
+  J[2] = (w6 * w38) - (w4 * w37);
+  J[3] = (w10 * w39) + (w27 * w40);
+  J[4] = (w15 * w41) - (w30 * w42);
+  J[5] = (w20 * w43) + (w33 * w44);
+  J[6] = (w23 * w35) - (w34 * w24);
+  J[7] = w58;
+  J[8] = w2 * w37;
+  J[9] = (w48 * w37) - (w6 * w59);
+  J[10] = -((w27 * w60) + (w46 * w39));
+  J[11] = (w30 * w61) + (w52 * w41);
+  J[12] = -((w33 * w62) + (w55 * w43));
+  J[13] = (w34 * w57) - (w56 * w35);
+  J[14] = 0.0;
+  J[15] = -((w2 * w25) + (w0 * w58));
+  J[16] = (w4 * w59) - (w48 * w38);
+  J[17] = (w46 * w40) - (w10 * w60);
+  J[18] = -((w52 * w42) + (w15 * w61));
+  J[19] = (w55 * w44) - (w20 * w62);
+  J[20] = (w56 * w24) - (w23 * w57);
+  J[21] = 0.0;
+  J[22] = -w2;
+  J[23] = -w48;
+  J[24] = w46;
+  J[25] = -w52;
+  J[26] = w55;
+  J[27] = w56;
+  J[28] = 0.0;
+  J[29] = w0;
+  J[30] = -w4;
+  J[31] = w10;
+  J[32] = w15;
+  J[33] = w20;
+  J[34] = w23;
+  J[35] = 1.0;
+  J[36] = 0.0;
+  J[37] = -w6;
+  J[38] = -w27;
+  J[39] = w30;
+  J[40] = -w33;
+  J[41] = w34;
+}
+
 static void kinova_gen3_feedforward_kernel(const double *q, const double *dq, const double *dq_d, const double *ddq_d, double *ff)
 {
   const double w0 = sin(q[1]);
@@ -2205,6 +2379,29 @@ void kinova_gen3_forward_dynamics(
     kinova_gen3_mass_matrix_kernel(q, M);
     kinova_gen3_bias_kernel(q, dq, b);
     kinova_gen3_solve_kernel(M, tau, b, ddq);
+}
+
+void kinova_gen3_forward_kinematics(
+    const double q[KINOVA_GEN3_NDOF],
+    double T[4 * 4])
+{
+    kinova_gen3_forward_kinematics_kernel(q, T);
+}
+
+void kinova_gen3_jacobian(
+    const double q[KINOVA_GEN3_NDOF],
+    double J[6 * KINOVA_GEN3_NDOF])
+{
+    kinova_gen3_jacobian_kernel(q, J);
+}
+
+void kinova_gen3_inverse_dynamics(
+    const double q[KINOVA_GEN3_NDOF],
+    const double dq[KINOVA_GEN3_NDOF],
+    const double ddq[KINOVA_GEN3_NDOF],
+    double tau[KINOVA_GEN3_NDOF])
+{
+    kinova_gen3_feedforward_kernel(q, dq, dq, ddq, tau);
 }
 
 void kinova_gen3_pdplus_linear(

@@ -81,6 +81,34 @@ void kinova_gen3_forward_dynamics(
     const double tau[KINOVA_GEN3_NDOF],
     double ddq[KINOVA_GEN3_NDOF]);
 
+/* Forward kinematics: the tip frame's pose T in the base frame.
+ *   q: joint positions
+ *   T: the tip frame's pose in the base frame, 4 x 4 homogeneous [R p; 0 0 0 1], row-major
+ */
+void kinova_gen3_forward_kinematics(
+    const double q[KINOVA_GEN3_NDOF],
+    double T[4 * 4]);
+
+/* Geometric Jacobian J(q) of the tip frame in the base frame: (v; w) = J dq, v the velocity of the tip frame's origin, w its angular velocity.
+ *   q: joint positions
+ *   J: geometric Jacobian, 6 x n, row-major: rows 0-2 the tip origin's linear velocity, rows 3-5 the angular velocity, base frame
+ */
+void kinova_gen3_jacobian(
+    const double q[KINOVA_GEN3_NDOF],
+    double J[6 * KINOVA_GEN3_NDOF]);
+
+/* Inverse dynamics tau = M(q) ddq + C(q, dq) dq + G(q): one Newton-Euler pass.
+ *   q: joint positions
+ *   dq: joint velocities
+ *   ddq: joint accelerations
+ *   tau: joint torques
+ */
+void kinova_gen3_inverse_dynamics(
+    const double q[KINOVA_GEN3_NDOF],
+    const double dq[KINOVA_GEN3_NDOF],
+    const double ddq[KINOVA_GEN3_NDOF],
+    double tau[KINOVA_GEN3_NDOF]);
+
 /* Linear PD+ law, eq. (5), (27): tau = -Kp e - Kv de + M ddq_d + C dq_d + G, e = q - q_d, de = dq - dq_d.
  *   q: joint positions
  *   dq: joint velocities

@@ -43,6 +43,38 @@ static void onelink_solve_kernel(const double *M, const double *tau, const doubl
   ddq[0] = (tau[0] - b[0]) / M[0];
 }
 
+static void onelink_forward_kinematics_kernel(const double *q, double *T)
+{
+  const double w0 = cos(q[0]);
+  const double w1 = sin(q[0]);
+  T[0] = w0;
+  T[1] = -w1;
+  T[2] = 0.0;
+  T[3] = 0.25 * w0;
+  T[4] = w1;
+  T[5] = w0;
+  T[6] = 0.0;
+  T[7] = 0.25 * w1;
+  T[8] = 0.0;
+  T[9] = 0.0;
+  T[10] = 1.0;
+  T[11] = 0.0;
+  T[12] = 0.0;
+  T[13] = 0.0;
+  T[14] = 0.0;
+  T[15] = 1.0;
+}
+
+static void onelink_jacobian_kernel(const double *q, double *J)
+{
+  J[0] = -(0.25 * sin(q[0]));
+  J[1] = 0.25 * cos(q[0]);
+  J[2] = 0.0;
+  J[3] = 0.0;
+  J[4] = 0.0;
+  J[5] = 1.0;
+}
+
 static void onelink_feedforward_kernel(const double *q, const double *dq, const double *dq_d, const double *ddq_d, double *ff)
 {
   (void)dq;
@@ -118,6 +150,29 @@ void onelink_forward_dynamics(
     onelink_mass_matrix_kernel(q, M);
     onelink_bias_kernel(q, dq, b);
     onelink_solve_kernel(M, tau, b, ddq);
+}
+
+void onelink_forward_kinematics(
+    const double q[ONELINK_NDOF],
+    double T[4 * 4])
+{
+    onelink_forward_kinematics_kernel(q, T);
+}
+
+void onelink_jacobian(
+    const double q[ONELINK_NDOF],
+    double J[6 * ONELINK_NDOF])
+{
+    onelink_jacobian_kernel(q, J);
+}
+
+void onelink_inverse_dynamics(
+    const double q[ONELINK_NDOF],
+    const double dq[ONELINK_NDOF],
+    const double ddq[ONELINK_NDOF],
+    double tau[ONELINK_NDOF])
+{
+    onelink_feedforward_kernel(q, dq, dq, ddq, tau);
 }
 
 void onelink_pdplus_linear(

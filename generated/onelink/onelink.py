@@ -187,6 +187,83 @@ def _forward_dynamics(q1, dq1, tau1):
     return (t0,)
 
 
+def forward_kinematics(q):
+    """Forward kinematics: the tip frame's pose T in the base frame.
+
+    q: joint positions
+    Returns T (4, 4); for N states, each with a leading axis N.
+    """
+    try:
+        q1, = _floats(q)
+    except (TypeError, ValueError):
+        # not one state: a batch, or a wrong shape, which _batch reports
+        return _batch(_forward_kinematics, ((q, "q", (1,)),), ((4, 4),))
+    w0 = _cos(q1)
+    w1 = _sin(q1)
+    return _np.array([[w0, -w1, 0.0, 0.25 * w0], [w1, w0, 0.0, 0.25 * w1], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
+
+
+def _forward_kinematics(q1):
+    """forward_kinematics's result entries for arrays of states: its operations, one per statement."""
+    w0 = _np.cos(q1)
+    w1 = _np.sin(q1)
+    t0 = -w1
+    t1 = 0.25 * w0
+    t2 = 0.25 * w1
+    return (w0, t0, 0.0, t1, w1, w0, 0.0, t2, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0)
+
+
+def jacobian(q):
+    """Geometric Jacobian J(q) of the tip frame in the base frame: (v; w) = J dq, v the velocity of the tip frame's origin, w its angular velocity.
+
+    q: joint positions
+    Returns J (6, 1); for N states, each with a leading axis N.
+    """
+    try:
+        q1, = _floats(q)
+    except (TypeError, ValueError):
+        # not one state: a batch, or a wrong shape, which _batch reports
+        return _batch(_jacobian, ((q, "q", (1,)),), ((6, 1),))
+    return _np.array([[-(0.25 * _sin(q1))], [0.25 * _cos(q1)], [0.0], [0.0], [0.0], [1.0]])
+
+
+def _jacobian(q1):
+    """jacobian's result entries for arrays of states: its operations, one per statement."""
+    t0 = _np.sin(q1)
+    t0 *= 0.25
+    t0 = -t0
+    t1 = _np.cos(q1)
+    t1 *= 0.25
+    return (t0, t1, 0.0, 0.0, 0.0, 1.0)
+
+
+def inverse_dynamics(q, dq, ddq):
+    """Inverse dynamics tau = M(q) ddq + C(q, dq) dq + G(q): one Newton-Euler pass.
+
+    q: joint positions
+    dq: joint velocities
+    ddq: joint accelerations
+    Returns tau (1,); for N states, each with a leading axis N.
+    """
+    try:
+        q1, = _floats(q)
+        dq1, = _floats(dq)
+        ddq1, = _floats(ddq)
+    except (TypeError, ValueError):
+        # not one state: a batch, or a wrong shape, which _batch reports
+        return _batch(_inverse_dynamics, ((q, "q", (1,)), (dq, "dq", (1,)), (ddq, "ddq", (1,))), ((1,),))
+    return _np.array([(0.125 * ddq1) + (4.9 * _cos(q1))])
+
+
+def _inverse_dynamics(q1, dq1, ddq1):
+    """inverse_dynamics's result entries for arrays of states: its operations, one per statement."""
+    t0 = 0.125 * ddq1
+    t1 = _np.cos(q1)
+    t1 *= 4.9
+    t0 += t1
+    return (t0,)
+
+
 def pdplus_linear(q, dq, q_d, dq_d, ddq_d, kp, kv):
     """Linear PD+ law, eq. (5), (27): tau = -Kp e - Kv de + M ddq_d + C dq_d + G, e = q - q_d, de = dq - dq_d.
 

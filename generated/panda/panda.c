@@ -1553,6 +1553,167 @@ static void panda_solve_kernel(const double *M, const double *tau, const double 
   ddq[6] = w49;
 }
 
+static void panda_forward_kinematics_kernel(const double *q, double *T)
+{
+  const double w0 = cos(q[0]);
+  const double w1 = cos(q[1]);
+  const double w2 = w0 * w1;
+  const double w3 = cos(q[2]);
+  const double w4 = sin(q[0]);
+  const double w5 = sin(q[2]);
+  const double w6 = (w2 * w3) - (w4 * w5);
+  const double w7 = cos(q[3]);
+  const double w8 = sin(q[1]);
+  const double w9 = w0 * w8;
+  const double w10 = sin(q[3]);
+  const double w11 = (w6 * w7) + (w9 * w10);
+  const double w12 = cos(q[4]);
+  const double w13 = (w2 * w5) + (w4 * w3);
+  const double w14 = sin(q[4]);
+  const double w15 = (w11 * w12) - (w13 * w14);
+  const double w16 = cos(q[5]);
+  const double w17 = (w9 * w7) - (w6 * w10);
+  const double w18 = sin(q[5]);
+  const double w19 = (w15 * w16) + (w17 * w18);
+  const double w20 = cos(q[6]);
+  const double w21 = (w11 * w14) + (w13 * w12);
+  const double w22 = sin(q[6]);
+  const double w23 = (((0.0825 * w6) - ((-0.316) * w9)) + (((-0.0825) * w11) + (0.384 * w17))) + (0.088 * w19);
+  const double w24 = w4 * w1;
+  const double w25 = (w24 * w3) + (w0 * w5);
+  const double w26 = w4 * w8;
+  const double w27 = (w25 * w7) + (w26 * w10);
+  const double w28 = (w0 * w3) - (w24 * w5);
+  const double w29 = (w27 * w12) + (w28 * w14);
+  const double w30 = (w26 * w7) - (w25 * w10);
+  const double w31 = (w29 * w16) + (w30 * w18);
+  const double w32 = (w28 * w12) - (w27 * w14);
+  const double w33 = (((0.0825 * w25) - ((-0.316) * w26)) + (((-0.0825) * w27) + (0.384 * w30))) + (0.088 * w31);
+  const double w34 = w8 * w3;
+  const double w35 = (w1 * w10) - (w34 * w7);
+  const double w36 = w8 * w5;
+  const double w37 = (w35 * w12) + (w36 * w14);
+  const double w38 = (w34 * w10) + (w1 * w7);
+  const double w39 = (w37 * w16) + (w38 * w18);
+  const double w40 = (w36 * w12) - (w35 * w14);
+  const double w41 = (((0.333 - ((-0.316) * w1)) - (0.0825 * w34)) + (((-0.0825) * w35) + (0.384 * w38))) + (0.088 * w39);
+  T[0] = (w19 * w20) + (w21 * w22);
+  T[1] = (w21 * w20) - (w19 * w22);
+  T[2] = -((w17 * w16) - (w15 * w18));
+  T[3] = w23;
+  T[4] = (w31 * w20) - (w32 * w22);
+  T[5] = -((w31 * w22) + (w32 * w20));
+  T[6] = -((w30 * w16) - (w29 * w18));
+  T[7] = w33;
+  T[8] = (w39 * w20) - (w40 * w22);
+  T[9] = -((w39 * w22) + (w40 * w20));
+  T[10] = -((w38 * w16) - (w37 * w18));
+  T[11] = w41;
+  T[12] = 0.0;
+  T[13] = 0.0;
+  T[14] = 0.0;
+  T[15] = 1.0;
+}
+
+static void panda_jacobian_kernel(const double *q, double *J)
+{
+  const double w0 = sin(q[0]);
+  const double w1 = cos(q[1]);
+  const double w2 = w0 * w1;
+  const double w3 = cos(q[2]);
+  const double w4 = cos(q[0]);
+  const double w5 = sin(q[2]);
+  const double w6 = (w2 * w3) + (w4 * w5);
+  const double w7 = sin(q[1]);
+  const double w8 = w0 * w7;
+  const double w9 = (-0.316) * w8;
+  const double w10 = (0.0825 * w6) - w9;
+  const double w11 = cos(q[3]);
+  const double w12 = sin(q[3]);
+  const double w13 = (w6 * w11) + (w8 * w12);
+  const double w14 = (w8 * w11) - (w6 * w12);
+  const double w15 = cos(q[4]);
+  const double w16 = (w4 * w3) - (w2 * w5);
+  const double w17 = sin(q[4]);
+  const double w18 = (w13 * w15) + (w16 * w17);
+  const double w19 = cos(q[5]);
+  const double w20 = sin(q[5]);
+  const double w21 = 0.088 * ((w18 * w19) + (w14 * w20));
+  const double w22 = (w10 + (((-0.0825) * w13) + (0.384 * w14))) + w21;
+  const double w23 = 0.333 - ((-0.316) * w1);
+  const double w24 = w7 * w3;
+  const double w25 = w23 - (0.0825 * w24);
+  const double w26 = (w1 * w12) - (w24 * w11);
+  const double w27 = (w24 * w12) + (w1 * w11);
+  const double w28 = w7 * w5;
+  const double w29 = (w26 * w15) + (w28 * w17);
+  const double w30 = 0.088 * ((w29 * w19) + (w27 * w20));
+  const double w31 = (w25 + (((-0.0825) * w26) + (0.384 * w27))) + w30;
+  const double w32 = w31 - 0.333;
+  const double w33 = w31 - w23;
+  const double w34 = w22 + w9;
+  const double w35 = w22 - w10;
+  const double w36 = w31 - w25;
+  const double w37 = (w28 * w15) - (w26 * w17);
+  const double w38 = (w16 * w15) - (w13 * w17);
+  const double w39 = w4 * w1;
+  const double w40 = (w39 * w3) - (w0 * w5);
+  const double w41 = w4 * w7;
+  const double w42 = (-0.316) * w41;
+  const double w43 = (0.0825 * w40) - w42;
+  const double w44 = (w40 * w11) + (w41 * w12);
+  const double w45 = (w41 * w11) - (w40 * w12);
+  const double w46 = (w39 * w5) + (w0 * w3);
+  const double w47 = (w44 * w15) - (w46 * w17);
+  const double w48 = 0.088 * ((w47 * w19) + (w45 * w20));
+  const double w49 = (w43 + (((-0.0825) * w44) + (0.384 * w45))) + w48;
+  const double w50 = w49 + w42;
+  const double w51 = w49 - w43;
+  const double w52 = (w44 * w17) + (w46 * w15);
+  J[0] = -w22;
+  J[1] = w4 * w32;
+  J[2] = (w8 * w33) - (w1 * w34);
+  J[3] = (w28 * w35) - (w16 * w36);
+  J[4] = (w14 * w30) - (w27 * w21);
+  J[5] = (w37 * w21) - (w38 * w30);
+  J[6] = 0.0;
+  J[7] = w49;
+  J[8] = w0 * w32;
+  J[9] = (w1 * w50) - (w41 * w33);
+  J[10] = -((w28 * w51) + (w46 * w36));
+  J[11] = (w27 * w48) - (w45 * w30);
+  J[12] = -((w37 * w48) + (w52 * w30));
+  J[13] = 0.0;
+  J[14] = 0.0;
+  J[15] = -((w0 * w22) + (w4 * w49));
+  J[16] = (w41 * w34) - (w8 * w50);
+  J[17] = (w46 * w35) + (w16 * w51);
+  J[18] = (w45 * w21) - (w14 * w48);
+  J[19] = (w52 * w21) + (w38 * w48);
+  J[20] = 0.0;
+  J[21] = 0.0;
+  J[22] = -w0;
+  J[23] = w41;
+  J[24] = w46;
+  J[25] = w45;
+  J[26] = w52;
+  J[27] = -((w45 * w19) - (w47 * w20));
+  J[28] = 0.0;
+  J[29] = w4;
+  J[30] = w8;
+  J[31] = -w16;
+  J[32] = w14;
+  J[33] = -w38;
+  J[34] = -((w14 * w19) - (w18 * w20));
+  J[35] = 1.0;
+  J[36] = 0.0;
+  J[37] = w1;
+  J[38] = -w28;
+  J[39] = w27;
+  J[40] = -w37;
+  J[41] = -((w27 * w19) - (w29 * w20));
+}
+
 static void panda_feedforward_kernel(const double *q, const double *dq, const double *dq_d, const double *ddq_d, double *ff)
 {
   const double w0 = sin(q[1]);
@@ -2239,6 +2400,29 @@ void panda_forward_dynamics(
     panda_mass_matrix_kernel(q, M);
     panda_bias_kernel(q, dq, b);
     panda_solve_kernel(M, tau, b, ddq);
+}
+
+void panda_forward_kinematics(
+    const double q[PANDA_NDOF],
+    double T[4 * 4])
+{
+    panda_forward_kinematics_kernel(q, T);
+}
+
+void panda_jacobian(
+    const double q[PANDA_NDOF],
+    double J[6 * PANDA_NDOF])
+{
+    panda_jacobian_kernel(q, J);
+}
+
+void panda_inverse_dynamics(
+    const double q[PANDA_NDOF],
+    const double dq[PANDA_NDOF],
+    const double ddq[PANDA_NDOF],
+    double tau[PANDA_NDOF])
+{
+    panda_feedforward_kernel(q, dq, dq, ddq, tau);
 }
 
 void panda_pdplus_linear(

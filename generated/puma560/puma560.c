@@ -562,6 +562,130 @@ static void puma560_solve_kernel(const double *M, const double *tau, const doubl
   ddq[5] = w36;
 }
 
+static void puma560_forward_kinematics_kernel(const double *q, double *T)
+{
+  const double w0 = cos(q[0]);
+  const double w1 = cos(q[1]);
+  const double w2 = w0 * w1;
+  const double w3 = cos(q[2]);
+  const double w4 = sin(q[1]);
+  const double w5 = w0 * w4;
+  const double w6 = sin(q[2]);
+  const double w7 = (w2 * w3) - (w5 * w6);
+  const double w8 = cos(q[3]);
+  const double w9 = sin(q[0]);
+  const double w10 = sin(q[3]);
+  const double w11 = (w7 * w8) - (w9 * w10);
+  const double w12 = cos(q[4]);
+  const double w13 = (w2 * w6) + (w5 * w3);
+  const double w14 = sin(q[4]);
+  const double w15 = (w11 * w12) - (w13 * w14);
+  const double w16 = cos(q[5]);
+  const double w17 = (w7 * w10) + (w9 * w8);
+  const double w18 = sin(q[5]);
+  const double w19 = w9 * w1;
+  const double w20 = w9 * w4;
+  const double w21 = (w19 * w3) - (w20 * w6);
+  const double w22 = (w21 * w8) + (w0 * w10);
+  const double w23 = (w19 * w6) + (w20 * w3);
+  const double w24 = (w22 * w12) - (w23 * w14);
+  const double w25 = (w0 * w8) - (w21 * w10);
+  const double w26 = (w4 * w3) + (w1 * w6);
+  const double w27 = w26 * w8;
+  const double w28 = (w1 * w3) - (w4 * w6);
+  const double w29 = (w27 * w12) + (w28 * w14);
+  const double w30 = w26 * w10;
+  T[0] = (w15 * w16) - (w17 * w18);
+  T[1] = -((w15 * w18) + (w17 * w16));
+  T[2] = -((w11 * w14) + (w13 * w12));
+  T[3] = ((0.4318 * w2) + ((0.0203 * w7) + (0.15005 * w9))) - (0.4318 * w13);
+  T[4] = (w24 * w16) + (w25 * w18);
+  T[5] = (w25 * w16) - (w24 * w18);
+  T[6] = -((w22 * w14) + (w23 * w12));
+  T[7] = ((0.4318 * w19) + ((0.0203 * w21) - (0.15005 * w0))) - (0.4318 * w23);
+  T[8] = (w29 * w16) - (w30 * w18);
+  T[9] = -((w29 * w18) + (w30 * w16));
+  T[10] = (w28 * w12) - (w27 * w14);
+  T[11] = ((0.4318 * w4) + (0.0203 * w26)) + (0.4318 * w28);
+  T[12] = 0.0;
+  T[13] = 0.0;
+  T[14] = 0.0;
+  T[15] = 1.0;
+}
+
+static void puma560_jacobian_kernel(const double *q, double *J)
+{
+  const double w0 = sin(q[0]);
+  const double w1 = cos(q[1]);
+  const double w2 = w0 * w1;
+  const double w3 = 0.4318 * w2;
+  const double w4 = cos(q[2]);
+  const double w5 = sin(q[1]);
+  const double w6 = w0 * w5;
+  const double w7 = sin(q[2]);
+  const double w8 = (w2 * w4) - (w6 * w7);
+  const double w9 = cos(q[0]);
+  const double w10 = w3 + ((0.0203 * w8) - (0.15005 * w9));
+  const double w11 = (w2 * w7) + (w6 * w4);
+  const double w12 = w10 - (0.4318 * w11);
+  const double w13 = 0.4318 * w5;
+  const double w14 = (w5 * w4) + (w1 * w7);
+  const double w15 = (w1 * w4) - (w5 * w7);
+  const double w16 = 0.4318 * w15;
+  const double w17 = (w13 + (0.0203 * w14)) + w16;
+  const double w18 = w17 - w13;
+  const double w19 = w12 - w10;
+  const double w20 = w9 * w1;
+  const double w21 = 0.4318 * w20;
+  const double w22 = w9 * w5;
+  const double w23 = (w20 * w4) - (w22 * w7);
+  const double w24 = w21 + ((0.0203 * w23) + (0.15005 * w0));
+  const double w25 = (w20 * w7) + (w22 * w4);
+  const double w26 = w24 - (0.4318 * w25);
+  const double w27 = w26 - w24;
+  const double w28 = sin(q[3]);
+  const double w29 = cos(q[3]);
+  const double w30 = sin(q[4]);
+  const double w31 = cos(q[4]);
+  const double w32 = -w9;
+  J[0] = -w12;
+  J[1] = -(w9 * w17);
+  J[2] = -(w9 * w18);
+  J[3] = -((w11 * w16) + (w15 * w19));
+  J[4] = 0.0;
+  J[5] = 0.0;
+  J[6] = w26;
+  J[7] = -(w0 * w17);
+  J[8] = -(w0 * w18);
+  J[9] = (w15 * w27) + (w25 * w16);
+  J[10] = 0.0;
+  J[11] = 0.0;
+  J[12] = 0.0;
+  J[13] = (w0 * w12) + (w9 * w26);
+  J[14] = (w0 * (w12 - w3)) + (w9 * (w26 - w21));
+  J[15] = (w11 * w27) - (w25 * w19);
+  J[16] = 0.0;
+  J[17] = 0.0;
+  J[18] = 0.0;
+  J[19] = w0;
+  J[20] = w0;
+  J[21] = -w25;
+  J[22] = (w23 * w28) + (w0 * w29);
+  J[23] = -((((w23 * w29) - (w0 * w28)) * w30) + (w25 * w31));
+  J[24] = 0.0;
+  J[25] = w32;
+  J[26] = w32;
+  J[27] = -w11;
+  J[28] = -((w9 * w29) - (w8 * w28));
+  J[29] = -((((w8 * w29) + (w9 * w28)) * w30) + (w11 * w31));
+  J[30] = 1.0;
+  J[31] = 0.0;
+  J[32] = 0.0;
+  J[33] = w15;
+  J[34] = w14 * w28;
+  J[35] = (w15 * w31) - ((w14 * w29) * w30);
+}
+
 static void puma560_feedforward_kernel(const double *q, const double *dq, const double *dq_d, const double *ddq_d, double *ff)
 {
   const double w0 = dq[0] * dq_d[1];
@@ -1178,6 +1302,29 @@ void puma560_forward_dynamics(
     puma560_mass_matrix_kernel(q, M);
     puma560_bias_kernel(q, dq, b);
     puma560_solve_kernel(M, tau, b, ddq);
+}
+
+void puma560_forward_kinematics(
+    const double q[PUMA560_NDOF],
+    double T[4 * 4])
+{
+    puma560_forward_kinematics_kernel(q, T);
+}
+
+void puma560_jacobian(
+    const double q[PUMA560_NDOF],
+    double J[6 * PUMA560_NDOF])
+{
+    puma560_jacobian_kernel(q, J);
+}
+
+void puma560_inverse_dynamics(
+    const double q[PUMA560_NDOF],
+    const double dq[PUMA560_NDOF],
+    const double ddq[PUMA560_NDOF],
+    double tau[PUMA560_NDOF])
+{
+    puma560_feedforward_kernel(q, dq, dq, ddq, tau);
 }
 
 void puma560_pdplus_linear(

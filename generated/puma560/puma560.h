@@ -81,6 +81,34 @@ void puma560_forward_dynamics(
     const double tau[PUMA560_NDOF],
     double ddq[PUMA560_NDOF]);
 
+/* Forward kinematics: the tip frame's pose T in the base frame.
+ *   q: joint positions
+ *   T: the tip frame's pose in the base frame, 4 x 4 homogeneous [R p; 0 0 0 1], row-major
+ */
+void puma560_forward_kinematics(
+    const double q[PUMA560_NDOF],
+    double T[4 * 4]);
+
+/* Geometric Jacobian J(q) of the tip frame in the base frame: (v; w) = J dq, v the velocity of the tip frame's origin, w its angular velocity.
+ *   q: joint positions
+ *   J: geometric Jacobian, 6 x n, row-major: rows 0-2 the tip origin's linear velocity, rows 3-5 the angular velocity, base frame
+ */
+void puma560_jacobian(
+    const double q[PUMA560_NDOF],
+    double J[6 * PUMA560_NDOF]);
+
+/* Inverse dynamics tau = M(q) ddq + C(q, dq) dq + G(q): one Newton-Euler pass.
+ *   q: joint positions
+ *   dq: joint velocities
+ *   ddq: joint accelerations
+ *   tau: joint torques
+ */
+void puma560_inverse_dynamics(
+    const double q[PUMA560_NDOF],
+    const double dq[PUMA560_NDOF],
+    const double ddq[PUMA560_NDOF],
+    double tau[PUMA560_NDOF]);
+
 /* Linear PD+ law, eq. (5), (27): tau = -Kp e - Kv de + M ddq_d + C dq_d + G, e = q - q_d, de = dq - dq_d.
  *   q: joint positions
  *   dq: joint velocities

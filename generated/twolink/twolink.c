@@ -71,6 +71,49 @@ static void twolink_solve_kernel(const double *M, const double *tau, const doubl
   ddq[1] = w2;
 }
 
+static void twolink_forward_kinematics_kernel(const double *q, double *T)
+{
+  const double w0 = cos(q[0]);
+  const double w1 = cos(q[1]);
+  const double w2 = sin(q[0]);
+  const double w3 = sin(q[1]);
+  const double w4 = (w0 * w1) - (w2 * w3);
+  const double w5 = w0 * w3;
+  const double w6 = w2 * w1;
+  T[0] = w4;
+  T[1] = -(w5 + w6);
+  T[2] = 0.0;
+  T[3] = w0;
+  T[4] = w6 + w5;
+  T[5] = w4;
+  T[6] = 0.0;
+  T[7] = w2;
+  T[8] = 0.0;
+  T[9] = 0.0;
+  T[10] = 1.0;
+  T[11] = 0.0;
+  T[12] = 0.0;
+  T[13] = 0.0;
+  T[14] = 0.0;
+  T[15] = 1.0;
+}
+
+static void twolink_jacobian_kernel(const double *q, double *J)
+{
+  J[0] = -sin(q[0]);
+  J[1] = 0.0;
+  J[2] = cos(q[0]);
+  J[3] = 0.0;
+  J[4] = 0.0;
+  J[5] = 0.0;
+  J[6] = 0.0;
+  J[7] = 0.0;
+  J[8] = 0.0;
+  J[9] = 0.0;
+  J[10] = 1.0;
+  J[11] = 1.0;
+}
+
 static void twolink_feedforward_kernel(const double *q, const double *dq, const double *dq_d, const double *ddq_d, double *ff)
 {
   const double w0 = cos(q[0]);
@@ -173,6 +216,29 @@ void twolink_forward_dynamics(
     twolink_mass_matrix_kernel(q, M);
     twolink_bias_kernel(q, dq, b);
     twolink_solve_kernel(M, tau, b, ddq);
+}
+
+void twolink_forward_kinematics(
+    const double q[TWOLINK_NDOF],
+    double T[4 * 4])
+{
+    twolink_forward_kinematics_kernel(q, T);
+}
+
+void twolink_jacobian(
+    const double q[TWOLINK_NDOF],
+    double J[6 * TWOLINK_NDOF])
+{
+    twolink_jacobian_kernel(q, J);
+}
+
+void twolink_inverse_dynamics(
+    const double q[TWOLINK_NDOF],
+    const double dq[TWOLINK_NDOF],
+    const double ddq[TWOLINK_NDOF],
+    double tau[TWOLINK_NDOF])
+{
+    twolink_feedforward_kernel(q, dq, dq, ddq, tau);
 }
 
 void twolink_pdplus_linear(

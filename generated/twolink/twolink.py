@@ -287,6 +287,142 @@ def _forward_dynamics(q1, q2, dq1, dq2, tau1, tau2):
     return (t0, w1)
 
 
+def forward_kinematics(q):
+    """Forward kinematics: the tip frame's pose T in the base frame.
+
+    q: joint positions
+    Returns T (4, 4); for N states, each with a leading axis N.
+    """
+    try:
+        q1, q2 = _floats(q)
+    except (TypeError, ValueError):
+        # not one state: a batch, or a wrong shape, which _batch reports
+        return _batch(_forward_kinematics, ((q, "q", (2,)),), ((4, 4),))
+    w0 = _cos(q1)
+    w1 = _cos(q2)
+    w2 = _sin(q1)
+    w3 = _sin(q2)
+    w4 = (w0 * w1) - (w2 * w3)
+    w3 = w0 * w3
+    w1 = w2 * w1
+    return _np.array([[w4, -(w3 + w1), 0.0, w0], [w1 + w3, w4, 0.0, w2], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
+
+
+def _forward_kinematics(q1, q2):
+    """forward_kinematics's result entries for arrays of states: its operations, one per statement."""
+    w0 = _np.cos(q1)
+    w1 = _np.cos(q2)
+    w2 = _np.sin(q1)
+    w3 = _np.sin(q2)
+    t0 = w0 * w1
+    t1 = w2 * w3
+    t0 -= t1
+    w4 = t0
+    w3 = w0 * w3
+    w1 = w2 * w1
+    t0 = w3 + w1
+    t0 = -t0
+    t1 = w1 + w3
+    return (w4, t0, 0.0, w0, t1, w4, 0.0, w2, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0)
+
+
+def jacobian(q):
+    """Geometric Jacobian J(q) of the tip frame in the base frame: (v; w) = J dq, v the velocity of the tip frame's origin, w its angular velocity.
+
+    q: joint positions
+    Returns J (6, 2); for N states, each with a leading axis N.
+    """
+    try:
+        q1, q2 = _floats(q)
+    except (TypeError, ValueError):
+        # not one state: a batch, or a wrong shape, which _batch reports
+        return _batch(_jacobian, ((q, "q", (2,)),), ((6, 2),))
+    return _np.array([[-_sin(q1), 0.0], [_cos(q1), 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [1.0, 1.0]])
+
+
+def _jacobian(q1, q2):
+    """jacobian's result entries for arrays of states: its operations, one per statement."""
+    t0 = _np.sin(q1)
+    t0 = -t0
+    t1 = _np.cos(q1)
+    return (t0, 0.0, t1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 1.0)
+
+
+def inverse_dynamics(q, dq, ddq):
+    """Inverse dynamics tau = M(q) ddq + C(q, dq) dq + G(q): one Newton-Euler pass.
+
+    q: joint positions
+    dq: joint velocities
+    ddq: joint accelerations
+    Returns tau (2,); for N states, each with a leading axis N.
+    """
+    try:
+        q1, q2 = _floats(q)
+        dq1, dq2 = _floats(dq)
+        ddq1, ddq2 = _floats(ddq)
+    except (TypeError, ValueError):
+        # not one state: a batch, or a wrong shape, which _batch reports
+        return _batch(_inverse_dynamics, ((q, "q", (2,)), (dq, "dq", (2,)), (ddq, "ddq", (2,))), ((2,),))
+    w0 = _cos(q1)
+    w1 = _sin(q2)
+    w2 = _cos(q2)
+    w3 = (w0 * ((5.88 * w1) + (10.184458748504998 * w2))) + (_sin(q1) * ((5.88 * w2) + ((-10.184458748504998) * w1)))
+    w4 = ((-0.6) * w2) + (1.0392304845413263 * w1)
+    w1 = (1.2 * w1) + (2.0784609690826525 * w2)
+    w2 = 0.97 + (0.5 * w1)
+    return _np.array([(((w3 + (24.5 * w0)) - (w4 * ((2.0 * (dq1 * dq2)) + (dq2 * dq2)))) + ((3.34 + w1) * ddq1)) + (w2 * ddq2), ((w3 + (w4 * (dq1 * dq1))) + (w2 * ddq1)) + (0.97 * ddq2)])
+
+
+def _inverse_dynamics(q1, q2, dq1, dq2, ddq1, ddq2):
+    """inverse_dynamics's result entries for arrays of states: its operations, one per statement."""
+    w0 = _np.cos(q1)
+    w1 = _np.sin(q2)
+    w2 = _np.cos(q2)
+    t0 = 5.88 * w1
+    t1 = 10.184458748504998 * w2
+    t0 += t1
+    t0 *= w0
+    t1 = _np.sin(q1)
+    t2 = 5.88 * w2
+    t3 = (-10.184458748504998) * w1
+    t2 += t3
+    t1 *= t2
+    t0 += t1
+    w3 = t0
+    t0 = (-0.6) * w2
+    t1 = 1.0392304845413263 * w1
+    t0 += t1
+    w4 = t0
+    t0 = 1.2 * w1
+    t1 = 2.0784609690826525 * w2
+    t0 += t1
+    w1 = t0
+    t0 = 0.5 * w1
+    t0 += 0.97
+    w2 = t0
+    t0 = 24.5 * w0
+    t0 += w3
+    t1 = dq1 * dq2
+    t1 *= 2.0
+    t2 = dq2 * dq2
+    t1 += t2
+    t1 *= w4
+    t0 -= t1
+    t1 = 3.34 + w1
+    t1 *= ddq1
+    t0 += t1
+    t1 = w2 * ddq2
+    t0 += t1
+    t1 = dq1 * dq1
+    t1 *= w4
+    t1 += w3
+    t2 = w2 * ddq1
+    t1 += t2
+    t2 = 0.97 * ddq2
+    t1 += t2
+    return (t0, t1)
+
+
 def pdplus_linear(q, dq, q_d, dq_d, ddq_d, kp, kv):
     """Linear PD+ law, eq. (5), (27): tau = -Kp e - Kv de + M ddq_d + C dq_d + G, e = q - q_d, de = dq - dq_d.
 

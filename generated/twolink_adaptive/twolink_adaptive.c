@@ -117,6 +117,51 @@ static void twolink_adaptive_solve_kernel(const double *p, const double *M, cons
   ddq[1] = w2;
 }
 
+static void twolink_adaptive_forward_kinematics_kernel(const double *p, const double *q, double *T)
+{
+  (void)p;
+  const double w0 = cos(q[0]);
+  const double w1 = cos(q[1]);
+  const double w2 = sin(q[0]);
+  const double w3 = sin(q[1]);
+  const double w4 = (w0 * w1) - (w2 * w3);
+  const double w5 = w0 * w3;
+  const double w6 = w2 * w1;
+  T[0] = w4;
+  T[1] = -(w5 + w6);
+  T[2] = 0.0;
+  T[3] = w0;
+  T[4] = w6 + w5;
+  T[5] = w4;
+  T[6] = 0.0;
+  T[7] = w2;
+  T[8] = 0.0;
+  T[9] = 0.0;
+  T[10] = 1.0;
+  T[11] = 0.0;
+  T[12] = 0.0;
+  T[13] = 0.0;
+  T[14] = 0.0;
+  T[15] = 1.0;
+}
+
+static void twolink_adaptive_jacobian_kernel(const double *p, const double *q, double *J)
+{
+  (void)p;
+  J[0] = -sin(q[0]);
+  J[1] = 0.0;
+  J[2] = cos(q[0]);
+  J[3] = 0.0;
+  J[4] = 0.0;
+  J[5] = 0.0;
+  J[6] = 0.0;
+  J[7] = 0.0;
+  J[8] = 0.0;
+  J[9] = 0.0;
+  J[10] = 1.0;
+  J[11] = 1.0;
+}
+
 static void twolink_adaptive_feedforward_kernel(const double *p, const double *q, const double *dq, const double *dq_d, const double *ddq_d, double *ff)
 {
   const double w0 = cos(q[0]);
@@ -420,6 +465,35 @@ void twolink_adaptive_forward_dynamics(
     twolink_adaptive_mass_matrix_kernel(p_values, q, M);
     twolink_adaptive_bias_kernel(p_values, q, dq, b);
     twolink_adaptive_solve_kernel(p_values, M, tau, b, ddq);
+}
+
+void twolink_adaptive_forward_kinematics(
+    const twolink_adaptive_params *p,
+    const double q[TWOLINK_ADAPTIVE_NDOF],
+    double T[4 * 4])
+{
+    const double p_values[3] = {p->me, p->lce, p->Ie};
+    twolink_adaptive_forward_kinematics_kernel(p_values, q, T);
+}
+
+void twolink_adaptive_jacobian(
+    const twolink_adaptive_params *p,
+    const double q[TWOLINK_ADAPTIVE_NDOF],
+    double J[6 * TWOLINK_ADAPTIVE_NDOF])
+{
+    const double p_values[3] = {p->me, p->lce, p->Ie};
+    twolink_adaptive_jacobian_kernel(p_values, q, J);
+}
+
+void twolink_adaptive_inverse_dynamics(
+    const twolink_adaptive_params *p,
+    const double q[TWOLINK_ADAPTIVE_NDOF],
+    const double dq[TWOLINK_ADAPTIVE_NDOF],
+    const double ddq[TWOLINK_ADAPTIVE_NDOF],
+    double tau[TWOLINK_ADAPTIVE_NDOF])
+{
+    const double p_values[3] = {p->me, p->lce, p->Ie};
+    twolink_adaptive_feedforward_kernel(p_values, q, dq, dq, ddq, tau);
 }
 
 void twolink_adaptive_pdplus_linear(

@@ -115,6 +115,40 @@ void twolink_adaptive_forward_dynamics(
     const double tau[TWOLINK_ADAPTIVE_NDOF],
     double ddq[TWOLINK_ADAPTIVE_NDOF]);
 
+/* Forward kinematics: the tip frame's pose T in the base frame.
+ *   p: run-time parameters (me, lce, Ie)
+ *   q: joint positions
+ *   T: the tip frame's pose in the base frame, 4 x 4 homogeneous [R p; 0 0 0 1], row-major
+ */
+void twolink_adaptive_forward_kinematics(
+    const twolink_adaptive_params *p,
+    const double q[TWOLINK_ADAPTIVE_NDOF],
+    double T[4 * 4]);
+
+/* Geometric Jacobian J(q) of the tip frame in the base frame: (v; w) = J dq, v the velocity of the tip frame's origin, w its angular velocity.
+ *   p: run-time parameters (me, lce, Ie)
+ *   q: joint positions
+ *   J: geometric Jacobian, 6 x n, row-major: rows 0-2 the tip origin's linear velocity, rows 3-5 the angular velocity, base frame
+ */
+void twolink_adaptive_jacobian(
+    const twolink_adaptive_params *p,
+    const double q[TWOLINK_ADAPTIVE_NDOF],
+    double J[6 * TWOLINK_ADAPTIVE_NDOF]);
+
+/* Inverse dynamics tau = M(q) ddq + C(q, dq) dq + G(q): one Newton-Euler pass.
+ *   p: run-time parameters (me, lce, Ie)
+ *   q: joint positions
+ *   dq: joint velocities
+ *   ddq: joint accelerations
+ *   tau: joint torques
+ */
+void twolink_adaptive_inverse_dynamics(
+    const twolink_adaptive_params *p,
+    const double q[TWOLINK_ADAPTIVE_NDOF],
+    const double dq[TWOLINK_ADAPTIVE_NDOF],
+    const double ddq[TWOLINK_ADAPTIVE_NDOF],
+    double tau[TWOLINK_ADAPTIVE_NDOF]);
+
 /* Linear PD+ law, eq. (5), (27): tau = -Kp e - Kv de + M ddq_d + C dq_d + G, e = q - q_d, de = dq - dq_d.
  *   p: run-time parameters (me, lce, Ie)
  *   q: joint positions

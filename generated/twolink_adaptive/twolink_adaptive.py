@@ -503,6 +503,189 @@ def _forward_dynamics(p1, p2, p3, q1, q2, dq1, dq2, tau1, tau2):
     return (t0, w1)
 
 
+def forward_kinematics(q, *, me=2.0, lce=0.6, Ie=0.25):
+    """Forward kinematics: the tip frame's pose T in the base frame.
+
+    q: joint positions
+    me: run-time parameter (default 2.0, the spec's value)
+    lce: run-time parameter (default 0.6, the spec's value)
+    Ie: run-time parameter (default 0.25, the spec's value)
+    Returns T (4, 4); for N states, each with a leading axis N.
+    """
+    p = _params(me, lce, Ie)
+    try:
+        p1, p2, p3 = _floats(p)
+        q1, q2 = _floats(q)
+    except (TypeError, ValueError):
+        # not one state: a batch, or a wrong shape, which _batch reports
+        return _batch(_forward_kinematics, ((p, "p", (3,)), (q, "q", (2,))), ((4, 4),))
+    w0 = _cos(q1)
+    w1 = _cos(q2)
+    w2 = _sin(q1)
+    w3 = _sin(q2)
+    w4 = (w0 * w1) - (w2 * w3)
+    w3 = w0 * w3
+    w1 = w2 * w1
+    return _np.array([[w4, -(w3 + w1), 0.0, w0], [w1 + w3, w4, 0.0, w2], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
+
+
+def _forward_kinematics(p1, p2, p3, q1, q2):
+    """forward_kinematics's result entries for arrays of states: its operations, one per statement."""
+    w0 = _np.cos(q1)
+    w1 = _np.cos(q2)
+    w2 = _np.sin(q1)
+    w3 = _np.sin(q2)
+    t0 = w0 * w1
+    t1 = w2 * w3
+    t0 -= t1
+    w4 = t0
+    w3 = w0 * w3
+    w1 = w2 * w1
+    t0 = w3 + w1
+    t0 = -t0
+    t1 = w1 + w3
+    return (w4, t0, 0.0, w0, t1, w4, 0.0, w2, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0)
+
+
+def jacobian(q, *, me=2.0, lce=0.6, Ie=0.25):
+    """Geometric Jacobian J(q) of the tip frame in the base frame: (v; w) = J dq, v the velocity of the tip frame's origin, w its angular velocity.
+
+    q: joint positions
+    me: run-time parameter (default 2.0, the spec's value)
+    lce: run-time parameter (default 0.6, the spec's value)
+    Ie: run-time parameter (default 0.25, the spec's value)
+    Returns J (6, 2); for N states, each with a leading axis N.
+    """
+    p = _params(me, lce, Ie)
+    try:
+        p1, p2, p3 = _floats(p)
+        q1, q2 = _floats(q)
+    except (TypeError, ValueError):
+        # not one state: a batch, or a wrong shape, which _batch reports
+        return _batch(_jacobian, ((p, "p", (3,)), (q, "q", (2,))), ((6, 2),))
+    return _np.array([[-_sin(q1), 0.0], [_cos(q1), 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [1.0, 1.0]])
+
+
+def _jacobian(p1, p2, p3, q1, q2):
+    """jacobian's result entries for arrays of states: its operations, one per statement."""
+    t0 = _np.sin(q1)
+    t0 = -t0
+    t1 = _np.cos(q1)
+    return (t0, 0.0, t1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 1.0)
+
+
+def inverse_dynamics(q, dq, ddq, *, me=2.0, lce=0.6, Ie=0.25):
+    """Inverse dynamics tau = M(q) ddq + C(q, dq) dq + G(q): one Newton-Euler pass.
+
+    q: joint positions
+    dq: joint velocities
+    ddq: joint accelerations
+    me: run-time parameter (default 2.0, the spec's value)
+    lce: run-time parameter (default 0.6, the spec's value)
+    Ie: run-time parameter (default 0.25, the spec's value)
+    Returns tau (2,); for N states, each with a leading axis N.
+    """
+    p = _params(me, lce, Ie)
+    try:
+        p1, p2, p3 = _floats(p)
+        q1, q2 = _floats(q)
+        dq1, dq2 = _floats(dq)
+        ddq1, ddq2 = _floats(ddq)
+    except (TypeError, ValueError):
+        # not one state: a batch, or a wrong shape, which _batch reports
+        return _batch(_inverse_dynamics, ((p, "p", (3,)), (q, "q", (2,)), (dq, "dq", (2,)), (ddq, "ddq", (2,))), ((2,),))
+    w0 = _cos(q1)
+    w1 = ddq1 + ddq2
+    w2 = p2 * p1
+    w3 = 0.8660254037844386 * w2
+    w4 = _cos(q2)
+    w5 = (9.8 * w0) + ddq1
+    w6 = _sin(q2)
+    w7 = 9.8 * _sin(q1)
+    w8 = w6 * dq1
+    w9 = ((w4 * w5) - (w6 * w7)) - (w8 * dq2)
+    w2 = (-0.5) * w2
+    w10 = w4 * dq1
+    w5 = ((w4 * w7) + (w6 * w5)) + (w10 * dq2)
+    w7 = dq1 + dq2
+    w11 = (p1 * w10) + (w7 * w3)
+    w12 = (p1 * w8) - (w7 * w2)
+    w8 = (((p3 + (p1 * (p2 * p2))) * w1) + ((w3 * w9) - (w2 * w5))) + ((w8 * w11) - (w10 * w12))
+    return _np.array([((0.37 * ddq1) + (4.9 * w0)) + (w8 + ((w6 * (((p1 * w5) - (w1 * w2)) - (w7 * w11))) + (w4 * (((p1 * w9) + (w1 * w3)) + (w7 * w12))))), w8])
+
+
+def _inverse_dynamics(p1, p2, p3, q1, q2, dq1, dq2, ddq1, ddq2):
+    """inverse_dynamics's result entries for arrays of states: its operations, one per statement."""
+    w0 = _np.cos(q1)
+    w1 = ddq1 + ddq2
+    w2 = p2 * p1
+    w3 = 0.8660254037844386 * w2
+    w4 = _np.cos(q2)
+    t0 = 9.8 * w0
+    t0 += ddq1
+    w5 = t0
+    w6 = _np.sin(q2)
+    t0 = _np.sin(q1)
+    t0 *= 9.8
+    w7 = t0
+    w8 = w6 * dq1
+    t0 = w4 * w5
+    t1 = w6 * w7
+    t0 -= t1
+    t1 = w8 * dq2
+    t0 -= t1
+    w9 = t0
+    w2 = (-0.5) * w2
+    w10 = w4 * dq1
+    t0 = w4 * w7
+    t1 = w6 * w5
+    t0 += t1
+    t1 = w10 * dq2
+    t0 += t1
+    w5 = t0
+    w7 = dq1 + dq2
+    t0 = p1 * w10
+    t1 = w7 * w3
+    t0 += t1
+    w11 = t0
+    t0 = p1 * w8
+    t1 = w7 * w2
+    t0 -= t1
+    w12 = t0
+    t0 = p2 * p2
+    t0 *= p1
+    t0 += p3
+    t0 *= w1
+    t1 = w3 * w9
+    t2 = w2 * w5
+    t1 -= t2
+    t0 += t1
+    t1 = w8 * w11
+    t2 = w10 * w12
+    t1 -= t2
+    t0 += t1
+    w8 = t0
+    t0 = 0.37 * ddq1
+    t1 = 4.9 * w0
+    t0 += t1
+    t1 = p1 * w5
+    t2 = w1 * w2
+    t1 -= t2
+    t2 = w7 * w11
+    t1 -= t2
+    t1 *= w6
+    t2 = p1 * w9
+    t3 = w1 * w3
+    t2 += t3
+    t3 = w7 * w12
+    t2 += t3
+    t2 *= w4
+    t1 += t2
+    t1 += w8
+    t0 += t1
+    return (t0, w8)
+
+
 def pdplus_linear(q, dq, q_d, dq_d, ddq_d, kp, kv, *, me=2.0, lce=0.6, Ie=0.25):
     """Linear PD+ law, eq. (5), (27): tau = -Kp e - Kv de + M ddq_d + C dq_d + G, e = q - q_d, de = dq - dq_d.
 

@@ -588,6 +588,147 @@ static void ur5e_solve_kernel(const double *M, const double *tau, const double *
   ddq[5] = w36;
 }
 
+static void ur5e_forward_kinematics_kernel(const double *q, double *T)
+{
+  const double w0 = cos(q[0]);
+  const double w1 = sin(q[1]);
+  const double w2 = w0 * w1;
+  const double w3 = sin(q[2]);
+  const double w4 = cos(q[1]);
+  const double w5 = w0 * w4;
+  const double w6 = cos(q[2]);
+  const double w7 = (w2 * w3) - (w5 * w6);
+  const double w8 = cos(q[3]);
+  const double w9 = (w5 * w3) + (w2 * w6);
+  const double w10 = sin(q[3]);
+  const double w11 = (w7 * w8) + (w9 * w10);
+  const double w12 = cos(q[4]);
+  const double w13 = sin(q[0]);
+  const double w14 = sin(q[4]);
+  const double w15 = (w11 * w12) - (w13 * w14);
+  const double w16 = cos(q[5]);
+  const double w17 = (w9 * w8) - (w7 * w10);
+  const double w18 = sin(q[5]);
+  const double w19 = (w11 * w14) + (w13 * w12);
+  const double w20 = ((((-0.3922) * w7) - (0.1333 * w13)) - ((-0.425) * w5)) + (((-0.0997) * w17) - ((-2.044881182297852e-11) * w13));
+  const double w21 = w13 * w1;
+  const double w22 = w13 * w4;
+  const double w23 = (w21 * w3) - (w22 * w6);
+  const double w24 = (w22 * w3) + (w21 * w6);
+  const double w25 = (w23 * w8) + (w24 * w10);
+  const double w26 = (w25 * w12) + (w0 * w14);
+  const double w27 = (w24 * w8) - (w23 * w10);
+  const double w28 = (w0 * w12) - (w25 * w14);
+  const double w29 = ((((-0.3922) * w23) + (0.1333 * w0)) - ((-0.425) * w22)) + (((-0.0997) * w27) + ((-2.044881182297852e-11) * w0));
+  const double w30 = (w1 * w6) + (w4 * w3);
+  const double w31 = (w4 * w6) - (w1 * w3);
+  const double w32 = (w30 * w8) + (w31 * w10);
+  const double w33 = w32 * w12;
+  const double w34 = (w31 * w8) - (w30 * w10);
+  const double w35 = w32 * w14;
+  const double w36 = (((0.1625 + ((-0.425) * w1)) + ((-0.3922) * w30)) + ((-0.0997) * w34)) - ((0.0996 * w35) + ((-2.042830148012698e-11) * w34));
+  T[0] = (w15 * w16) + (w17 * w18);
+  T[1] = -((w15 * w18) - (w17 * w16));
+  T[2] = -w19;
+  T[3] = w20 - ((0.0996 * w19) + ((-2.042830148012698e-11) * w17));
+  T[4] = (w26 * w16) + (w27 * w18);
+  T[5] = -((w26 * w18) - (w27 * w16));
+  T[6] = w28;
+  T[7] = w29 + ((0.0996 * w28) - ((-2.042830148012698e-11) * w27));
+  T[8] = (w33 * w16) + (w34 * w18);
+  T[9] = -((w33 * w18) - (w34 * w16));
+  T[10] = -w35;
+  T[11] = w36;
+  T[12] = 0.0;
+  T[13] = 0.0;
+  T[14] = 0.0;
+  T[15] = 1.0;
+}
+
+static void ur5e_jacobian_kernel(const double *q, double *J)
+{
+  const double w0 = sin(q[0]);
+  const double w1 = sin(q[1]);
+  const double w2 = w0 * w1;
+  const double w3 = sin(q[2]);
+  const double w4 = cos(q[1]);
+  const double w5 = w0 * w4;
+  const double w6 = cos(q[2]);
+  const double w7 = (w2 * w3) - (w5 * w6);
+  const double w8 = cos(q[0]);
+  const double w9 = (-0.425) * w5;
+  const double w10 = (((-0.3922) * w7) + (0.1333 * w8)) - w9;
+  const double w11 = (w5 * w3) + (w2 * w6);
+  const double w12 = cos(q[3]);
+  const double w13 = sin(q[3]);
+  const double w14 = (w11 * w12) - (w7 * w13);
+  const double w15 = cos(q[4]);
+  const double w16 = sin(q[4]);
+  const double w17 = (w8 * w15) - (((w7 * w12) + (w11 * w13)) * w16);
+  const double w18 = (0.0996 * w17) - ((-2.042830148012698e-11) * w14);
+  const double w19 = (w10 + (((-0.0997) * w14) + ((-2.044881182297852e-11) * w8))) + w18;
+  const double w20 = 0.1625 + ((-0.425) * w1);
+  const double w21 = (w1 * w6) + (w4 * w3);
+  const double w22 = w20 + ((-0.3922) * w21);
+  const double w23 = (w4 * w6) - (w1 * w3);
+  const double w24 = (w23 * w12) - (w21 * w13);
+  const double w25 = w22 + ((-0.0997) * w24);
+  const double w26 = ((w21 * w12) + (w23 * w13)) * w16;
+  const double w27 = w25 - ((0.0996 * w26) + ((-2.042830148012698e-11) * w24));
+  const double w28 = w27 - 0.1625;
+  const double w29 = w27 - w20;
+  const double w30 = w27 - w22;
+  const double w31 = w27 - w25;
+  const double w32 = w8 * w1;
+  const double w33 = w8 * w4;
+  const double w34 = (w32 * w3) - (w33 * w6);
+  const double w35 = (-0.425) * w33;
+  const double w36 = (((-0.3922) * w34) - (0.1333 * w0)) - w35;
+  const double w37 = (w33 * w3) + (w32 * w6);
+  const double w38 = (w37 * w12) - (w34 * w13);
+  const double w39 = w36 + (((-0.0997) * w38) - ((-2.044881182297852e-11) * w0));
+  const double w40 = (((w34 * w12) + (w37 * w13)) * w16) + (w0 * w15);
+  const double w41 = w39 - ((0.0996 * w40) + ((-2.042830148012698e-11) * w38));
+  const double w42 = w41 - w39;
+  const double w43 = -w0;
+  J[0] = -w19;
+  J[1] = w8 * w28;
+  J[2] = w8 * w29;
+  J[3] = w8 * w30;
+  J[4] = (w24 * w18) - (w14 * w31);
+  J[5] = 0.0;
+  J[6] = w41;
+  J[7] = w0 * w28;
+  J[8] = w0 * w29;
+  J[9] = w0 * w30;
+  J[10] = (w38 * w31) - (w24 * w42);
+  J[11] = 0.0;
+  J[12] = 0.0;
+  J[13] = -((w0 * w19) + (w8 * w41));
+  J[14] = -((w0 * (w19 + w9)) + (w8 * (w41 + w35)));
+  J[15] = -((w0 * (w19 - w10)) + (w8 * (w41 - w36)));
+  J[16] = (w14 * w42) - (w38 * w18);
+  J[17] = 0.0;
+  J[18] = 0.0;
+  J[19] = w43;
+  J[20] = w43;
+  J[21] = w43;
+  J[22] = -w38;
+  J[23] = -w40;
+  J[24] = 0.0;
+  J[25] = w8;
+  J[26] = w8;
+  J[27] = w8;
+  J[28] = -w14;
+  J[29] = w17;
+  J[30] = 1.0;
+  J[31] = 0.0;
+  J[32] = 0.0;
+  J[33] = 0.0;
+  J[34] = -w24;
+  J[35] = -w26;
+}
+
 static void ur5e_feedforward_kernel(const double *q, const double *dq, const double *dq_d, const double *ddq_d, double *ff)
 {
   const double w0 = cos(q[1]);
@@ -1232,6 +1373,29 @@ void ur5e_forward_dynamics(
     ur5e_mass_matrix_kernel(q, M);
     ur5e_bias_kernel(q, dq, b);
     ur5e_solve_kernel(M, tau, b, ddq);
+}
+
+void ur5e_forward_kinematics(
+    const double q[UR5E_NDOF],
+    double T[4 * 4])
+{
+    ur5e_forward_kinematics_kernel(q, T);
+}
+
+void ur5e_jacobian(
+    const double q[UR5E_NDOF],
+    double J[6 * UR5E_NDOF])
+{
+    ur5e_jacobian_kernel(q, J);
+}
+
+void ur5e_inverse_dynamics(
+    const double q[UR5E_NDOF],
+    const double dq[UR5E_NDOF],
+    const double ddq[UR5E_NDOF],
+    double tau[UR5E_NDOF])
+{
+    ur5e_feedforward_kernel(q, dq, dq, ddq, tau);
 }
 
 void ur5e_pdplus_linear(
