@@ -254,3 +254,40 @@ def test_a_wrong_jacobian_is_refuted(tmp_path, monkeypatch):
     assert found["kernel-jacobian"].status == "refuted"
     assert found["kernel-forward_kinematics"].status == "proven"
     assert found["kernel-inverse_dynamics"].status != "refuted"
+
+
+def test_random_mjcf_arm_matches_mujoco_at_its_tip_body(tmp_path):
+    """An MJCF chain's tip frame is its tip body's frame: MuJoCo's xpos/xmat and mj_jacBody."""
+    import mujoco
+    from random_mjcf import random_mjcf
+
+    from pdcodegen.spec import mjcf
+
+    xml = random_mjcf(8, 5)
+    path = tmp_path / "arm.xml"
+    path.write_text(xml)
+    spec = load_spec(path)
+    tip = spec.links[-1].segment.tip
+    laws = build_control_laws(build_model(spec))
+    kernels = build_kernels(laws)
+    folder = write_files(emit_code(laws, kernels=kernels), tmp_path / spec.name)
+    module = import_module(folder / f"{spec.name}.py", f"kinematics_mjcf_{spec.name}")
+    model, _ = mjcf.compile_model("arm.xml", xml.encode())
+    data = mujoco.MjData(model)
+    body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, tip)
+    assert body >= 0 and model.nv == spec.ndof
+    rng = np.random.default_rng(3)
+    worst = 0.0
+    for _ in range(STATES):
+        q = rng.uniform(-2, 2, model.nv)
+        data.qpos[:] = q
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
+        jacp, jacr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
+        mujoco.mj_jacBody(model, data, jacp, jacr, body)
+        pose = np.eye(4)
+        pose[:3, :3], pose[:3, 3] = data.xmat[body].reshape(3, 3), data.xpos[body]
+        jacobian = np.vstack([jacp, jacr])
+        worst = max(worst, float(np.max(np.abs(module.forward_kinematics(q) - pose))),
+                    float(np.max(np.abs(module.jacobian(q) - jacobian))))  # fmt: skip
+    assert worst <= TOLERANCE, worst
