@@ -194,7 +194,7 @@ def model_claims(friction: bool, armature: bool) -> dict[str, KernelClaim]:
             "partial derivatives (rows 1-3) and the axial vector of (dR/dq_j) R^T (rows 4-6), "
             "in normal form.",
             measure="|error of J_ij| / the chain's reach (linear rows) or 1 (angular rows)",
-            reference=KINEMATICS + "; differentiated by CasADi's automatic differentiation",
+            reference="CasADi's automatic derivative of " + KINEMATICS,
             parts=("jacobian",),
         ),
         "inverse_dynamics": KernelClaim(
