@@ -291,3 +291,15 @@ def test_random_mjcf_arm_matches_mujoco_at_its_tip_body(tmp_path):
         worst = max(worst, float(np.max(np.abs(module.forward_kinematics(q) - pose))),
                     float(np.max(np.abs(module.jacobian(q) - jacobian))))  # fmt: skip
     assert worst <= TOLERANCE, worst
+
+
+def test_a_jacobian_of_rounded_urdf_frames_is_sampled_not_refuted(tmp_path):
+    """A URDF's rpy angles that are no multiple of 30 degrees become 40-digit rational
+    rotations, orthonormal to ~1e-38 only: the derivative identity is then not exact, so the
+    Jacobian is sampled (not proven, never refuted) while the forward kinematics stay proven."""
+    path = tmp_path / "robot.urdf"
+    path.write_text(random_urdf(2, 2))
+    found = _kinematic_obligations(load_spec(path))
+    assert found["kernel-forward_kinematics"].status == "proven"
+    jacobian = found["kernel-jacobian"]
+    assert jacobian.status == "not proven" and "orthonormal only" in jacobian.detail

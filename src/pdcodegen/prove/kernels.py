@@ -24,6 +24,7 @@ digits: those depend on the CPU.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import casadi as ca
@@ -66,12 +67,14 @@ class ExactCheck:
 
     results: dict[str, bool | str]
     skipped: str | None = None  # the reason no exact check of the dynamics was made
-    kinematics_skipped: str | None = None  # the reason none of the kinematics was made
+    # result of the kinematics -> the reason it was not checked exactly
+    kinematics_skipped: dict[str, str] = dataclasses.field(default_factory=dict)
 
     def skipped_for(self, parts) -> str | None:
         """Why the exact check of these parts was not made (None: it was)."""
         if parts and set(parts) <= KINEMATIC_RESULTS:
-            return self.kinematics_skipped
+            return next((self.kinematics_skipped[p] for p in parts
+                         if p in self.kinematics_skipped), None)  # fmt: skip
         return self.skipped
 
 
@@ -152,11 +155,20 @@ def exact_checks(laws: ControlLaws, algorithms: dict | None = None) -> ExactChec
     return ExactCheck({**results, **kinematic}, kinematics_skipped=kinematics_skipped)
 
 
-def kinematics_exact(chain: Chain) -> tuple[dict[str, bool | str], str | None]:
+_NOT_ORTHONORMAL = (
+    "the chain's constant rotations or axes are orthonormal only to their 40-digit values (a "
+    "URDF's or MJCF's frames, `model.chain`), so the derivative identity holds to ~1e-38, "
+    "not exactly"
+)
+
+
+def kinematics_exact(chain: Chain) -> tuple[dict[str, bool | str], dict[str, str]]:
     """The kernels' tip-frame recursion (`kernels.kinematics`) on exact trig polynomials against
     the product of the joint transforms (Rodrigues' formula for every axis) and the tip
     transform, and its Jacobian columns against that product's exact derivative: dp/dq_j and
-    the axial vector of (dR/dq_j) R^T. (results, None), or ({}, why not)."""
+    the axial vector of (dR/dq_j) R^T, which is an identity only where every constant rotation
+    of the chain is exactly orthonormal and every axis exactly a unit vector (checked: else
+    the Jacobian is left to the sampled check). (results, {result: why it was not made})."""
     from ..model.kinematics import chain_inputs, variables_of
 
     tip_rotation, tip_translation = chain.tip
@@ -178,6 +190,8 @@ def kinematics_exact(chain: Chain) -> tuple[dict[str, bool | str], str | None]:
             results: dict[str, bool | str] = {
                 "forward_kinematics": same(pose, [e for row in reference for e in row])
             }
+            if not _orthonormal(chain, tr):
+                return results, {"jacobian": _NOT_ORTHONORMAL}
             r_ref = [row[:3] for row in reference[:3]]
             p_ref = [row[3] for row in reference[:3]]
             derivative = []
@@ -190,8 +204,27 @@ def kinematics_exact(chain: Chain) -> tuple[dict[str, bool | str], str | None]:
                 kinematics.jacobian_rows(columns), kinematics.jacobian_rows(derivative)
             )
     except SizeBudgetExceeded as exc:  # or WorkBudgetExceeded
-        return {}, f"the exact kinematics outgrew its term budget ({exc})"
-    return results, None
+        reason = f"the exact kinematics outgrew its term budget ({exc})"
+        return {}, dict.fromkeys(KINEMATIC_RESULTS, reason)
+    return results, {}
+
+
+def _orthonormal(chain: Chain, tr: TrigRing) -> bool:
+    """Every placement and the tip rotation exactly orthonormal (R^T R = 1 in normal form),
+    every joint axis exactly of unit length."""
+    rotations = [j.rotation for j in chain.joints] + [chain.tip[0]]
+    for rotation in rotations:
+        m = [[tr.element(rotation[r, c]) for c in range(3)] for r in range(3)]
+        for a in range(3):
+            for b in range(3):
+                gram = sum((tr.product(m[k][a], m[k][b]) for k in range(3)), tr.zero)
+                if tr.reduce(tr.element(tr.expr(gram - (1 if a == b else 0)))) != 0:
+                    return False
+    for joint in chain.joints:
+        axis = [tr.element(a) for a in joint.axis]
+        if tr.reduce(tr.element(tr.expr(sum((tr.product(a, a) for a in axis), tr.zero) - 1))):
+            return False
+    return True
 
 
 def _ring_tip(chain: Chain, tr: TrigRing) -> list:
