@@ -143,6 +143,9 @@ def prove(
         kernel("mass_matrix"),
         kernel("gravity"),
         kernel("forward_dynamics"),
+        kernel("forward_kinematics"),
+        kernel("jacobian"),
+        kernel("inverse_dynamics"),
     ]
     for law in laws.laws:
         checks += [kernel(law.function), *law_proofs.checks(proofs, law, 0)]
