@@ -220,7 +220,7 @@ def test_circle_points_are_distinct_rational_points_of_the_unit_circle():
 
 
 def test_a_grid_counterexample_refutes_the_obligation_where_the_closed_form_is_over_budget():
-    claim = model_claims(friction=False, armature=False)["mass_matrix"]
+    claim = model_claims(friction=False)["mass_matrix"]
     exact = ExactCheck(
         {"mass_matrix": "entry (1, 1) differs"},
         skipped="the closed form outgrew its term budget",
@@ -229,7 +229,7 @@ def test_a_grid_counterexample_refutes_the_obligation_where_the_closed_form_is_o
     assert _exact_verdict(claim, exact, 7) == "entry (1, 1) differs"
     assert exact.certificate_method(claim.parts).startswith("exact identity")
     # forward dynamics needs C dq + G too: without its certificate it stays undecided
-    solve = model_claims(friction=False, armature=False)["forward_dynamics"]
+    solve = model_claims(friction=False)["forward_dynamics"]
     assert _exact_verdict(solve, exact, 7) is None
     assert exact.certificate_method(solve.parts) is None
 
