@@ -850,3 +850,24 @@ def test_sympy_work_on_gain_shapes_is_bounded_by_a_call_count(derived, monkeypat
     assert "20000 Python calls" in lemma.detail
     assert _by_id(reports[0].obligations)["lemma1-constant"].status == "proven"
     assert not reports[0].refuted
+
+
+def test_printed_references_with_a_parameter_left_symbolic(tmp_path):
+    """A numeric printed reference cannot be compared where the spec leaves a parameter null:
+    "not checked", with the reason; a symbolic one is still decided exactly (it was an internal
+    error: float() of a coefficient holding the symbol)."""
+    import yaml
+
+    tree = yaml.safe_load((ROOT / "derive" / "twolink.yaml").read_text())
+    tree["parameters"]["m1"] = None
+    path = tmp_path / "twolink_m1.yaml"
+    path.write_text(yaml.safe_dump(tree))
+    from pdcodegen.spec import load_spec
+
+    laws = build_control_laws(build_model(load_spec(path)))
+    findings = {f.id: f for f in prove(laws, log=_quiet).findings}
+    numeric = findings["reference-1-mass_matrix"]
+    assert numeric.status == "not checked" and "m1 symbolic" in numeric.detail
+    assert findings["reference-2-coriolis_matrix"].status == "holds"
+    assert findings["reference-2-mass_matrix"].status == "does not hold"
+    assert "not known (a parameter is symbolic)" in findings["reference-2-mass_matrix"].residual

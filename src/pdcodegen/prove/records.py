@@ -76,7 +76,9 @@ class ReferenceEntry:
     reference: Printed
     derived: Printed
     difference: Printed
-    size: float  # largest |coefficient| of the difference (parameters at the spec's values)
+    # largest |coefficient| of the difference (parameters at the spec's values); None where a
+    # parameter is symbolic
+    size: float | None
     within_tolerance: bool
 
     def record(self) -> dict:

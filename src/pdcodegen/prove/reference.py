@@ -54,6 +54,11 @@ def _compact(expr: sp.Expr, symbolic: bool) -> sp.Expr:
 def compare_reference(dyn: Dynamics, ref: ReferenceSpec, index: int, names) -> list[Finding]:
     """One finding per printed matrix of `ref`, with its entries side by side."""
     spec = dyn.spec
+    if not ref.symbolic and spec.free_parameters:
+        # printed numbers compare with the derived numbers: with a parameter left null there
+        # are none, so the comparison is not made (it is not a disagreement)
+        return [_unchecked(ref, index, key, label, spec) for key, label in MATRICES
+                if getattr(ref, key) is not None]  # fmt: skip
     tv = dyn.variables
     derived_model = dyn
     if ref.symbolic and not dyn.symbolic:
@@ -78,10 +83,7 @@ def compare_reference(dyn: Dynamics, ref: ReferenceSpec, index: int, names) -> l
                     mine = mine.xreplace(values)
                 difference = _simplified(tv.normal_form(tv.from_q(ref_entry) - mine), generators)
                 numeric = tv.normal_form(difference.xreplace(values))
-                size = max(
-                    (abs(float(sp.N(c))) for c in _coefficients(numeric, generators)), default=0.0
-                )
-                size = float(f"{size:.6g}")
+                size = _size(_coefficients(numeric, generators))
                 within = difference == 0 if ref.symbolic else size <= float(ref.tolerance)
                 shown = _simplified(mine, generators) if ref.symbolic else _rounded(mine)
                 where = f"({i + 1},{j + 1})" if printed_matrix.cols > 1 else f"({i + 1})"
@@ -107,6 +109,35 @@ def compare_reference(dyn: Dynamics, ref: ReferenceSpec, index: int, names) -> l
     return findings
 
 
+def _size(coefficients) -> float | None:
+    """The largest |coefficient|, to six digits; None where a coefficient holds a parameter the
+    spec leaves symbolic (a symbolic reference is still decided exactly, by difference == 0)."""
+    values = [sp.N(c) for c in coefficients]
+    if not all(v.is_number for v in values):
+        return None
+    return float(f"{max((abs(float(v)) for v in values), default=0.0):.6g}")
+
+
+def shown_size(size: float | None) -> str:
+    """A size as the report writes it."""
+    return "not known (a parameter is symbolic)" if size is None else f"{size:g}"
+
+
+def _unchecked(ref, index: int, key: str, label: str, spec) -> Finding:
+    free = ", ".join(sorted(s.name for s in spec.free_parameters))
+    return Finding(
+        id=f"reference-{index + 1}-{key}",
+        claim=f"{ref.source}: the printed {label} equals the derived one",
+        equation=ref.source,
+        method="coefficient comparison to printed precision",
+        status="not checked",
+        detail=f"The printed {label} is numeric and the spec leaves {free} symbolic (null): "
+        "the comparison needs their values. Give them values, or print the reference in the "
+        "spec's parameter symbols (symbolic: true).",
+        claim_latex=f"printed ${sp.latex(sp.Symbol(label.split('(')[0]))}$ = derived",
+    )
+
+
 def _finding(
     dyn, ref, index, key, label, entries, printed_matrix, derived, values, names
 ) -> Finding:
@@ -119,14 +150,15 @@ def _finding(
     detail = f"Compared {how}; size = largest |coefficient| of reference - derived"
     detail += " with the spec's parameter values put in." if ref.symbolic else "."
     if off:
-        worst = max(off, key=lambda e: e.size)
+        known = [e for e in off if e.size is not None]
         residual = "; ".join(
-            f"{e.matrix} {e.index}: {e.difference.text} (size {e.size:g})" for e in off
+            f"{e.matrix} {e.index}: {e.difference.text} (size {shown_size(e.size)})" for e in off
         )
-        detail += (
-            f" {len(off)} of {len(entries)} entries differ; the largest is {worst.index}, "
-            f"size {worst.size:g}."
-        )
+        detail += f" {len(off)} of {len(entries)} entries differ"
+        if known:
+            worst = max(known, key=lambda e: e.size)
+            detail += f"; the largest is {worst.index}, size {worst.size:g}"
+        detail += "."
         if key == "coriolis_matrix":
             detail += _coriolis_note(dyn, ref, printed_matrix, derived, values)
         if key == "mass_matrix" and printed_matrix != printed_matrix.T:

@@ -15,6 +15,7 @@ from ..safe_text import Code, escape, name
 from ..templating import preamble, render
 from ..versions import tool_versions
 from .records import latex_names
+from .reference import shown_size
 
 MODEL_MAX_DOF = 3  # larger models are not typeset: their entries run to pages
 
@@ -87,7 +88,7 @@ def _entry_view(e) -> dict:
         "reference": cell(e.reference),
         "derived": cell(e.derived),
         "difference": cell(e.difference),
-        "size": f"{e.size:g}",
+        "size": shown_size(e.size),
         "within_tolerance": e.within_tolerance,
     }
 
