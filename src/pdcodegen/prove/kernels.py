@@ -212,6 +212,15 @@ def kinematics_exact(chain: Chain) -> tuple[dict[str, bool | str], dict[str, str
     from ..model.kinematics import chain_inputs, variables_of
 
     tip_rotation, tip_translation = chain.tip
+    long = _long_constants(chain)
+    if long:
+        # a URDF's or MJCF's decimal frames are 40-digit rationals: every exact product of them
+        # doubles the digits, so the check would cost what no term count bounds (sampled)
+        reason = (
+            f"the chain has {long} constants of more than {LONG_DIGITS} digits (a robot file's "
+            "decimal frames): their exact products grow beyond what the term budget counts"
+        )
+        return {}, dict.fromkeys(KINEMATIC_RESULTS, reason)
     tr = TrigRing(variables_of(chain), [*chain_inputs(chain), *tip_rotation, *tip_translation])
     n = chain.ndof
 
@@ -247,6 +256,30 @@ def kinematics_exact(chain: Chain) -> tuple[dict[str, bool | str], dict[str, str
         reason = f"the exact kinematics outgrew its term budget ({exc})"
         return {}, dict.fromkeys(KINEMATIC_RESULTS, reason)
     return results, {}
+
+
+# a constant of more digits than this is "long" (a DH table's exact values have a few; a URDF rpy
+# read as a decimal, about 40), and past this many distinct long constants the exact kinematics
+# is not attempted: each exact product of them doubles their digits, a cost the term count does
+# not see (the UR5e's two residues of 1.570796327 rad are fine; a 7-joint arm of arbitrary
+# angles has dozens). Counts, so the same on every machine.
+LONG_DIGITS = 20
+MOST_LONG_CONSTANTS = 8
+
+
+def _long_constants(chain: Chain) -> int:
+    """The number of distinct rational constants of more than `LONG_DIGITS` digits in the
+    chain's frames when above `MOST_LONG_CONSTANTS`, else 0."""
+    entries = [*chain.tip[0], *chain.tip[1]]
+    for joint in chain.joints:
+        entries += [*joint.rotation, *joint.translation, *joint.axis]
+    long = {
+        abs(atom)
+        for entry in entries
+        for atom in sp.sympify(entry).atoms(sp.Rational)
+        if max(len(str(abs(atom.p))), len(str(atom.q))) > LONG_DIGITS
+    }
+    return len(long) if len(long) > MOST_LONG_CONSTANTS else 0
 
 
 def _orthonormal(chain: Chain, tr: TrigRing) -> bool:
