@@ -217,8 +217,9 @@ def kinematics_exact(chain: Chain) -> tuple[dict[str, bool | str], dict[str, str
         # a URDF's or MJCF's decimal frames are 40-digit rationals: every exact product of them
         # doubles the digits, so the check would cost what no term count bounds (sampled)
         reason = (
-            f"the chain has {long} constants of more than {LONG_DIGITS} digits (a robot file's "
-            "decimal frames): their exact products grow beyond what the term budget counts"
+            f"{long} of the chain's frames hold constants of more than {LONG_DIGITS} digits (a "
+            "robot file's decimal angles): their exact products grow beyond what the term "
+            "budget counts"
         )
         return {}, dict.fromkeys(KINEMATIC_RESULTS, reason)
     tr = TrigRing(variables_of(chain), [*chain_inputs(chain), *tip_rotation, *tip_translation])
@@ -259,27 +260,29 @@ def kinematics_exact(chain: Chain) -> tuple[dict[str, bool | str], dict[str, str
 
 
 # a constant of more digits than this is "long" (a DH table's exact values have a few; a URDF rpy
-# read as a decimal, about 40), and past this many distinct long constants the exact kinematics
-# is not attempted: each exact product of them doubles their digits, a cost the term count does
-# not see (the UR5e's two residues of 1.570796327 rad are fine; a 7-joint arm of arbitrary
-# angles has dozens). Counts, so the same on every machine.
+# read as a decimal, about 40). Each frame with long constants multiplies the digits of the
+# exact products after it, a cost the term count does not see: measured on random URDF arms
+# of arbitrary angles, 6 such frames take 5 s, 7 more than an hour. Past `MOST_LONG_FRAMES`
+# the exact kinematics is not attempted (the UR5e has 2). Counts: the same on every machine.
 LONG_DIGITS = 20
-MOST_LONG_CONSTANTS = 8
+MOST_LONG_FRAMES = 6
 
 
 def _long_constants(chain: Chain) -> int:
-    """The number of distinct rational constants of more than `LONG_DIGITS` digits in the
-    chain's frames when above `MOST_LONG_CONSTANTS`, else 0."""
-    entries = [*chain.tip[0], *chain.tip[1]]
-    for joint in chain.joints:
-        entries += [*joint.rotation, *joint.translation, *joint.axis]
-    long = {
-        abs(atom)
-        for entry in entries
-        for atom in sp.sympify(entry).atoms(sp.Rational)
-        if max(len(str(abs(atom.p))), len(str(atom.q))) > LONG_DIGITS
-    }
-    return len(long) if len(long) > MOST_LONG_CONSTANTS else 0
+    """The number of frames (joint placements and axes, the tip) holding a rational constant of
+    more than `LONG_DIGITS` digits, when above `MOST_LONG_FRAMES`, else 0."""
+
+    def long(entries) -> bool:
+        return any(
+            max(len(str(abs(atom.p))), len(str(atom.q))) > LONG_DIGITS
+            for entry in entries
+            for atom in sp.sympify(entry).atoms(sp.Rational)
+        )
+
+    frames = [[*j.rotation, *j.translation, *j.axis] for j in chain.joints]
+    frames.append([*chain.tip[0], *chain.tip[1]])
+    count = sum(long(frame) for frame in frames)
+    return count if count > MOST_LONG_FRAMES else 0
 
 
 def _orthonormal(chain: Chain, tr: TrigRing) -> bool:
