@@ -294,7 +294,7 @@ def test_cli_prove_writes_both_files(tmp_path, capsys):
     assert main(["prove", str(ROOT / "derive" / "twolink.yaml"), "-o", str(tmp_path)]) == 0
     out = tmp_path / "twolink" / "proof"  # OUTDIR/<name>/proof/, as every command writes
     assert sorted(p.name for p in out.iterdir()) == ["manifest.json", "proof.json", "proof.md"]
-    assert "33 proven" in capsys.readouterr().err
+    assert "36 proven" in capsys.readouterr().err
 
 
 def test_cli_prove_exits_1_when_an_obligation_is_refuted(tmp_path, monkeypatch):
@@ -680,8 +680,8 @@ def test_correct_kernels_of_ill_conditioned_arms_are_not_refuted(tmp_path, links
     report = prove(laws, log=_quiet)
     assert not report.refuted, [(o.id, o.residual) for o in report.obligations if o.residual]
     kernels = [o for o in report.obligations if o.id.startswith(("kernel-", "C-"))]
-    # M, C, G, forward dynamics and one kernel per control law
-    assert len(kernels) == 4 + len(laws.laws) and all(o.status != "refuted" for o in kernels)
+    # M, C, G, forward dynamics, forward kinematics, Jacobian, inverse dynamics, one per law
+    assert len(kernels) == 7 + len(laws.laws) and all(o.status != "refuted" for o in kernels)
 
 
 def test_rounding_noise_where_c_dq_vanishes_is_not_a_refutation(tmp_path, monkeypatch):
