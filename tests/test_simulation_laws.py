@@ -277,3 +277,21 @@ def test_the_spec_gains_of_a_law_are_used_and_recorded(tmp_path):
     assert m["gains_source"] == GainSource.SPEC.value and "gains_default_rule" not in m
     # the closed loop is e'' + Kv e' + Kp e = 0: critically damped joints (kv^2 = 4 kp) settle
     assert all(j["final_error"] < 1e-6 for j in m["joints"])
+
+
+def test_a_shape_integral_over_its_call_budget_records_no_lyapunov_function(monkeypatch):
+    """The simulation integrates the law's gain shape under the same call budget as the proofs
+    (a spec's own shape SymPy cannot integrate must not hang a run): over it, no V is recorded
+    rather than one that was not derived."""
+    from pdcodegen import call_budget
+    from pdcodegen.control.shape_integral import integral
+    from pdcodegen.simulate.lyapunov import lyapunov_of
+
+    laws = build_control_laws(build_model(load_spec(ONELINK)))
+    law = laws.law("nonlinear")
+    gains = {"kp": (1.0,), "kv": (1.0,), "alpha": (1.0,), "beta": (1.0,)}
+    assert lyapunov_of(laws, law, gains) is not None
+    monkeypatch.setattr(call_budget, "SHAPE_CALLS", 1_000)
+    with pytest.raises(call_budget.CallBudgetExceeded):
+        integral(law.kp_shape)
+    assert lyapunov_of(laws, law, gains) is None
