@@ -260,12 +260,12 @@ def kinematics_exact(chain: Chain) -> tuple[dict[str, bool | str], dict[str, str
 
 
 # a constant of more digits than this is "long" (a DH table's exact values have a few; a URDF rpy
-# read as a decimal, about 40). Each frame with long constants multiplies the digits of the
-# exact products after it, a cost the term count does not see: measured on random URDF arms
-# of arbitrary angles, 6 such frames take 5 s, 7 more than an hour. Past `MOST_LONG_FRAMES`
+# or an MJCF quaternion read as a decimal, about 40). Each frame with long constants multiplies
+# the digits of the exact products after it, a cost the term count does not see: measured on
+# random robot files of arbitrary angles, minutes from 6 such frames on. Past `MOST_LONG_FRAMES`
 # the exact kinematics is not attempted (the UR5e has 2). Counts: the same on every machine.
 LONG_DIGITS = 20
-MOST_LONG_FRAMES = 6
+MOST_LONG_FRAMES = 3
 
 
 def _long_constants(chain: Chain) -> int:
