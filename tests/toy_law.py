@@ -47,5 +47,6 @@ def toy_law(ctx: LawContext, offset: int = 0) -> ControlLaw:
         kv_matrix=kv,
         gains=None,
         default_gains=lambda linear, mass_diagonal: dict(linear),
+        default_gains_from="linear",
         default_gains_text="the linear PD+ gains",
     )

@@ -242,7 +242,7 @@ def spec_gains(laws: ControlLaws, controller: str, mass_diagonal=None) -> Gains:
     if law.default_gains is None or base is None:
         also = (
             f", or controller.{source}'s for its defaults ({law.default_gains_text})"
-            if law.default_gains is not None
+            if law.default_gains is not None and source is not None
             else ""
         )
         raise SpecError(
