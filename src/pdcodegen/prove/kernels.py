@@ -212,6 +212,15 @@ def kinematics_exact(chain: Chain) -> tuple[dict[str, bool | str], dict[str, str
     from ..model.kinematics import chain_inputs, variables_of
 
     tip_rotation, tip_translation = chain.tip
+    opaque = len(chain.constants.trig_pairs)
+    if opaque > MOST_LONG_FRAMES:
+        # each constant angle no multiple of 30 degrees is a pair of ring generators: their
+        # products grow the polynomials beyond what the term count bounds in time (sampled)
+        reason = (
+            f"the chain has {opaque} constant angles that are no multiple of 30 degrees (each "
+            "a pair of ring generators): the exact products outgrow the term budget in time"
+        )
+        return {}, dict.fromkeys(KINEMATIC_RESULTS, reason)
     long = _long_constants(chain)
     if long:
         # a URDF's or MJCF's decimal frames are 40-digit rationals: every exact product of them
