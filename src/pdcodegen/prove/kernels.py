@@ -213,7 +213,7 @@ def kinematics_exact(chain: Chain) -> tuple[dict[str, bool | str], dict[str, str
 
     tip_rotation, tip_translation = chain.tip
     opaque = len(chain.constants.trig_pairs)
-    if opaque > MOST_LONG_FRAMES:
+    if opaque > MOST_OPAQUE_ANGLES:
         # each constant angle no multiple of 30 degrees is a pair of ring generators: their
         # products grow the polynomials beyond what the term count bounds in time (sampled)
         reason = (
@@ -275,6 +275,9 @@ def kinematics_exact(chain: Chain) -> tuple[dict[str, bool | str], dict[str, str
 # the exact kinematics is not attempted (the UR5e has 2). Counts: the same on every machine.
 LONG_DIGITS = 20
 MOST_LONG_FRAMES = 3
+# constant angles no multiple of 30 degrees beyond which the exact kinematics is not attempted
+# (a random 3-joint DH arm has a few and takes a second; a 7-joint one, minutes)
+MOST_OPAQUE_ANGLES = 8
 
 
 def _long_constants(chain: Chain) -> int:
