@@ -7,7 +7,7 @@ checks every kernel's `KernelClaim` against the closed form and an independent e
 
 from __future__ import annotations
 
-from .build import SHAPE_PARAMETER_FLOOR, build_kernels, plant_friction, runtime_port
+from .build import SHAPE_PARAMETER_FLOOR, build_kernels, runtime_port
 from .catalogue import PART, PARTS, Part, model_term_part
 from .ports import Algorithm, Kernel, KernelClaim, KernelSet, Port, Step
 from .sx import SympyToSX
@@ -26,6 +26,5 @@ __all__ = [
     "SympyToSX",
     "build_kernels",
     "model_term_part",
-    "plant_friction",
     "runtime_port",
 ]

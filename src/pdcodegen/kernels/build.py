@@ -53,12 +53,6 @@ from .sx import SympyToSX, dense, function, pivot_divide, row_major, sx
 SHAPE_PARAMETER_FLOOR = 1e-9  # alpha, beta below this (0, negative, NaN) are taken as it
 
 
-def plant_friction(model) -> list:
-    """F_i(dq_i) of every joint as SymPy (0 for joints without friction): the kernels print
-    this expression itself, as they print the laws' feedback."""
-    return [j.friction(v) for j, v in zip(model.chain.joints, model.dq, strict=True)]
-
-
 class _Builder:
     """The SX inputs of one robot's kernels and the factory of its kernels."""
 
@@ -138,7 +132,8 @@ def build_kernels(laws: ControlLaws) -> KernelSet:
     bias, feedforward = computed["bias"], computed["feedforward"]
     # friction: its own formula, added to the Newton-Euler results (the plant's F(dq) in the
     # forward dynamics; a law's F at its reference velocity when the spec asks for it)
-    friction = [b.to_sx(sp.sympify(f)) for f in plant_friction(model)]
+    # the plant's F(dq), printed from the friction model's expression itself (as the feedback)
+    friction = [b.to_sx(sp.sympify(f)) for f in laws.friction_at(sp.Matrix(model.dq))]
     if chain.has_friction:
         bias = [sx(v) + f for v, f in zip(bias, friction, strict=True)]
         if laws.friction_feedforward:
